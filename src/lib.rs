@@ -1,0 +1,19 @@
+//! mislab: a research harness for bidirectional path tracing.
+//!
+//! Every sampling strategy C_{i,j} (NOTATION.md) and every way of
+//! combining them, rendered, measured and checked. Module map:
+//! `math`, `rng`, `sampling` (warps) → `geometry` (shapes, BVH) →
+//! `material`, `light`, `camera` → `scene` (built-ins, pbrt-v4 loader) →
+//! `transport` (walks, strategies, MIS, render loop) → `image` (EXR/PNG).
+
+pub mod camera;
+pub mod geometry;
+pub mod image;
+pub mod light;
+pub mod material;
+pub mod math;
+pub mod rng;
+pub mod sampling;
+pub mod scene;
+pub mod stats;
+pub mod transport;

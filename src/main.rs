@@ -1,0 +1,2 @@
+//! The `mislab` command line (cli helper).
+fn main() {}

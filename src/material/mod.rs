@@ -1,0 +1,74 @@
+//! Materials (BSDFs), one file each, behind the [`Bsdf`] trait.
+//!
+//! All directions are in the local shading frame (z = shading normal) and
+//! point away from the surface: `wo` towards where the walk came from, `wi`
+//! the sampled / queried direction. Two-sided handling: opaque materials
+//! (diffuse, Phong, conductor, mirror, their sums) are two-sided: they
+//! reflect on whichever side `wo` lies, i.e. they act as if the normal were
+//! flipped to `wo`'s side; `wo` and `wi` on opposite sides give zero. The
+//! smooth dielectric is oriented: `wo.z > 0` is outside (index 1), `wo.z < 0`
+//! inside (index `eta`).
+//!
+//! Delta lobes (mirror, dielectric) follow pbrt's convention: `sample`
+//! returns `delta = true`, `pdf` = the discrete probability of the chosen
+//! lobe, and `f` such that `f·|cos θi| / pdf` is the sample's throughput
+//! weight; `eval` and `pdf` return zero for them.
+
+pub mod conductor;
+pub mod dielectric;
+pub mod diffuse;
+pub mod microfacet;
+pub mod mirror;
+pub mod phong;
+pub mod sum;
+
+pub use conductor::Conductor;
+pub use dielectric::Dielectric;
+pub use diffuse::Diffuse;
+pub use microfacet::{Microfacet, MicrofacetKind};
+pub use mirror::Mirror;
+pub use phong::Phong;
+pub use sum::Sum;
+
+use crate::math::{Rgb, Vec2, Vec3};
+
+/// Which quantity a walk carries: radiance (eye subpath) or importance
+/// (light subpath). Only refraction treats them differently (the 1/η²
+/// radiance scaling, pbrt-v4's `TransportMode`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Mode {
+    Radiance,
+    Importance,
+}
+
+/// One sampled direction.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BsdfSample {
+    /// Sampled direction (local frame, unit).
+    pub wi: Vec3,
+    /// BSDF value f(wo, wi) (for delta lobes see the module doc).
+    pub f: Rgb,
+    /// Density of `wi` in solid angle; for delta lobes the discrete
+    /// probability of the lobe.
+    pub pdf: f32,
+    pub delta: bool,
+}
+
+pub trait Bsdf: Send + Sync + std::fmt::Debug {
+    /// f(wo, wi) · (no cosine). Zero for delta materials.
+    fn eval(&self, wo: Vec3, wi: Vec3, mode: Mode) -> Rgb;
+    /// Solid-angle density with which `sample(wo, …)` returns `wi`. Zero
+    /// for delta materials.
+    fn pdf(&self, wo: Vec3, wi: Vec3) -> f32;
+    /// Sample `wi` given `wo`, from `uc ∈ [0,1)` (lobe choice) and
+    /// `u ∈ [0,1)²`. `None` when no direction can be produced.
+    fn sample(&self, wo: Vec3, uc: f32, u: Vec2, mode: Mode) -> Option<BsdfSample>;
+    /// Directional albedo ∫ f(wo, wi) |cos θi| dωi per channel (for the
+    /// dielectric: R + T = 1, the importance-mode value). The lecture's
+    /// continuation probability is P_j = min(1, max_channel(albedo)).
+    fn albedo(&self, wo: Vec3) -> Rgb;
+    /// True when every lobe is a delta (mirror, smooth dielectric).
+    fn is_delta(&self) -> bool;
+    /// Short name for listings ("diffuse", "phong", ...).
+    fn name(&self) -> &'static str;
+}

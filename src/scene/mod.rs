@@ -1,0 +1,210 @@
+//! The scene: shapes, their materials and emitters, the camera, the BVH,
+//! and defaults for rendering. Built with [`SceneBuilder`] by the built-in
+//! scenes (`builtin`) and by the pbrt-v4 loader (`pbrt`).
+
+pub mod builtin;
+pub mod pbrt;
+
+use anyhow::Result;
+
+use crate::camera::Camera;
+use crate::geometry::{shadow_ray, Bvh, Hit, Ray, Shape, SurfacePoint};
+use crate::light::{AreaLight, Lights};
+use crate::material::Bsdf;
+use crate::math::{Rgb, Vec3};
+
+/// `light` of a primitive that emits nothing.
+pub const NO_LIGHT: u32 = u32::MAX;
+
+/// Per-primitive data beside its shape.
+#[derive(Clone, Copy, Debug)]
+pub struct Prim {
+    pub material: u32,
+    pub light: u32,
+}
+
+/// Rendering defaults a scene brings (overridable on the command line and
+/// in experiment specs).
+#[derive(Clone, Copy, Debug)]
+pub struct SceneDefaults {
+    /// Maximum number of path vertices (camera and light vertex included).
+    pub max_vertices: u32,
+    pub spp: u32,
+}
+
+pub struct Scene {
+    pub name: String,
+    pub shapes: Vec<Shape>,
+    pub prims: Vec<Prim>,
+    pub materials: Vec<Box<dyn Bsdf>>,
+    pub material_names: Vec<String>,
+    pub lights: Lights,
+    pub camera: Camera,
+    pub bvh: Bvh,
+    pub defaults: SceneDefaults,
+    /// Degenerate triangles skipped while building.
+    pub degenerate_triangles: usize,
+    /// Things the loader ignored or approximated, one line each.
+    pub warnings: Vec<String>,
+}
+
+impl Scene {
+    /// Closest hit and its surface point.
+    pub fn intersect(&self, ray: &Ray) -> Option<(Hit, SurfacePoint)> {
+        let hit = self.bvh.intersect(&self.shapes, ray)?;
+        let sp = self.shapes[hit.prim as usize].surface_point(ray, &hit);
+        Some((hit, sp))
+    }
+
+    /// Is the segment between two surface points unoccluded?
+    pub fn visible(&self, a: Vec3, na: Vec3, b: Vec3, nb: Vec3) -> bool {
+        !self.bvh.occluded(&self.shapes, &shadow_ray(a, na, b, nb))
+    }
+
+    pub fn has_delta_material(&self) -> bool {
+        self.materials.iter().any(|m| m.is_delta())
+    }
+
+    /// One line for listings.
+    pub fn summary(&self) -> String {
+        format!(
+            "{}: {} primitives, {} materials, {} emitters (total power {:.4} W), {}x{}, {}",
+            self.name,
+            self.shapes.len(),
+            self.materials.len(),
+            self.lights.lights.len(),
+            self.lights.total_power(),
+            self.camera.width,
+            self.camera.height,
+            if self.camera.is_pinhole() { "pinhole".to_string() } else { format!("lens radius {}", self.camera.lens_radius) }
+        )
+    }
+}
+
+/// Emission of a primitive: radiance and sidedness.
+#[derive(Clone, Copy, Debug)]
+pub struct Emission {
+    pub radiance: Rgb,
+    pub two_sided: bool,
+}
+
+/// Collects shapes, materials and emitters; `build` makes the BVH.
+pub struct SceneBuilder {
+    name: String,
+    shapes: Vec<Shape>,
+    prims: Vec<Prim>,
+    materials: Vec<Box<dyn Bsdf>>,
+    material_names: Vec<String>,
+    lights: Vec<AreaLight>,
+    degenerate: usize,
+    warnings: Vec<String>,
+}
+
+impl SceneBuilder {
+    pub fn new(name: &str) -> SceneBuilder {
+        SceneBuilder {
+            name: name.to_string(),
+            shapes: Vec::new(),
+            prims: Vec::new(),
+            materials: Vec::new(),
+            material_names: Vec::new(),
+            lights: Vec::new(),
+            degenerate: 0,
+            warnings: Vec::new(),
+        }
+    }
+
+    /// Adds a material and returns its index.
+    pub fn material(&mut self, name: &str, m: Box<dyn Bsdf>) -> u32 {
+        self.materials.push(m);
+        self.material_names.push(name.to_string());
+        (self.materials.len() - 1) as u32
+    }
+
+    pub fn warn(&mut self, w: String) {
+        self.warnings.push(w);
+    }
+
+    fn push(&mut self, shape: Shape, material: u32, emission: Option<Emission>) {
+        if shape.is_degenerate() {
+            self.degenerate += 1;
+            return;
+        }
+        let prim = self.shapes.len() as u32;
+        let mut light = NO_LIGHT;
+        if let Some(e) = emission {
+            if e.radiance.max_element() > 0.0 {
+                light = self.lights.len() as u32;
+                self.lights.push(AreaLight { prim, radiance: e.radiance, two_sided: e.two_sided, area: shape.area() });
+            }
+        }
+        self.shapes.push(shape);
+        self.prims.push(Prim { material, light });
+    }
+
+    /// Adds an indexed triangle mesh (indices in triples), optional
+    /// per-vertex shading normals. Degenerate triangles are skipped and
+    /// counted; an index out of range is an error.
+    pub fn mesh(&mut self, positions: &[Vec3], indices: &[u32], normals: Option<&[Vec3]>, material: u32, emission: Option<Emission>) -> Result<()> {
+        if indices.len() % 3 != 0 {
+            anyhow::bail!("triangle mesh has {} indices, not a multiple of 3", indices.len());
+        }
+        if let Some(n) = normals {
+            if n.len() != positions.len() {
+                anyhow::bail!("triangle mesh has {} normals for {} positions", n.len(), positions.len());
+            }
+        }
+        for tri in indices.chunks_exact(3) {
+            let mut p = [Vec3::ZERO; 3];
+            let mut n = [Vec3::ZERO; 3];
+            for k in 0..3 {
+                let i = tri[k] as usize;
+                if i >= positions.len() {
+                    anyhow::bail!("triangle index {} out of range ({} positions)", i, positions.len());
+                }
+                p[k] = positions[i];
+                if let Some(ns) = normals {
+                    n[k] = ns[i].normalize_or_zero();
+                }
+            }
+            let n = normals.map(|_| n).filter(|n| n.iter().all(|v| v.length_squared() > 0.0));
+            self.push(Shape::Triangle { p, n }, material, emission);
+        }
+        Ok(())
+    }
+
+    /// Adds a quad (a, b, c, d in order) as two triangles.
+    pub fn quad(&mut self, a: Vec3, b: Vec3, c: Vec3, d: Vec3, material: u32, emission: Option<Emission>) {
+        self.push(Shape::Triangle { p: [a, b, c], n: None }, material, emission);
+        self.push(Shape::Triangle { p: [a, c, d], n: None }, material, emission);
+    }
+
+    pub fn sphere(&mut self, center: Vec3, radius: f32, material: u32, emission: Option<Emission>) {
+        self.push(Shape::Sphere { center, radius }, material, emission);
+    }
+
+    pub fn build(self, camera: Camera, defaults: SceneDefaults) -> Result<Scene> {
+        if self.shapes.is_empty() {
+            anyhow::bail!("scene '{}' has no geometry", self.name);
+        }
+        let lights = Lights::new(self.lights).map_err(|e| anyhow::anyhow!("scene '{}': {e}", self.name))?;
+        let bvh = Bvh::build(&self.shapes);
+        let mut warnings = self.warnings;
+        if self.degenerate > 0 {
+            warnings.push(format!("skipped {} degenerate triangles", self.degenerate));
+        }
+        Ok(Scene {
+            name: self.name,
+            shapes: self.shapes,
+            prims: self.prims,
+            materials: self.materials,
+            material_names: self.material_names,
+            lights,
+            camera,
+            bvh,
+            defaults,
+            degenerate_triangles: self.degenerate,
+            warnings,
+        })
+    }
+}

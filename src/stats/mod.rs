@@ -1,0 +1,4 @@
+//! Statistics: goodness-of-fit tests for samplers, accumulators and
+//! hypothesis tests for estimators.
+
+pub mod chi2;

@@ -1,0 +1,1 @@
+//! MIS weight functions over the strategies of one path.

@@ -1,0 +1,10 @@
+//! Light transport: the two random walks (eye subpath y_0..y_k, light
+//! subpath x_0..x_{k*}) with the lecture's Russian roulette, the strategies
+//! C_{i,j} that join them, and the MIS weights that combine them.
+
+pub mod estimator;
+pub mod mis;
+pub mod render;
+
+pub use estimator::Estimator;
+pub use render::{render, RenderOutput, RenderSettings};
