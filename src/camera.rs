@@ -42,31 +42,92 @@ impl Camera {
     /// (`right = forward × up`). `fov_deg` is the full field of view of the
     /// shorter image axis.
     #[allow(clippy::too_many_arguments)]
-    pub fn look_at(eye: Vec3, target: Vec3, up: Vec3, fov_deg: f32, width: u32, height: u32, lens_radius: f32, focus_distance: f32) -> Camera {
+    pub fn look_at(
+        eye: Vec3,
+        target: Vec3,
+        up: Vec3,
+        fov_deg: f32,
+        width: u32,
+        height: u32,
+        lens_radius: f32,
+        focus_distance: f32,
+    ) -> Camera {
         let forward = (target - eye).normalize();
         let right = forward.cross(up).normalize();
         let up = right.cross(forward);
-        Camera::from_frame(eye, right, up, forward, fov_deg, width, height, lens_radius, focus_distance)
+        Camera::from_frame(
+            eye,
+            right,
+            up,
+            forward,
+            fov_deg,
+            width,
+            height,
+            lens_radius,
+            focus_distance,
+        )
     }
 
     /// Camera from an explicit orthonormal frame (any handedness: the pbrt
     /// loader passes pbrt's camera axes, raster x along `right`, raster y
     /// against `up`).
     #[allow(clippy::too_many_arguments)]
-    pub fn from_frame(position: Vec3, right: Vec3, up: Vec3, forward: Vec3, fov_deg: f32, width: u32, height: u32, lens_radius: f32, focus_distance: f32) -> Camera {
-        assert!(width > 0 && height > 0, "camera resolution must be positive");
+    pub fn from_frame(
+        position: Vec3,
+        right: Vec3,
+        up: Vec3,
+        forward: Vec3,
+        fov_deg: f32,
+        width: u32,
+        height: u32,
+        lens_radius: f32,
+        focus_distance: f32,
+    ) -> Camera {
+        assert!(
+            width > 0 && height > 0,
+            "camera resolution must be positive"
+        );
         let t = (fov_deg.to_radians() * 0.5).tan();
         let aspect = width as f32 / height as f32;
-        let (tan_x, tan_y) = if width >= height { (t * aspect, t) } else { (t, t / aspect) };
-        Camera { position, right, up, forward, width, height, tan_x, tan_y, lens_radius, focus_distance: focus_distance.max(1e-4) }
+        let (tan_x, tan_y) = if width >= height {
+            (t * aspect, t)
+        } else {
+            (t, t / aspect)
+        };
+        Camera {
+            position,
+            right,
+            up,
+            forward,
+            width,
+            height,
+            tan_x,
+            tan_y,
+            lens_radius,
+            focus_distance: focus_distance.max(1e-4),
+        }
     }
 
     /// The same camera at another resolution (same field of view on the
     /// shorter axis).
     pub fn with_resolution(&self, width: u32, height: u32) -> Camera {
-        let short_tan = if self.width >= self.height { self.tan_y } else { self.tan_x };
+        let short_tan = if self.width >= self.height {
+            self.tan_y
+        } else {
+            self.tan_x
+        };
         let fov = 2.0 * short_tan.atan().to_degrees();
-        Camera::from_frame(self.position, self.right, self.up, self.forward, fov, width, height, self.lens_radius, self.focus_distance)
+        Camera::from_frame(
+            self.position,
+            self.right,
+            self.up,
+            self.forward,
+            fov,
+            width,
+            height,
+            self.lens_radius,
+            self.focus_distance,
+        )
     }
 
     pub fn pixel_count(&self) -> usize {
@@ -112,7 +173,8 @@ impl Camera {
     pub fn direction_through(&self, y0: Vec3, raster: Vec2) -> Vec3 {
         let sx = (2.0 * raster.x / self.width as f32 - 1.0) * self.tan_x;
         let sy = (1.0 - 2.0 * raster.y / self.height as f32) * self.tan_y;
-        let focus = self.position + (self.forward + self.right * sx + self.up * sy) * self.focus_distance;
+        let focus =
+            self.position + (self.forward + self.right * sx + self.up * sy) * self.focus_distance;
         (focus - y0).normalize()
     }
 
@@ -148,7 +210,11 @@ impl Camera {
     /// direction that lands on the film (A_pe taken as 1 for a pinhole).
     /// The importance of one pixel is W·H times this.
     pub fn importance(&self, cos_theta: f32) -> f32 {
-        let lens = if self.is_pinhole() { 1.0 } else { self.lens_area() };
+        let lens = if self.is_pinhole() {
+            1.0
+        } else {
+            self.lens_area()
+        };
         1.0 / (lens * self.image_area() * cos_theta.powi(4))
     }
 
@@ -186,18 +252,34 @@ mod tests {
     use super::*;
 
     fn cam(lens: f32) -> Camera {
-        Camera::look_at(Vec3::new(0.0, 0.0, 5.0), Vec3::ZERO, Vec3::Y, 40.0, 64, 48, lens, 5.0)
+        Camera::look_at(
+            Vec3::new(0.0, 0.0, 5.0),
+            Vec3::ZERO,
+            Vec3::Y,
+            40.0,
+            64,
+            48,
+            lens,
+            5.0,
+        )
     }
 
     #[test]
     fn raster_round_trips_through_directions() {
         for lens in [0.0, 0.2] {
             let c = cam(lens);
-            for &(rx, ry, ux, uy) in &[(3.5, 7.25, 0.1, 0.9), (60.0, 40.0, 0.5, 0.5), (0.01, 47.9, 0.7, 0.2)] {
+            for &(rx, ry, ux, uy) in &[
+                (3.5, 7.25, 0.1, 0.9),
+                (60.0, 40.0, 0.5, 0.5),
+                (0.01, 47.9, 0.7, 0.2),
+            ] {
                 let y0 = c.sample_lens(Vec2::new(ux, uy));
                 let d = c.direction_through(y0, Vec2::new(rx, ry));
                 let r = c.raster_of(y0, d).expect("on film");
-                assert!((r.x - rx).abs() < 1e-3 && (r.y - ry).abs() < 1e-3, "{r:?} vs ({rx},{ry})");
+                assert!(
+                    (r.x - rx).abs() < 1e-3 && (r.y - ry).abs() < 1e-3,
+                    "{r:?} vs ({rx},{ry})"
+                );
             }
         }
     }

@@ -15,7 +15,11 @@ pub struct Image {
 
 impl Image {
     pub fn new(width: u32, height: u32) -> Image {
-        Image { width, height, data: vec![[0.0; 3]; width as usize * height as usize] }
+        Image {
+            width,
+            height,
+            data: vec![[0.0; 3]; width as usize * height as usize],
+        }
     }
     pub fn get(&self, x: u32, y: u32) -> [f32; 3] {
         self.data[(y * self.width + x) as usize]

@@ -57,7 +57,10 @@ impl Lights {
         if lights.is_empty() || powers.iter().sum::<f32>() <= 0.0 {
             anyhow::bail!("the scene has no emitter with positive power: nothing to render (add an area light)");
         }
-        Ok(Lights { dist: Distribution1D::new(&powers), lights })
+        Ok(Lights {
+            dist: Distribution1D::new(&powers),
+            lights,
+        })
     }
 
     /// L, the total emitted power.
@@ -70,7 +73,11 @@ impl Lights {
         let (k, _) = self.dist.sample(u_select);
         let light = &self.lights[k];
         let point = shapes[light.prim as usize].sample_uniform(u);
-        LightSample { light: k as u32, point, pdf_area: self.pdf_point(k as u32) }
+        LightSample {
+            light: k as u32,
+            point,
+            pdf_area: self.pdf_point(k as u32),
+        }
     }
 
     /// p(y) = L(y)/L for a point on emitter `light`.

@@ -43,7 +43,9 @@ pub struct Sampler {
 impl Sampler {
     /// A stream determined by `key` alone.
     pub fn new(key: &[u64]) -> Sampler {
-        Sampler { rng: Xoshiro256PlusPlus::seed_from_u64(hash_key(key)) }
+        Sampler {
+            rng: Xoshiro256PlusPlus::seed_from_u64(hash_key(key)),
+        }
     }
 
     /// Uniform in [0, 1) with 24 random bits.

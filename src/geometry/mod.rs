@@ -23,7 +23,11 @@ pub struct Ray {
 
 impl Ray {
     pub fn new(origin: Vec3, dir: Vec3) -> Ray {
-        Ray { origin, dir, t_max: f32::INFINITY }
+        Ray {
+            origin,
+            dir,
+            t_max: f32::INFINITY,
+        }
     }
     pub fn at(&self, t: f32) -> Vec3 {
         self.origin + self.dir * t
@@ -72,5 +76,9 @@ pub fn shadow_ray(a: Vec3, na: Vec3, b: Vec3, nb: Vec3) -> Ray {
     let d0 = b - a;
     let o = offset_ray_origin(a, na, d0);
     let target = offset_ray_origin(b, nb, -d0);
-    Ray { origin: o, dir: target - o, t_max: 1.0 - 1e-4 }
+    Ray {
+        origin: o,
+        dir: target - o,
+        t_max: 1.0 - 1e-4,
+    }
 }

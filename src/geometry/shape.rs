@@ -13,12 +13,21 @@ pub struct Aabb {
 }
 
 impl Aabb {
-    pub const EMPTY: Aabb = Aabb { min: Vec3::splat(f32::INFINITY), max: Vec3::splat(f32::NEG_INFINITY) };
+    pub const EMPTY: Aabb = Aabb {
+        min: Vec3::splat(f32::INFINITY),
+        max: Vec3::splat(f32::NEG_INFINITY),
+    };
     pub fn union(&self, o: &Aabb) -> Aabb {
-        Aabb { min: self.min.min(o.min), max: self.max.max(o.max) }
+        Aabb {
+            min: self.min.min(o.min),
+            max: self.max.max(o.max),
+        }
     }
     pub fn grow(&self, p: Vec3) -> Aabb {
-        Aabb { min: self.min.min(p), max: self.max.max(p) }
+        Aabb {
+            min: self.min.min(p),
+            max: self.max.max(p),
+        }
     }
     pub fn centroid(&self) -> Vec3 {
         (self.min + self.max) * 0.5
@@ -32,8 +41,14 @@ impl Aabb {
 #[derive(Clone, Debug, PartialEq)]
 pub enum Shape {
     /// Vertices `p`, optional shading normals `n` (unit, per vertex).
-    Triangle { p: [Vec3; 3], n: Option<[Vec3; 3]> },
-    Sphere { center: Vec3, radius: f32 },
+    Triangle {
+        p: [Vec3; 3],
+        n: Option<[Vec3; 3]>,
+    },
+    Sphere {
+        center: Vec3,
+        radius: f32,
+    },
 }
 
 impl Shape {

@@ -19,10 +19,26 @@ impl Conductor {
 }
 
 impl Bsdf for Conductor {
-    fn eval(&self, wo: Vec3, wi: Vec3, _mode: Mode) -> Rgb { let _ = (wo, wi); todo!("materials helper") }
-    fn pdf(&self, wo: Vec3, wi: Vec3) -> f32 { let _ = (wo, wi); todo!("materials helper") }
-    fn sample(&self, wo: Vec3, uc: f32, u: Vec2, _mode: Mode) -> Option<BsdfSample> { let _ = (wo, uc, u); todo!("materials helper") }
-    fn albedo(&self, wo: Vec3) -> Rgb { let _ = wo; todo!("materials helper") }
-    fn is_delta(&self) -> bool { false }
-    fn name(&self) -> &'static str { "conductor" }
+    fn eval(&self, wo: Vec3, wi: Vec3, _mode: Mode) -> Rgb {
+        let _ = (wo, wi);
+        todo!("materials helper")
+    }
+    fn pdf(&self, wo: Vec3, wi: Vec3) -> f32 {
+        let _ = (wo, wi);
+        todo!("materials helper")
+    }
+    fn sample(&self, wo: Vec3, uc: f32, u: Vec2, _mode: Mode) -> Option<BsdfSample> {
+        let _ = (wo, uc, u);
+        todo!("materials helper")
+    }
+    fn albedo(&self, wo: Vec3) -> Rgb {
+        let _ = wo;
+        todo!("materials helper")
+    }
+    fn is_delta(&self) -> bool {
+        false
+    }
+    fn name(&self) -> &'static str {
+        "conductor"
+    }
 }

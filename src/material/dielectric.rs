@@ -16,10 +16,23 @@ impl Dielectric {
 }
 
 impl Bsdf for Dielectric {
-    fn eval(&self, _wo: Vec3, _wi: Vec3, _mode: Mode) -> Rgb { Rgb::ZERO }
-    fn pdf(&self, _wo: Vec3, _wi: Vec3) -> f32 { 0.0 }
-    fn sample(&self, wo: Vec3, uc: f32, u: Vec2, mode: Mode) -> Option<BsdfSample> { let _ = (wo, uc, u, mode); todo!("materials helper") }
-    fn albedo(&self, _wo: Vec3) -> Rgb { Rgb::ONE }
-    fn is_delta(&self) -> bool { true }
-    fn name(&self) -> &'static str { "dielectric" }
+    fn eval(&self, _wo: Vec3, _wi: Vec3, _mode: Mode) -> Rgb {
+        Rgb::ZERO
+    }
+    fn pdf(&self, _wo: Vec3, _wi: Vec3) -> f32 {
+        0.0
+    }
+    fn sample(&self, wo: Vec3, uc: f32, u: Vec2, mode: Mode) -> Option<BsdfSample> {
+        let _ = (wo, uc, u, mode);
+        todo!("materials helper")
+    }
+    fn albedo(&self, _wo: Vec3) -> Rgb {
+        Rgb::ONE
+    }
+    fn is_delta(&self) -> bool {
+        true
+    }
+    fn name(&self) -> &'static str {
+        "dielectric"
+    }
 }

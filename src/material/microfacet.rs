@@ -20,11 +20,23 @@ impl Microfacet {
         Microfacet { kind, alpha }
     }
     /// Normal distribution D(h), local frame.
-    pub fn d(&self, h: Vec3) -> f32 { let _ = h; todo!("materials helper") }
+    pub fn d(&self, h: Vec3) -> f32 {
+        let _ = h;
+        todo!("materials helper")
+    }
     /// Smith masking G1(w, h).
-    pub fn g1(&self, w: Vec3) -> f32 { let _ = w; todo!("materials helper") }
+    pub fn g1(&self, w: Vec3) -> f32 {
+        let _ = w;
+        todo!("materials helper")
+    }
     /// Sample a microfacet normal for outgoing `wo`.
-    pub fn sample_h(&self, wo: Vec3, u: Vec2) -> Vec3 { let _ = (wo, u); todo!("materials helper") }
+    pub fn sample_h(&self, wo: Vec3, u: Vec2) -> Vec3 {
+        let _ = (wo, u);
+        todo!("materials helper")
+    }
     /// Density of `h` under `sample_h(wo, ·)`.
-    pub fn pdf_h(&self, wo: Vec3, h: Vec3) -> f32 { let _ = (wo, h); todo!("materials helper") }
+    pub fn pdf_h(&self, wo: Vec3, h: Vec3) -> f32 {
+        let _ = (wo, h);
+        todo!("materials helper")
+    }
 }

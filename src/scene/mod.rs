@@ -76,7 +76,11 @@ impl Scene {
             self.lights.total_power(),
             self.camera.width,
             self.camera.height,
-            if self.camera.is_pinhole() { "pinhole".to_string() } else { format!("lens radius {}", self.camera.lens_radius) }
+            if self.camera.is_pinhole() {
+                "pinhole".to_string()
+            } else {
+                format!("lens radius {}", self.camera.lens_radius)
+            }
         )
     }
 }
@@ -135,7 +139,12 @@ impl SceneBuilder {
         if let Some(e) = emission {
             if e.radiance.max_element() > 0.0 {
                 light = self.lights.len() as u32;
-                self.lights.push(AreaLight { prim, radiance: e.radiance, two_sided: e.two_sided, area: shape.area() });
+                self.lights.push(AreaLight {
+                    prim,
+                    radiance: e.radiance,
+                    two_sided: e.two_sided,
+                    area: shape.area(),
+                });
             }
         }
         self.shapes.push(shape);
@@ -145,13 +154,27 @@ impl SceneBuilder {
     /// Adds an indexed triangle mesh (indices in triples), optional
     /// per-vertex shading normals. Degenerate triangles are skipped and
     /// counted; an index out of range is an error.
-    pub fn mesh(&mut self, positions: &[Vec3], indices: &[u32], normals: Option<&[Vec3]>, material: u32, emission: Option<Emission>) -> Result<()> {
+    pub fn mesh(
+        &mut self,
+        positions: &[Vec3],
+        indices: &[u32],
+        normals: Option<&[Vec3]>,
+        material: u32,
+        emission: Option<Emission>,
+    ) -> Result<()> {
         if indices.len() % 3 != 0 {
-            anyhow::bail!("triangle mesh has {} indices, not a multiple of 3", indices.len());
+            anyhow::bail!(
+                "triangle mesh has {} indices, not a multiple of 3",
+                indices.len()
+            );
         }
         if let Some(n) = normals {
             if n.len() != positions.len() {
-                anyhow::bail!("triangle mesh has {} normals for {} positions", n.len(), positions.len());
+                anyhow::bail!(
+                    "triangle mesh has {} normals for {} positions",
+                    n.len(),
+                    positions.len()
+                );
             }
         }
         for tri in indices.chunks_exact(3) {
@@ -160,23 +183,51 @@ impl SceneBuilder {
             for k in 0..3 {
                 let i = tri[k] as usize;
                 if i >= positions.len() {
-                    anyhow::bail!("triangle index {} out of range ({} positions)", i, positions.len());
+                    anyhow::bail!(
+                        "triangle index {} out of range ({} positions)",
+                        i,
+                        positions.len()
+                    );
                 }
                 p[k] = positions[i];
                 if let Some(ns) = normals {
                     n[k] = ns[i].normalize_or_zero();
                 }
             }
-            let n = normals.map(|_| n).filter(|n| n.iter().all(|v| v.length_squared() > 0.0));
+            let n = normals
+                .map(|_| n)
+                .filter(|n| n.iter().all(|v| v.length_squared() > 0.0));
             self.push(Shape::Triangle { p, n }, material, emission);
         }
         Ok(())
     }
 
     /// Adds a quad (a, b, c, d in order) as two triangles.
-    pub fn quad(&mut self, a: Vec3, b: Vec3, c: Vec3, d: Vec3, material: u32, emission: Option<Emission>) {
-        self.push(Shape::Triangle { p: [a, b, c], n: None }, material, emission);
-        self.push(Shape::Triangle { p: [a, c, d], n: None }, material, emission);
+    pub fn quad(
+        &mut self,
+        a: Vec3,
+        b: Vec3,
+        c: Vec3,
+        d: Vec3,
+        material: u32,
+        emission: Option<Emission>,
+    ) {
+        self.push(
+            Shape::Triangle {
+                p: [a, b, c],
+                n: None,
+            },
+            material,
+            emission,
+        );
+        self.push(
+            Shape::Triangle {
+                p: [a, c, d],
+                n: None,
+            },
+            material,
+            emission,
+        );
     }
 
     pub fn sphere(&mut self, center: Vec3, radius: f32, material: u32, emission: Option<Emission>) {
@@ -187,7 +238,8 @@ impl SceneBuilder {
         if self.shapes.is_empty() {
             anyhow::bail!("scene '{}' has no geometry", self.name);
         }
-        let lights = Lights::new(self.lights).map_err(|e| anyhow::anyhow!("scene '{}': {e}", self.name))?;
+        let lights =
+            Lights::new(self.lights).map_err(|e| anyhow::anyhow!("scene '{}': {e}", self.name))?;
         let bvh = Bvh::build(&self.shapes);
         let mut warnings = self.warnings;
         if self.degenerate > 0 {

@@ -33,7 +33,14 @@ pub fn sidak(alpha: f64, m: usize) -> f64 {
 /// Directions on the unit sphere: histogram over θ ∈ [0, π] × φ ∈ [0, 2π)
 /// with `theta_bins × phi_bins` cells; `sample` returns `None` when the
 /// sampler produces nothing; `pdf` is the claimed solid-angle density.
-pub fn direction_gof<S, P>(n: usize, theta_bins: usize, phi_bins: usize, seed: u64, sample: S, pdf: P) -> GofResult
+pub fn direction_gof<S, P>(
+    n: usize,
+    theta_bins: usize,
+    phi_bins: usize,
+    seed: u64,
+    sample: S,
+    pdf: P,
+) -> GofResult
 where
     S: FnMut(&mut Sampler) -> Option<Vec3>,
     P: Fn(Vec3) -> f64,
@@ -44,7 +51,14 @@ where
 
 /// Points in the unit square [0,1)²: histogram with `bins_x × bins_y`
 /// cells; `pdf` is the claimed density on the square.
-pub fn square_gof<S, P>(n: usize, bins_x: usize, bins_y: usize, seed: u64, sample: S, pdf: P) -> GofResult
+pub fn square_gof<S, P>(
+    n: usize,
+    bins_x: usize,
+    bins_y: usize,
+    seed: u64,
+    sample: S,
+    pdf: P,
+) -> GofResult
 where
     S: FnMut(&mut Sampler) -> Option<Vec2>,
     P: Fn(Vec2) -> f64,

@@ -1,19 +1,282 @@
-//! Estimator names (NOTATION.md, "The estimators of the lecture" and
-//! "Combining strategies").
+//! Estimators: which strategies C_{i,j} an image uses and with which
+//! weights (NOTATION.md, "The estimators of the lecture, as strategy
+//! families" and "Combining strategies").
+//!
+//! Names accepted in specs and on the command line:
+//! `C[i,j]` (one strategy alone, unweighted, only its path length),
+//! `family:i=K`, `family:j=K`, `pt` (= `family:i=-1`), `nee`, `lt`
+//! (= `family:j=-1`), `lt-nee` (= `family:j=0`), `uniform`, `balance`
+//! (alias `bdpt`), `power` / `power:β` (default β = 2), `max`, `cutoff:α`.
 
-use anyhow::Result;
+use anyhow::{bail, Result};
+
+use super::mis::{strategy_s, Combination};
+
+/// The valid name forms, for error messages and `mislab list`.
+pub const ESTIMATOR_FORMS: &[(&str, &str)] = &[
+    (
+        "C[i,j]",
+        "one strategy alone, unweighted (i, j >= -1); only paths of i+j+2 vertices",
+    ),
+    (
+        "family:i=K",
+        "single technique: C[min(K,n-1), n-2-i] for paths of n vertices",
+    ),
+    (
+        "family:j=K",
+        "single technique: C[n-2-j, min(K,n-1)] for paths of n vertices",
+    ),
+    ("pt", "path tracing, BRDF sampling only: family:i=-1"),
+    (
+        "nee",
+        "path tracing with next-event estimation: C[-1,1] for n=2, C[0,n-2] for n>=3",
+    ),
+    (
+        "lt",
+        "light tracing, the light walk hits the lens: family:j=-1 (needs --aperture > 0)",
+    ),
+    (
+        "lt-nee",
+        "light tracing with connections to the lens: family:j=0",
+    ),
+    (
+        "uniform",
+        "all strategies, weight 1/(number able to produce the path)",
+    ),
+    ("balance", "all strategies, balance heuristic (alias: bdpt)"),
+    (
+        "power[:beta]",
+        "all strategies, power heuristic, beta = 2 by default",
+    ),
+    ("max", "all strategies, maximum heuristic"),
+    (
+        "cutoff:alpha",
+        "all strategies, cutoff heuristic with threshold alpha in [0,1]",
+    ),
+];
 
 #[derive(Clone, Debug, PartialEq)]
 pub enum Estimator {
-    Placeholder,
+    /// C_{i,j} alone, unweighted.
+    Strategy { i: i32, j: i32 },
+    /// `family:i=K`.
+    FamilyI(i32),
+    /// `family:j=K`.
+    FamilyJ(i32),
+    /// The lecture's ⟨Φ⟩_path,imp,nee.
+    Nee,
+    /// All strategies combined by a rule.
+    Combined(Combination),
+}
+
+fn valid_forms() -> String {
+    ESTIMATOR_FORMS
+        .iter()
+        .map(|(f, _)| *f)
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+fn parse_index(s: &str, whole: &str) -> Result<i32> {
+    match s.trim().parse::<i32>() {
+        Ok(k) if k >= -1 => Ok(k),
+        _ => bail!("estimator '{whole}': index '{s}' must be an integer >= -1"),
+    }
 }
 
 impl Estimator {
+    /// Parses an estimator name; unknown names list the valid forms.
     pub fn parse(name: &str) -> Result<Estimator> {
-        let _ = name;
-        Ok(Estimator::Placeholder)
+        let n = name.trim();
+        let est = match n {
+            "pt" => Estimator::FamilyI(-1),
+            "nee" => Estimator::Nee,
+            "lt" => Estimator::FamilyJ(-1),
+            "lt-nee" => Estimator::FamilyJ(0),
+            "uniform" => Estimator::Combined(Combination::Uniform),
+            "balance" | "bdpt" => Estimator::Combined(Combination::Balance),
+            "power" => Estimator::Combined(Combination::Power(2.0)),
+            "max" => Estimator::Combined(Combination::Maximum),
+            _ => {
+                if let Some(rest) = n.strip_prefix("C[").and_then(|r| r.strip_suffix(']')) {
+                    let parts: Vec<&str> = rest.split(',').collect();
+                    if parts.len() != 2 {
+                        bail!("estimator '{n}': expected C[i,j]");
+                    }
+                    Estimator::Strategy {
+                        i: parse_index(parts[0], n)?,
+                        j: parse_index(parts[1], n)?,
+                    }
+                } else if let Some(k) = n.strip_prefix("family:i=") {
+                    Estimator::FamilyI(parse_index(k, n)?)
+                } else if let Some(k) = n.strip_prefix("family:j=") {
+                    Estimator::FamilyJ(parse_index(k, n)?)
+                } else if let Some(b) = n.strip_prefix("power:") {
+                    match b.parse::<f64>() {
+                        Ok(beta) if beta.is_finite() && beta > 0.0 => {
+                            Estimator::Combined(Combination::Power(beta))
+                        }
+                        _ => bail!("estimator '{n}': beta must be a positive number"),
+                    }
+                } else if let Some(a) = n.strip_prefix("cutoff:") {
+                    match a.parse::<f64>() {
+                        Ok(alpha) if (0.0..=1.0).contains(&alpha) => {
+                            Estimator::Combined(Combination::Cutoff(alpha))
+                        }
+                        _ => bail!("estimator '{n}': alpha must be in [0, 1]"),
+                    }
+                } else {
+                    bail!("unknown estimator '{n}'; valid forms: {}", valid_forms());
+                }
+            }
+        };
+        Ok(est)
     }
+
+    /// The canonical name (parses back to the same estimator).
     pub fn name(&self) -> String {
-        "nee".into()
+        match self {
+            Estimator::Strategy { i, j } => format!("C[{i},{j}]"),
+            Estimator::FamilyI(-1) => "pt".into(),
+            Estimator::FamilyJ(-1) => "lt".into(),
+            Estimator::FamilyJ(0) => "lt-nee".into(),
+            Estimator::FamilyI(k) => format!("family:i={k}"),
+            Estimator::FamilyJ(k) => format!("family:j={k}"),
+            Estimator::Nee => "nee".into(),
+            Estimator::Combined(Combination::Uniform) => "uniform".into(),
+            Estimator::Combined(Combination::Balance) => "balance".into(),
+            Estimator::Combined(Combination::Power(b)) => format!("power:{b}"),
+            Estimator::Combined(Combination::Maximum) => "max".into(),
+            Estimator::Combined(Combination::Cutoff(a)) => format!("cutoff:{a}"),
+            Estimator::Combined(Combination::Single) => unreachable!(),
+        }
+    }
+
+    /// For single-technique estimators: the one strategy s used for paths
+    /// of n vertices (None: this estimator uses no strategy for that length).
+    pub fn chosen(&self, n: usize) -> Option<usize> {
+        let n = n as i32;
+        let s_of_i = |i: i32| Some(strategy_s(i));
+        match *self {
+            Estimator::Strategy { i, j } => (i + j + 2 == n).then(|| strategy_s(i)),
+            Estimator::FamilyI(k) => s_of_i(k.min(n - 1)),
+            Estimator::FamilyJ(k) => s_of_i(n - 2 - k.min(n - 1)),
+            Estimator::Nee => s_of_i(if n == 2 { -1 } else { 0 }),
+            Estimator::Combined(_) => None,
+        }
+    }
+
+    /// The combination rule (Single for one-strategy-per-length estimators).
+    pub fn rule(&self) -> Combination {
+        match self {
+            Estimator::Combined(c) => *c,
+            _ => Combination::Single,
+        }
+    }
+
+    /// Does this estimator give C_{i,j} a (possibly) non-zero weight?
+    pub fn uses(&self, i: i32, j: i32) -> bool {
+        match self {
+            Estimator::Combined(_) => true,
+            _ => self.chosen((i + j + 2) as usize) == Some(strategy_s(i)),
+        }
+    }
+
+    /// What the estimator cannot produce in a scene with this lens and
+    /// these materials, up to `max_vertices`: one line each (empty when it
+    /// covers every path).
+    pub fn coverage_notes(&self, pinhole: bool, has_delta: bool, max_vertices: u32) -> Vec<String> {
+        let mut notes = Vec::new();
+        if self.rule() != Combination::Single {
+            return notes;
+        }
+        let name = self.name();
+        if pinhole {
+            let missed: Vec<String> = (2..=max_vertices as usize)
+                .filter(|&n| self.chosen(n) == Some(n))
+                .map(|n| n.to_string())
+                .collect();
+            if !missed.is_empty() {
+                notes.push(format!(
+                    "{name}: with a pinhole camera C[i,-1] cannot produce any path; paths of {} vertices are missed (use --aperture > 0)",
+                    missed.join(", ")
+                ));
+            }
+        }
+        if let Estimator::Strategy { i, j } = *self {
+            notes.push(format!(
+                "{name}: a single strategy estimates only the paths of {} vertices",
+                i + j + 2
+            ));
+        }
+        if has_delta {
+            let uses_connection = (2..=max_vertices as usize)
+                .any(|n| matches!(self.chosen(n), Some(s) if s > 0 && s < n));
+            if uses_connection {
+                notes.push(format!(
+                    "{name}: the scene has delta materials (mirror/glass); paths whose chosen connection touches a delta vertex are missed"
+                ));
+            }
+        }
+        notes
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn names_round_trip() {
+        for n in [
+            "C[-1,3]",
+            "C[2,-1]",
+            "family:i=2",
+            "family:j=1",
+            "pt",
+            "nee",
+            "lt",
+            "lt-nee",
+            "uniform",
+            "balance",
+            "power:2",
+            "power:3.5",
+            "max",
+            "cutoff:0.1",
+        ] {
+            let e = Estimator::parse(n).unwrap();
+            assert_eq!(Estimator::parse(&e.name()).unwrap(), e, "{n}");
+        }
+        assert_eq!(
+            Estimator::parse("bdpt").unwrap(),
+            Estimator::parse("balance").unwrap()
+        );
+        let err = Estimator::parse("foo").unwrap_err().to_string();
+        assert!(
+            err.contains("family:i=K") && err.contains("cutoff:alpha"),
+            "{err}"
+        );
+        assert!(Estimator::parse("C[-2,1]").is_err());
+        assert!(Estimator::parse("cutoff:2").is_err());
+    }
+
+    #[test]
+    fn families_follow_notation_md() {
+        // pt: C[-1,n-1], i.e. s = 0
+        assert_eq!(Estimator::parse("pt").unwrap().chosen(5), Some(0));
+        // nee: C[-1,1] for n = 2, C[0,n-2] else
+        let nee = Estimator::parse("nee").unwrap();
+        assert_eq!((nee.chosen(2), nee.chosen(4)), (Some(0), Some(1)));
+        // lt: C[n-1,-1] = s = n; lt-nee: C[n-2,0] = s = n-1
+        assert_eq!(Estimator::parse("lt").unwrap().chosen(4), Some(4));
+        assert_eq!(Estimator::parse("lt-nee").unwrap().chosen(4), Some(3));
+        // family:i=2 falls back for short paths: n = 2 -> i = 1 (s = 2)
+        let f = Estimator::parse("family:i=2").unwrap();
+        assert_eq!(
+            (f.chosen(2), f.chosen(3), f.chosen(6)),
+            (Some(2), Some(3), Some(3))
+        );
+        let g = Estimator::parse("family:j=1").unwrap();
+        assert_eq!((g.chosen(2), g.chosen(5)), (Some(0), Some(3)));
     }
 }

@@ -1,1 +1,173 @@
-//! MIS weight functions over the strategies of one path.
+//! Densities of one path under every strategy, and the weight functions
+//! that combine strategies (NOTATION.md, "Combining strategies").
+//!
+//! A path z_0 … z_{n−1} runs from the light (z_0) to the lens (z_{n−1}).
+//! Strategy s ∈ 0..=n takes z_0..z_{s−1} from the light subpath and
+//! z_s..z_{n−1} from the eye subpath; in the lecture's notation it is
+//! C_{i,j} with i = s − 1, j = n − 1 − s (pbrt's (s, t) = (s, n − s)).
+//! With p→(z_k) the area density of z_k sampled from the light side and
+//! p←(z_k) from the eye side (both including Russian roulette), strategy s
+//! produces the path with density
+//!   p_s = Π_{k<s} p→(z_k) · Π_{k≥s} p←(z_k).
+//! A delta vertex (mirror, glass) enters as its discrete lobe probability
+//! with the geometric factors kept: every strategy able to produce the
+//! path carries exactly one such δ per delta vertex, so they cancel in the
+//! weights. Strategy s can produce the path iff its connection edge
+//! z_{s−1}—z_s touches no delta vertex (s = 0 needs an area emitter, always
+//! true here; s = n needs a lens of finite area) and p_s > 0.
+
+/// Strategy s of a path with n vertices as the lecture's (i, j).
+#[inline]
+pub fn strategy_ij(s: usize, n: usize) -> (i32, i32) {
+    (s as i32 - 1, n as i32 - 1 - s as i32)
+}
+
+/// The strategy index s of C_{i,j}.
+#[inline]
+pub fn strategy_s(i: i32) -> usize {
+    (i + 1) as usize
+}
+
+/// p_s for s = 0..=n from the per-vertex densities (`fwd` = p→, `rev` =
+/// p←, both of length n), written to `out` (length n + 1).
+pub fn strategy_densities(fwd: &[f64], rev: &[f64], out: &mut [f64]) {
+    let n = fwd.len();
+    debug_assert!(rev.len() == n && out.len() == n + 1);
+    // out[s] = prefix_fwd(s) * suffix_rev(s)
+    let mut suffix = 1.0;
+    out[n] = 1.0;
+    for s in (0..n).rev() {
+        suffix *= rev[s];
+        out[s] = suffix;
+    }
+    let mut prefix = 1.0;
+    for s in 0..=n {
+        out[s] *= prefix;
+        if s < n {
+            prefix *= fwd[s];
+        }
+    }
+}
+
+/// Structural validity of strategy s for a path with the given delta flags
+/// (see the module doc).
+#[inline]
+pub fn structurally_valid(s: usize, delta: &[bool], lens_hittable: bool) -> bool {
+    let n = delta.len();
+    if s == 0 {
+        true
+    } else if s == n {
+        lens_hittable
+    } else {
+        !delta[s - 1] && !delta[s]
+    }
+}
+
+/// Which strategies can produce the path: structurally valid and p_s > 0.
+pub fn can_produce(p: &[f64], delta: &[bool], lens_hittable: bool, out: &mut [bool]) {
+    for s in 0..p.len() {
+        out[s] = p[s] > 0.0 && p[s].is_finite() && structurally_valid(s, delta, lens_hittable);
+    }
+}
+
+/// A combination rule: the weight of strategy `s` for a path whose
+/// strategy densities are `p` and producibility `ok` (both length n + 1).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Combination {
+    /// One strategy per path length, chosen by `choose(n)`; weight 1.
+    Single,
+    /// w = 1 / #{strategies able to produce the path}.
+    Uniform,
+    /// w_s = p_s / Σ p_m.
+    Balance,
+    /// w_s = p_s^β / Σ p_m^β.
+    Power(f64),
+    /// w_s = 1 for the largest p_s (ties: lowest s), else 0.
+    Maximum,
+    /// Strategies with p_m < α·max p dropped, balance among the rest.
+    Cutoff(f64),
+}
+
+/// Weight of strategy `s` under a multi-strategy rule (not `Single`).
+pub fn weight(rule: Combination, s: usize, p: &[f64], ok: &[bool]) -> f64 {
+    if !ok[s] {
+        return 0.0;
+    }
+    let ps = p[s];
+    match rule {
+        Combination::Single => {
+            unreachable!("single-technique weights come from the estimator's choice")
+        }
+        Combination::Uniform => 1.0 / ok.iter().filter(|&&b| b).count() as f64,
+        Combination::Balance => {
+            // Σ (p_m / p_s) is better conditioned than dividing sums.
+            let sum: f64 = (0..p.len()).filter(|&m| ok[m]).map(|m| p[m] / ps).sum();
+            1.0 / sum
+        }
+        Combination::Power(beta) => {
+            let sum: f64 = (0..p.len())
+                .filter(|&m| ok[m])
+                .map(|m| (p[m] / ps).powf(beta))
+                .sum();
+            1.0 / sum
+        }
+        Combination::Maximum => {
+            let best = (0..p.len())
+                .filter(|&m| ok[m])
+                .fold(None, |b: Option<usize>, m| match b {
+                    Some(k) if p[k] >= p[m] => Some(k),
+                    _ => Some(m),
+                });
+            if best == Some(s) {
+                1.0
+            } else {
+                0.0
+            }
+        }
+        Combination::Cutoff(alpha) => {
+            let pmax = (0..p.len())
+                .filter(|&m| ok[m])
+                .map(|m| p[m])
+                .fold(0.0, f64::max);
+            let keep = |m: usize| ok[m] && p[m] >= alpha * pmax;
+            if !keep(s) {
+                return 0.0;
+            }
+            let sum: f64 = (0..p.len()).filter(|&m| keep(m)).map(|m| p[m] / ps).sum();
+            1.0 / sum
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn densities_are_prefix_times_suffix() {
+        let fwd = [2.0, 3.0, 5.0];
+        let rev = [7.0, 11.0, 13.0];
+        let mut p = [0.0; 4];
+        strategy_densities(&fwd, &rev, &mut p);
+        assert_eq!(
+            p,
+            [
+                7.0 * 11.0 * 13.0,
+                2.0 * 11.0 * 13.0,
+                2.0 * 3.0 * 13.0,
+                2.0 * 3.0 * 5.0
+            ]
+        );
+    }
+
+    #[test]
+    fn validity_excludes_delta_connections_and_pinhole() {
+        // z_0 light, z_1 mirror, z_2 diffuse, z_3 lens
+        let delta = [false, true, false, false];
+        let v: Vec<bool> = (0..=4)
+            .map(|s| structurally_valid(s, &delta, false))
+            .collect();
+        assert_eq!(v, vec![true, false, false, true, false]);
+        assert!(structurally_valid(4, &delta, true));
+    }
+}

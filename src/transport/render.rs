@@ -1,10 +1,35 @@
-//! The render loop: passes of one eye and one light subpath per pixel,
-//! eye-side contributions to their pixel, splats in a fixed order.
+//! The render loop and the film.
+//!
+//! A pass traces, for every pixel, one eye subpath and one light subpath
+//! (so W·H light subpaths per pass) and evaluates the strategies. Eye-side
+//! strategies (j ≥ 1) add to their own pixel; light-side strategies
+//! (j ≤ 0) splat to the pixel their direction projects to.
+//!
+//! Normalization of splats: light-side contributions carry the whole-image
+//! importance W_e = 1/(A_pe·A_img·cos⁴θ) (`Camera::importance`). The
+//! importance of pixel p is W^{(p)} = W·H·W_e, and a pass averages over its
+//! W·H light subpaths, so the two factors W·H cancel: after `spp` passes
+//! both the pixel sums and the splat sums are divided by `spp`, and every
+//! strategy's image estimates the same pixel measurement I_p (tested by the
+//! furnace tests of every C_{i,j}).
+//!
+//! Determinism: every random stream is `Sampler::new(&[seed, pass,
+//! pixel])`, the image is cut into row tiles rendered in parallel, and
+//! each tile's splats are merged into the film in tile order after the
+//! pass: the result is bit-identical at any thread count.
+
+use rayon::prelude::*;
 
 use crate::image::Image;
+use crate::math::Rgb;
+use crate::rng::Sampler;
 use crate::scene::Scene;
 
+use super::bdpt::{sample_pixel, Plan, Scratch, Sink};
 use super::Estimator;
+
+/// Rows per tile.
+const TILE_ROWS: u32 = 4;
 
 #[derive(Clone, Debug)]
 pub struct RenderSettings {
@@ -19,16 +44,214 @@ pub struct RenderOutput {
     pub image: Image,
     /// (strategy name like "C[0,1]", unweighted image, weighted image).
     pub pyramid: Vec<(String, Image, Image)>,
-    /// Samples whose contribution was NaN/Inf and was dropped.
+    /// Contributions that were NaN/Inf and were dropped.
     pub nonfinite: u64,
     /// Human-readable lines about what the estimator cannot produce.
     pub notes: Vec<String>,
-    /// Rays traced.
+    /// Rays traced (closest-hit and shadow).
     pub rays: u64,
 }
 
-/// Renders; `progress(k)` is called as passes complete (k = passes done).
-pub fn render(scene: &Scene, estimator: &Estimator, settings: &RenderSettings, progress: &(dyn Fn(u32) + Sync)) -> RenderOutput {
-    let _ = (scene, estimator, settings, progress);
-    todo!("transport")
+/// The strategies of the pyramid in a fixed order: n = 2..=max, s = 0..=n.
+pub fn pyramid_strategies(max_vertices: u32) -> Vec<(i32, i32)> {
+    let mut v = Vec::new();
+    for n in 2..=max_vertices as i32 {
+        for i in -1..n {
+            v.push((i, n - 2 - i));
+        }
+    }
+    v
+}
+
+fn pyramid_index(i: i32, j: i32) -> usize {
+    let n = (i + j + 2) as usize;
+    // strategies of lengths 2..n-1 come first: Σ_{m=2}^{n-1} (m+1)
+    let before = (2..n).map(|m| m + 1).sum::<usize>();
+    before + (i + 1) as usize
+}
+
+/// What one tile of one pass produced.
+struct TileOut {
+    /// Eye-side sums of the tile's own pixels, weighted.
+    own: Vec<[f64; 3]>,
+    splats: Vec<(u32, Rgb)>,
+    /// (strategy index, pixel, unweighted, weighted).
+    pyramid: Vec<(u16, u32, Rgb, Rgb)>,
+    nonfinite: u64,
+    rays: u64,
+}
+
+struct TileSink<'a> {
+    out: &'a mut TileOut,
+    own_index: usize,
+    pixel: u32,
+    pyramid: bool,
+}
+
+impl Sink for TileSink<'_> {
+    fn add(&mut self, i: i32, j: i32, splat: Option<u32>, value: Rgb, weight: f64) {
+        let weighted = value * weight as f32;
+        if !value.is_finite() || !weighted.is_finite() {
+            self.out.nonfinite += 1;
+            return;
+        }
+        if self.pyramid {
+            let px = splat.unwrap_or(self.pixel);
+            self.out
+                .pyramid
+                .push((pyramid_index(i, j) as u16, px, value, weighted));
+        }
+        if weight == 0.0 {
+            return;
+        }
+        match splat {
+            Some(p) => self.out.splats.push((p, weighted)),
+            None => {
+                let o = &mut self.out.own[self.own_index];
+                o[0] += weighted.x as f64;
+                o[1] += weighted.y as f64;
+                o[2] += weighted.z as f64;
+            }
+        }
+    }
+}
+
+fn add(acc: &mut [f64; 3], v: Rgb) {
+    acc[0] += v.x as f64;
+    acc[1] += v.y as f64;
+    acc[2] += v.z as f64;
+}
+
+fn to_image(w: u32, h: u32, sums: &[[f64; 3]], scale: f64) -> Image {
+    Image {
+        width: w,
+        height: h,
+        data: sums
+            .iter()
+            .map(|s| {
+                [
+                    (s[0] * scale) as f32,
+                    (s[1] * scale) as f32,
+                    (s[2] * scale) as f32,
+                ]
+            })
+            .collect(),
+    }
+}
+
+/// Renders; `progress(k)` is called after each pass (k = passes done).
+pub fn render(
+    scene: &Scene,
+    estimator: &Estimator,
+    settings: &RenderSettings,
+    progress: &(dyn Fn(u32) + Sync),
+) -> RenderOutput {
+    let cam = &scene.camera;
+    let (w, h) = (cam.width, cam.height);
+    let npix = cam.pixel_count();
+    let plan = Plan::new(scene, estimator, settings.max_vertices, settings.pyramid);
+    let strategies = if settings.pyramid {
+        pyramid_strategies(settings.max_vertices)
+    } else {
+        Vec::new()
+    };
+    let mut film = vec![[0.0f64; 3]; npix];
+    let mut pyr_u = vec![vec![[0.0f64; 3]; npix]; strategies.len()];
+    let mut pyr_w = vec![vec![[0.0f64; 3]; npix]; strategies.len()];
+    let (mut nonfinite, mut rays) = (0u64, 0u64);
+    let tiles: Vec<u32> = (0..h.div_ceil(TILE_ROWS)).collect();
+
+    for pass in 0..settings.spp {
+        let outs: Vec<TileOut> = tiles
+            .par_iter()
+            .map(|&t| {
+                let (y0, y1) = (t * TILE_ROWS, ((t + 1) * TILE_ROWS).min(h));
+                let mut out = TileOut {
+                    own: vec![[0.0; 3]; ((y1 - y0) * w) as usize],
+                    splats: Vec::new(),
+                    pyramid: Vec::new(),
+                    nonfinite: 0,
+                    rays: 0,
+                };
+                let mut scratch = Scratch::default();
+                for py in y0..y1 {
+                    for px in 0..w {
+                        let pixel = py * w + px;
+                        let mut sampler = Sampler::new(&[settings.seed, pass as u64, pixel as u64]);
+                        let own_index = ((py - y0) * w + px) as usize;
+                        let mut sink = TileSink {
+                            out: &mut out,
+                            own_index,
+                            pixel,
+                            pyramid: settings.pyramid,
+                        };
+                        let r = sample_pixel(&plan, &mut sampler, px, py, &mut scratch, &mut sink);
+                        out.rays += r;
+                    }
+                }
+                out
+            })
+            .collect();
+        // Merge in tile order: deterministic at any thread count.
+        for (t, out) in tiles.iter().zip(outs) {
+            let base = (t * TILE_ROWS * w) as usize;
+            for (k, v) in out.own.iter().enumerate() {
+                for c in 0..3 {
+                    film[base + k][c] += v[c];
+                }
+            }
+            for (p, v) in out.splats {
+                add(&mut film[p as usize], v);
+            }
+            for (s, p, u, wt) in out.pyramid {
+                add(&mut pyr_u[s as usize][p as usize], u);
+                add(&mut pyr_w[s as usize][p as usize], wt);
+            }
+            nonfinite += out.nonfinite;
+            rays += out.rays;
+        }
+        progress(pass + 1);
+    }
+
+    let scale = 1.0 / settings.spp.max(1) as f64;
+    let pyramid = strategies
+        .iter()
+        .enumerate()
+        .map(|(k, &(i, j))| {
+            (
+                format!("C[{i},{j}]"),
+                to_image(w, h, &pyr_u[k], scale),
+                to_image(w, h, &pyr_w[k], scale),
+            )
+        })
+        .collect();
+    let mut notes = estimator.coverage_notes(
+        cam.is_pinhole(),
+        scene.has_delta_material(),
+        settings.max_vertices,
+    );
+    if nonfinite > 0 {
+        notes.push(format!(
+            "{nonfinite} NaN/Inf contributions were dropped: this is a bug, please report it"
+        ));
+    }
+    RenderOutput {
+        image: to_image(w, h, &film, scale),
+        pyramid,
+        nonfinite,
+        notes,
+        rays,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn pyramid_index_matches_order() {
+        for (k, (i, j)) in pyramid_strategies(7).into_iter().enumerate() {
+            assert_eq!(pyramid_index(i, j), k);
+        }
+    }
 }

@@ -1,0 +1,503 @@
+//! Bidirectional path tracing, one pixel sample, top to bottom: the light
+//! subpath x_0..x_{k*}, the eye subpath y_0..y_k, then every strategy
+//! C_{i,j} the estimator (or the pyramid) needs, each with its unweighted
+//! contribution and its weight (NOTATION.md, "Subpaths and strategies").
+//!
+//! Both walks use the lecture's subcritical sampling: at a surface vertex
+//! the walk continues with probability P_j = min(1, max_c albedo_c(wo))
+//! and samples a direction with the material's density p_j; the weight
+//! f·|cos|/(p_j·P_j) is carried in `beta` (it is exactly albedo/P_j for a
+//! Lambertian). Emission starts with throughput 1/p(y) and a
+//! cosine-weighted direction; the eye subpath starts with throughput 1
+//! (pixel importance sampling, see `camera`). The lens is a transparent
+//! sensor: a light-walk ray that crosses it from the front records
+//! C_{i,−1} and goes on, so that eye-side and light-side strategies see
+//! the same scene.
+
+use crate::geometry::{offset_ray_origin, Ray};
+use crate::material::Mode;
+use crate::math::{Frame, Rgb, Vec3};
+use crate::rng::Sampler;
+use crate::scene::{Scene, NO_LIGHT};
+
+use super::estimator::Estimator;
+use super::mis::{can_produce, strategy_densities, weight, Combination};
+use super::vertex::{continuation, cos_at, pdf_area, Kind, Vertex};
+
+/// Where contributions go. `splat` is the pixel of a light-side strategy
+/// (j ≤ 0); `None` means the sample's own pixel. `value` is the unweighted
+/// contribution of C_{i,j}, `weight` the estimator's weight for it.
+pub trait Sink {
+    fn add(&mut self, i: i32, j: i32, splat: Option<u32>, value: Rgb, weight: f64);
+}
+
+/// What one render needs to know about the estimator, precomputed.
+pub struct Plan<'a> {
+    pub scene: &'a Scene,
+    pub estimator: &'a Estimator,
+    pub rule: Combination,
+    pub max_vertices: usize,
+    /// Evaluate every strategy (for the pyramid), not only the estimator's.
+    pub all: bool,
+    pub light_len: usize,
+    pub eye_len: usize,
+    pub lens_hittable: bool,
+}
+
+impl<'a> Plan<'a> {
+    pub fn new(
+        scene: &'a Scene,
+        estimator: &'a Estimator,
+        max_vertices: u32,
+        all: bool,
+    ) -> Plan<'a> {
+        let mut p = Plan {
+            scene,
+            estimator,
+            rule: estimator.rule(),
+            max_vertices: max_vertices as usize,
+            all,
+            light_len: 0,
+            eye_len: 0,
+            lens_hittable: !scene.camera.is_pinhole(),
+        };
+        for n in 2..=p.max_vertices as i32 {
+            for i in -1..n {
+                let j = n - 2 - i;
+                if p.needs(i, j) {
+                    p.light_len = p.light_len.max((i + 1) as usize);
+                    p.eye_len = p.eye_len.max((j + 1) as usize);
+                }
+            }
+        }
+        p
+    }
+
+    /// Is C_{i,j} evaluated?
+    #[inline]
+    pub fn needs(&self, i: i32, j: i32) -> bool {
+        let n = i + j + 2;
+        if n < 2 || n > self.max_vertices as i32 || (j == -1 && !self.lens_hittable) {
+            return false;
+        }
+        self.all || self.estimator.uses(i, j)
+    }
+}
+
+/// A light-walk ray that crossed the lens: C_{i,−1} with x_i = `p`.
+#[derive(Clone, Copy, Debug)]
+struct LensHit {
+    i: usize,
+    p: Vec3,
+    beta: Rgb,
+}
+
+/// Reusable buffers of one worker.
+#[derive(Default)]
+pub struct Scratch {
+    light: Vec<Vertex>,
+    eye: Vec<Vertex>,
+    lens_hits: Vec<LensHit>,
+    fwd: Vec<f64>,
+    rev: Vec<f64>,
+    delta: Vec<bool>,
+    p: Vec<f64>,
+    ok: Vec<bool>,
+}
+
+/// One pixel sample: both walks and all needed strategies. Returns the
+/// number of rays traced.
+pub fn sample_pixel(
+    plan: &Plan,
+    sampler: &mut Sampler,
+    px: u32,
+    py: u32,
+    sc: &mut Scratch,
+    sink: &mut impl Sink,
+) -> u64 {
+    let scene = plan.scene;
+    let camera = &scene.camera;
+    let mut rays = 0;
+    sc.light.clear();
+    sc.eye.clear();
+    sc.lens_hits.clear();
+
+    // Light subpath: x_0 with p(y) = L(y)/L, a cosine-weighted direction.
+    if plan.light_len > 0 {
+        let ls = scene
+            .lights
+            .sample_point(&scene.shapes, sampler.next_f32(), sampler.next_2d());
+        let n = ls.point.ng;
+        sc.light.push(Vertex {
+            kind: Kind::Light,
+            p: ls.point.p,
+            ng: n,
+            ns: n,
+            wo: Vec3::ZERO,
+            beta: Rgb::splat(1.0 / ls.pdf_area),
+            id: ls.light,
+            light: ls.light,
+            delta: false,
+            delta_prob: 0.0,
+            pdf_fwd: ls.pdf_area,
+            pdf_rev: 0.0,
+        });
+        if plan.light_len > 1 {
+            let (dir, pdf_dir) = scene
+                .lights
+                .sample_direction(ls.light, n, sampler.next_2d());
+            if pdf_dir > 0.0 {
+                let le = scene.lights.radiance(ls.light, n, dir);
+                let beta = sc.light[0].beta * le * (n.dot(dir).abs() / pdf_dir);
+                let hits = if plan.lens_hittable {
+                    Some(&mut sc.lens_hits)
+                } else {
+                    None
+                };
+                rays += walk(
+                    scene,
+                    sampler,
+                    &mut sc.light,
+                    hits,
+                    dir,
+                    pdf_dir,
+                    beta,
+                    Mode::Importance,
+                    plan.light_len,
+                );
+            }
+        }
+    }
+
+    // Eye subpath: y_0 on the lens, a direction through the pixel.
+    if plan.eye_len > 0 {
+        let y0 = camera.sample_lens(sampler.next_2d());
+        let raster = glam::Vec2::new(
+            px as f32 + sampler.next_f32(),
+            py as f32 + sampler.next_f32(),
+        );
+        let dir = camera.direction_through(y0, raster);
+        sc.eye.push(Vertex {
+            kind: Kind::Lens,
+            p: y0,
+            ng: camera.forward,
+            ns: camera.forward,
+            wo: Vec3::ZERO,
+            beta: Rgb::ONE,
+            id: 0,
+            light: NO_LIGHT,
+            delta: false,
+            delta_prob: 0.0,
+            pdf_fwd: camera.lens_pdf_area(),
+            pdf_rev: 0.0,
+        });
+        if plan.eye_len > 1 {
+            let pdf_dir = camera.pdf_direction(dir.dot(camera.forward));
+            rays += walk(
+                scene,
+                sampler,
+                &mut sc.eye,
+                None,
+                dir,
+                pdf_dir,
+                Rgb::ONE,
+                Mode::Radiance,
+                plan.eye_len,
+            );
+        }
+    }
+
+    // C_{−1,j}: the eye walk itself reached an emitter at y_j.
+    for j in 1..sc.eye.len() {
+        if sc.eye[j].light != NO_LIGHT && plan.needs(-1, j as i32) {
+            eye_hits_light(plan, sc, j, sink);
+        }
+    }
+    // C_{i,−1}: the light walk crossed the lens.
+    for h in 0..sc.lens_hits.len() {
+        let hit = sc.lens_hits[h];
+        if plan.needs(hit.i as i32, -1) {
+            light_hits_lens(plan, sc, hit, sink);
+        }
+    }
+    // C_{i,j}, i, j ≥ 0: one deterministic edge x_i — y_j.
+    for i in 0..sc.light.len() {
+        for j in 0..sc.eye.len() {
+            if plan.needs(i as i32, j as i32) {
+                rays += connect(plan, sc, i, j, sink);
+            }
+        }
+    }
+    rays
+}
+
+/// The random walk of either subpath, from its last vertex in direction
+/// `dir` sampled with solid-angle density `pdf_dir` (P_j included).
+#[allow(clippy::too_many_arguments)]
+fn walk(
+    scene: &Scene,
+    sampler: &mut Sampler,
+    path: &mut Vec<Vertex>,
+    mut lens_hits: Option<&mut Vec<LensHit>>,
+    mut dir: Vec3,
+    mut pdf_dir: f32,
+    mut beta: Rgb,
+    mode: Mode,
+    max_len: usize,
+) -> u64 {
+    let mut rays = 0;
+    while path.len() < max_len {
+        let prev = *path.last().expect("walk starts from an endpoint");
+        let ray = Ray::new(offset_ray_origin(prev.p, prev.ng, dir), dir);
+        rays += 1;
+        let hit = scene.intersect(&ray);
+        if let Some(hits) = lens_hits.as_deref_mut() {
+            let t_max = hit.map_or(f32::INFINITY, |(h, _)| h.t);
+            if let Some((_, q)) = scene.camera.intersect_lens(&Ray { t_max, ..ray }) {
+                hits.push(LensHit {
+                    i: path.len(),
+                    p: q,
+                    beta,
+                });
+            }
+        }
+        let Some((h, sp)) = hit else { break };
+        let prim = scene.prims[h.prim as usize];
+        let bsdf = scene.materials[prim.material as usize].as_ref();
+        let d2 = (sp.p - prev.p).length_squared();
+        path.push(Vertex {
+            kind: Kind::Surface,
+            p: sp.p,
+            ng: sp.ng,
+            ns: sp.ns,
+            wo: -dir,
+            beta,
+            id: prim.material,
+            light: prim.light,
+            delta: bsdf.is_delta(),
+            delta_prob: 0.0,
+            pdf_fwd: pdf_dir * cos_at(sp.ng, dir) / d2,
+            pdf_rev: 0.0,
+        });
+        if path.len() >= max_len {
+            break;
+        }
+        // Russian roulette with P_j, then the material's direction.
+        let frame = Frame::from_normal(sp.ns);
+        let wo = frame.to_local(-dir);
+        let p_cont = continuation(bsdf, wo);
+        if p_cont <= 0.0 || sampler.next_f32() >= p_cont {
+            break;
+        }
+        let uc = sampler.next_f32();
+        let Some(bs) = bsdf.sample(wo, uc, sampler.next_2d(), mode) else {
+            break;
+        };
+        if !(bs.pdf > 0.0) {
+            break;
+        }
+        let wi = frame.to_world(bs.wi);
+        let mut factor = bs.f * (bs.wi.z.abs() / (bs.pdf * p_cont));
+        if mode == Mode::Importance {
+            factor *= shading_correction(sp.ng, sp.ns, -dir, wi);
+        }
+        beta *= factor;
+        let k = path.len() - 1;
+        if bs.delta {
+            path[k].delta_prob = bs.pdf;
+        }
+        // The density with which a walk coming the other way (from wi)
+        // would sample the previous vertex.
+        path[k - 1].pdf_rev = pdf_area(scene, &path[k], wi, prev.p, prev.ng) as f32;
+        pdf_dir = bs.pdf * p_cont;
+        dir = wi;
+        if !(beta.max_element() > 0.0) || !beta.is_finite() {
+            break;
+        }
+    }
+    rays
+}
+
+/// The adjoint correction for shading normals on the light side
+/// (Veach 1996): |wo·ns| |wi·ng| / (|wo·ng| |wi·ns|).
+#[inline]
+fn shading_correction(ng: Vec3, ns: Vec3, wo: Vec3, wi: Vec3) -> f32 {
+    let den = wo.dot(ng).abs() * wi.dot(ns).abs();
+    if den <= 0.0 {
+        0.0
+    } else {
+        wo.dot(ns).abs() * wi.dot(ng).abs() / den
+    }
+}
+
+/// Weight of strategy s for the path whose densities are in `sc`.
+fn weigh(plan: &Plan, sc: &mut Scratch, s: usize) -> f64 {
+    let n = sc.fwd.len();
+    if plan.rule == Combination::Single {
+        return if plan.estimator.chosen(n) == Some(s) {
+            1.0
+        } else {
+            0.0
+        };
+    }
+    sc.p.resize(n + 1, 0.0);
+    sc.ok.resize(n + 1, false);
+    strategy_densities(&sc.fwd, &sc.rev, &mut sc.p);
+    can_produce(&sc.p, &sc.delta, plan.lens_hittable, &mut sc.ok);
+    weight(plan.rule, s, &sc.p, &sc.ok)
+}
+
+fn reset(sc: &mut Scratch, n: usize) {
+    sc.fwd.clear();
+    sc.fwd.resize(n, 0.0);
+    sc.rev.clear();
+    sc.rev.resize(n, 0.0);
+    sc.delta.clear();
+    sc.delta.resize(n, false);
+}
+
+/// Copies the light vertices x_0..x_i to z_0..z_i and the eye vertices
+/// y_0..y_j to z_{n−1}..z_{n−1−j}.
+fn copy_subpaths(sc: &mut Scratch, i: Option<usize>, j: Option<usize>) {
+    let n = sc.fwd.len();
+    if let Some(i) = i {
+        for k in 0..=i {
+            let v = &sc.light[k];
+            (sc.fwd[k], sc.rev[k], sc.delta[k]) = (v.pdf_fwd as f64, v.pdf_rev as f64, v.delta);
+        }
+    }
+    if let Some(j) = j {
+        for m in 0..=j {
+            let v = &sc.eye[m];
+            let z = n - 1 - m;
+            (sc.fwd[z], sc.rev[z], sc.delta[z]) = (v.pdf_rev as f64, v.pdf_fwd as f64, v.delta);
+        }
+    }
+}
+
+/// C_{−1,j}: y_j lies on an emitter; the path is z_k = y_{j−k}, n = j + 1.
+fn eye_hits_light(plan: &Plan, sc: &mut Scratch, j: usize, sink: &mut impl Sink) {
+    let scene = plan.scene;
+    let y = sc.eye[j];
+    let value = y.beta * scene.lights.radiance(y.light, y.ng, y.wo);
+    if !(value.max_element() > 0.0) {
+        return;
+    }
+    let n = j + 1;
+    reset(sc, n);
+    copy_subpaths(sc, None, Some(j));
+    // y_j as the light endpoint: p(y) and the emission density towards y_{j−1}.
+    let prev = sc.eye[j - 1];
+    sc.fwd[0] = scene.lights.pdf_point(y.light) as f64;
+    sc.delta[0] = false;
+    let d2 = (prev.p - y.p).length_squared() as f64;
+    sc.fwd[1] =
+        scene.lights.pdf_direction(y.light, y.ng, y.wo) as f64 * cos_at(prev.ng, y.wo) as f64 / d2;
+    let w = weigh(plan, sc, 0);
+    sink.add(-1, j as i32, None, value, w);
+}
+
+/// C_{i,−1}: the light walk crossed the lens at x_i = `hit.p`, n = i + 1.
+fn light_hits_lens(plan: &Plan, sc: &mut Scratch, hit: LensHit, sink: &mut impl Sink) {
+    let scene = plan.scene;
+    let camera = &scene.camera;
+    let i = hit.i;
+    let prev = sc.light[i - 1];
+    let to_prev = (prev.p - hit.p).normalize();
+    let Some(raster) = camera.raster_of(hit.p, to_prev) else {
+        return;
+    };
+    let value = hit.beta * camera.importance(to_prev.dot(camera.forward));
+    let n = i + 1;
+    reset(sc, n);
+    copy_subpaths(sc, Some(i - 1), None);
+    let lens = Vertex {
+        kind: Kind::Lens,
+        p: hit.p,
+        ng: camera.forward,
+        ns: camera.forward,
+        wo: Vec3::ZERO,
+        ..prev
+    };
+    sc.fwd[i] = pdf_area(scene, &prev, prev.wo, hit.p, camera.forward);
+    sc.rev[i] = camera.lens_pdf_area() as f64;
+    sc.rev[i - 1] = pdf_area(scene, &lens, Vec3::ZERO, prev.p, prev.ng);
+    if i >= 2 {
+        let pp = sc.light[i - 2];
+        sc.rev[i - 2] = pdf_area(scene, &prev, -to_prev, pp.p, pp.ng);
+    }
+    let w = weigh(plan, sc, n);
+    sink.add(
+        i as i32 - 1,
+        -1,
+        Some(camera.pixel_index(raster) as u32),
+        value,
+        w,
+    );
+}
+
+/// C_{i,j}, i, j ≥ 0: connect x_i and y_j with one deterministic edge.
+fn connect(plan: &Plan, sc: &mut Scratch, i: usize, j: usize, sink: &mut impl Sink) -> u64 {
+    let scene = plan.scene;
+    let camera = &scene.camera;
+    let (x, y) = (sc.light[i], sc.eye[j]);
+    if (x.kind == Kind::Surface && x.delta) || (y.kind == Kind::Surface && y.delta) {
+        return 0;
+    }
+    let d = y.p - x.p;
+    let d2 = d.length_squared();
+    if !(d2 > 1e-12) {
+        return 0;
+    }
+    let w = d / d2.sqrt(); // from x_i towards y_j
+                           // The eye end: W_e at the lens (j = 0, splatted) or f at y_j.
+    let (fy, cos_y, splat) = if j == 0 {
+        let Some(r) = camera.raster_of(y.p, -w) else {
+            return 0;
+        };
+        let c = camera.forward.dot(-w);
+        (
+            Rgb::splat(camera.importance(c)),
+            c,
+            Some(camera.pixel_index(r) as u32),
+        )
+    } else {
+        let frame = Frame::from_normal(y.ns);
+        let wi = frame.to_local(-w);
+        let f = scene.materials[y.id as usize].eval(frame.to_local(y.wo), wi, Mode::Radiance);
+        (f, wi.z.abs(), None)
+    };
+    // The light end: L_e at x_0 or f at x_i (with the adjoint correction).
+    let (fx, cos_x) = if i == 0 {
+        (scene.lights.radiance(x.id, x.ng, w), x.ng.dot(w).abs())
+    } else {
+        let frame = Frame::from_normal(x.ns);
+        let wi = frame.to_local(w);
+        let f = scene.materials[x.id as usize].eval(frame.to_local(x.wo), wi, Mode::Importance);
+        (f * shading_correction(x.ng, x.ns, x.wo, w), wi.z.abs())
+    };
+    let value = x.beta * fx * fy * y.beta * (cos_x * cos_y / d2);
+    if !(value.max_element() > 0.0) {
+        return 0;
+    }
+    if !scene.visible(x.p, x.ng, y.p, y.ng) {
+        return 1;
+    }
+    let n = i + j + 2;
+    reset(sc, n);
+    copy_subpaths(sc, Some(i), Some(j));
+    // Densities around the new edge.
+    sc.rev[i] = pdf_area(scene, &y, y.wo, x.p, x.ng);
+    if i >= 1 {
+        let xp = sc.light[i - 1];
+        sc.rev[i - 1] = pdf_area(scene, &x, w, xp.p, xp.ng);
+    }
+    sc.fwd[i + 1] = pdf_area(scene, &x, x.wo, y.p, y.ng);
+    if j >= 1 {
+        let yp = sc.eye[j - 1];
+        sc.fwd[i + 2] = pdf_area(scene, &y, -w, yp.p, yp.ng);
+    }
+    let wgt = weigh(plan, sc, i + 1);
+    sink.add(i as i32, j as i32, splat, value, wgt);
+    1
+}

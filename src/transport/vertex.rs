@@ -1,0 +1,105 @@
+//! Path vertices and the density conversions the MIS weights need.
+//!
+//! A vertex stores what the strategies need: position, both normals, the
+//! direction back along its own subpath, the subpath weight `beta`, and
+//! its two area densities: `pdf_fwd`, the density with which its own walk
+//! produced it, and `pdf_rev`, the density with which the *other* walk
+//! would have produced it (known once the vertex after it is sampled; the
+//! strategies recompute it for the vertices next to a connection). Both
+//! include the Russian-roulette continuation probability P_j of the vertex
+//! that sampled it (NOTATION.md: "Russian roulette probabilities are part
+//! of the vertex densities").
+
+use crate::camera::Camera;
+use crate::material::Bsdf;
+use crate::math::{max_channel, Frame, Rgb, Vec3};
+use crate::scene::Scene;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Kind {
+    /// y_0, a point on the lens.
+    Lens,
+    /// x_0, a point sampled on an emitter with p(y) = L(y)/L.
+    Light,
+    /// A scattering vertex on a surface.
+    Surface,
+}
+
+#[derive(Clone, Copy, Debug)]
+pub struct Vertex {
+    pub kind: Kind,
+    pub p: Vec3,
+    /// Geometric normal (the lens: `forward`; an emitter: its normal).
+    pub ng: Vec3,
+    /// Shading normal.
+    pub ns: Vec3,
+    /// Unit direction towards the previous vertex of its own subpath.
+    pub wo: Vec3,
+    /// Subpath weight: the product of f·cos/(p·P) up to this vertex, with
+    /// the endpoint factor (1/p(y) for x_0; 1 for the eye side, see
+    /// `camera`).
+    pub beta: Rgb,
+    /// Material index (Surface) or emitter index (Light).
+    pub id: u32,
+    /// Emitter index of a Surface vertex, or `scene::NO_LIGHT`.
+    pub light: u32,
+    /// The walk scattered here with a delta lobe.
+    pub delta: bool,
+    /// Discrete probability of that delta lobe (its density stand-in).
+    pub delta_prob: f32,
+    pub pdf_fwd: f32,
+    pub pdf_rev: f32,
+}
+
+/// The lecture's continuation probability P_j = min(1, max_c albedo_c(wo)).
+#[inline]
+pub fn continuation(bsdf: &dyn Bsdf, wo_local: Vec3) -> f32 {
+    max_channel(bsdf.albedo(wo_local)).clamp(0.0, 1.0)
+}
+
+/// |cos| at a vertex for area conversions: geometric normal (`forward`
+/// for the lens).
+#[inline]
+pub fn cos_at(v_ng: Vec3, w: Vec3) -> f32 {
+    v_ng.dot(w).abs()
+}
+
+/// Area density with which vertex `v`, reached by a walk arriving along
+/// `arrival` (unit, pointing away from `v` towards where that walk came
+/// from), samples the point `target` (normal `target_ng`): the solid-angle
+/// density of the direction times P_j (Surface vertices) times
+/// |cos θ_target| / d². For a Light vertex the emission density, for the
+/// Lens the (whole-image) camera direction density; `arrival` is then unused.
+pub fn pdf_area(scene: &Scene, v: &Vertex, arrival: Vec3, target: Vec3, target_ng: Vec3) -> f64 {
+    let d = target - v.p;
+    let d2 = d.length_squared();
+    if d2 <= 0.0 {
+        return 0.0;
+    }
+    let w = d / d2.sqrt();
+    let pdf_dir = match v.kind {
+        Kind::Lens => lens_pdf_dir(&scene.camera, v.ng, w),
+        Kind::Light => scene.lights.pdf_direction(v.id, v.ng, w) as f64,
+        Kind::Surface => {
+            let bsdf = scene.materials[v.id as usize].as_ref();
+            let frame = Frame::from_normal(v.ns);
+            let a = frame.to_local(arrival);
+            let pd = if v.delta {
+                v.delta_prob
+            } else {
+                bsdf.pdf(a, frame.to_local(w))
+            };
+            pd as f64 * continuation(bsdf, a) as f64
+        }
+    };
+    pdf_dir * cos_at(target_ng, w) as f64 / d2 as f64
+}
+
+fn lens_pdf_dir(camera: &Camera, forward: Vec3, w: Vec3) -> f64 {
+    let c = forward.dot(w);
+    if c <= 0.0 {
+        0.0
+    } else {
+        camera.pdf_direction(c) as f64
+    }
+}
