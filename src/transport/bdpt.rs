@@ -29,6 +29,28 @@ use super::vertex::{continuation, cos_at, pdf_area, Kind, Vertex};
 /// contribution of C_{i,j}, `weight` the estimator's weight for it.
 pub trait Sink {
     fn add(&mut self, i: i32, j: i32, splat: Option<u32>, value: Rgb, weight: f64);
+
+    /// Called only when `Plan::audit` is set (tests): the full path
+    /// z_0..z_{n−1} of a contribution of strategy `s`, with the per-vertex
+    /// densities the strategies computed incrementally.
+    fn audit(&mut self, _z: &[Vertex], _fwd: &[f64], _rev: &[f64], _delta: &[bool], _s: usize) {}
+}
+
+/// Deliberate defects for the negative controls of the statistical tests.
+/// Only Rust code can set them (`RenderSettings::defect`); no spec can.
+#[doc(hidden)]
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub enum Defect {
+    #[default]
+    None,
+    /// Multiply the contribution of C_{i,j} by `factor`.
+    ScaleStrategy { i: i32, j: i32, factor: f32 },
+    /// Forget the eye-side cosine of the connection C_{i,j}.
+    DropConnectionCosine { i: i32, j: i32 },
+    /// Multiply every MIS weight of the paths with n vertices by `factor`.
+    ScaleWeights { n: usize, factor: f64 },
+    /// Forget to divide by the Russian-roulette probability P_j.
+    DropRussianRoulette,
 }
 
 /// What one render needs to know about the estimator, precomputed.
@@ -42,6 +64,9 @@ pub struct Plan<'a> {
     pub light_len: usize,
     pub eye_len: usize,
     pub lens_hittable: bool,
+    /// Report every path to `Sink::audit` (tests only).
+    pub audit: bool,
+    pub defect: Defect,
 }
 
 impl<'a> Plan<'a> {
@@ -60,6 +85,8 @@ impl<'a> Plan<'a> {
             light_len: 0,
             eye_len: 0,
             lens_hittable: !scene.camera.is_pinhole(),
+            audit: false,
+            defect: Defect::None,
         };
         for n in 2..=p.max_vertices as i32 {
             for i in -1..n {
@@ -164,6 +191,7 @@ pub fn sample_pixel(
                     beta,
                     Mode::Importance,
                     plan.light_len,
+                    plan.defect == Defect::DropRussianRoulette,
                 );
             }
         }
@@ -203,6 +231,7 @@ pub fn sample_pixel(
                 Rgb::ONE,
                 Mode::Radiance,
                 plan.eye_len,
+                plan.defect == Defect::DropRussianRoulette,
             );
         }
     }
@@ -244,6 +273,7 @@ fn walk(
     mut beta: Rgb,
     mode: Mode,
     max_len: usize,
+    drop_rr: bool,
 ) -> u64 {
     let mut rays = 0;
     while path.len() < max_len {
@@ -297,7 +327,8 @@ fn walk(
             break;
         }
         let wi = frame.to_world(bs.wi);
-        let mut factor = bs.f * (bs.wi.z.abs() / (bs.pdf * p_cont));
+        let rr = if drop_rr { 1.0 } else { p_cont };
+        let mut factor = bs.f * (bs.wi.z.abs() / (bs.pdf * rr));
         if mode == Mode::Importance {
             factor *= shading_correction(sp.ng, sp.ns, -dir, wi);
         }
@@ -334,17 +365,39 @@ fn shading_correction(ng: Vec3, ns: Vec3, wo: Vec3, wi: Vec3) -> f32 {
 fn weigh(plan: &Plan, sc: &mut Scratch, s: usize) -> f64 {
     let n = sc.fwd.len();
     if plan.rule == Combination::Single {
-        return if plan.estimator.chosen(n) == Some(s) {
-            1.0
-        } else {
-            0.0
-        };
+        return if plan.estimator.chosen(n) == Some(s) { 1.0 } else { 0.0 };
     }
     sc.p.resize(n + 1, 0.0);
     sc.ok.resize(n + 1, false);
     strategy_densities(&sc.fwd, &sc.rev, &mut sc.p);
     can_produce(&sc.p, &sc.delta, plan.lens_hittable, &mut sc.ok);
     weight(plan.rule, s, &sc.p, &sc.ok)
+}
+
+/// Hands one contribution of C_{i,j} (strategy s, densities in `sc`) to
+/// the sink: weight, injected defects (tests), audit (tests).
+#[allow(clippy::too_many_arguments)]
+fn emit(plan: &Plan, sc: &mut Scratch, i: i32, j: i32, splat: Option<u32>, mut value: Rgb, lens: Option<Vertex>, sink: &mut impl Sink) {
+    let s = (i + 1) as usize;
+    let n = sc.fwd.len();
+    let mut w = weigh(plan, sc, s);
+    match plan.defect {
+        Defect::ScaleStrategy { i: di, j: dj, factor } if (di, dj) == (i, j) => value *= factor,
+        Defect::ScaleWeights { n: dn, factor } if dn == n => w *= factor,
+        _ => {}
+    }
+    if plan.audit {
+        let mut z: Vec<Vertex> = Vec::with_capacity(n);
+        if i >= 0 {
+            z.extend_from_slice(&sc.light[..=i as usize]);
+        }
+        z.extend(lens);
+        if j >= 0 {
+            z.extend(sc.eye[..=j as usize].iter().rev());
+        }
+        sink.audit(&z, &sc.fwd, &sc.rev, &sc.delta, s);
+    }
+    sink.add(i, j, splat, value, w);
 }
 
 fn reset(sc: &mut Scratch, n: usize) {
@@ -393,8 +446,7 @@ fn eye_hits_light(plan: &Plan, sc: &mut Scratch, j: usize, sink: &mut impl Sink)
     let d2 = (prev.p - y.p).length_squared() as f64;
     sc.fwd[1] =
         scene.lights.pdf_direction(y.light, y.ng, y.wo) as f64 * cos_at(prev.ng, y.wo) as f64 / d2;
-    let w = weigh(plan, sc, 0);
-    sink.add(-1, j as i32, None, value, w);
+    emit(plan, sc, -1, j as i32, None, value, None, sink);
 }
 
 /// C_{i,−1}: the light walk crossed the lens at x_i = `hit.p`, n = i + 1.
@@ -476,6 +528,10 @@ fn connect(plan: &Plan, sc: &mut Scratch, i: usize, j: usize, sink: &mut impl Si
         let f = scene.materials[x.id as usize].eval(frame.to_local(x.wo), wi, Mode::Importance);
         (f * shading_correction(x.ng, x.ns, x.wo, w), wi.z.abs())
     };
+    let cos_y = match plan.defect {
+        Defect::DropConnectionCosine { i: di, j: dj } if (di, dj) == (i as i32, j as i32) => 1.0,
+        _ => cos_y,
+    };
     let value = x.beta * fx * fy * y.beta * (cos_x * cos_y / d2);
     if !(value.max_element() > 0.0) {
         return 0;
@@ -497,7 +553,6 @@ fn connect(plan: &Plan, sc: &mut Scratch, i: usize, j: usize, sink: &mut impl Si
         let yp = sc.eye[j - 1];
         sc.fwd[i + 2] = pdf_area(scene, &y, -w, yp.p, yp.ng);
     }
-    let wgt = weigh(plan, sc, i + 1);
-    sink.add(i as i32, j as i32, splat, value, wgt);
+    emit(plan, sc, i as i32, j as i32, splat, value, None, sink);
     1
 }

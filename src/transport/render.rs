@@ -25,7 +25,7 @@ use crate::math::Rgb;
 use crate::rng::Sampler;
 use crate::scene::Scene;
 
-use super::bdpt::{sample_pixel, Plan, Scratch, Sink};
+use super::bdpt::{sample_pixel, Defect, Plan, Scratch, Sink};
 use super::Estimator;
 
 /// Rows per tile.
@@ -38,6 +38,16 @@ pub struct RenderSettings {
     pub seed: u64,
     /// Also accumulate every strategy C[i,j] separately.
     pub pyramid: bool,
+    /// A deliberate defect for negative-control tests; `Defect::None`
+    /// everywhere else (no spec or flag can set it).
+    #[doc(hidden)]
+    pub defect: Defect,
+}
+
+impl RenderSettings {
+    pub fn new(spp: u32, max_vertices: u32, seed: u64) -> RenderSettings {
+        RenderSettings { spp, max_vertices, seed, pyramid: false, defect: Defect::None }
+    }
 }
 
 pub struct RenderOutput {
@@ -149,7 +159,8 @@ pub fn render(
     let cam = &scene.camera;
     let (w, h) = (cam.width, cam.height);
     let npix = cam.pixel_count();
-    let plan = Plan::new(scene, estimator, settings.max_vertices, settings.pyramid);
+    let mut plan = Plan::new(scene, estimator, settings.max_vertices, settings.pyramid);
+    plan.defect = settings.defect;
     let strategies = if settings.pyramid {
         pyramid_strategies(settings.max_vertices)
     } else {

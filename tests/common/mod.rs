@@ -1,0 +1,37 @@
+//! Shared helpers of the integration tests: statistics over independent
+//! renders (each render's image mean is one sample).
+#![allow(dead_code)]
+
+use statrs::distribution::{ContinuousCDF, StudentsT};
+
+/// Mean and standard error of the mean.
+pub fn mean_se(x: &[f64]) -> (f64, f64) {
+    let n = x.len() as f64;
+    let m = x.iter().sum::<f64>() / n;
+    let var = x.iter().map(|v| (v - m) * (v - m)).sum::<f64>() / (n - 1.0);
+    (m, (var / n).sqrt())
+}
+
+/// Two-sided one-sample t-test of mean(x) = mu; returns (t, p). A sample
+/// with zero spread passes only when its mean equals mu to 1e-5 relative.
+pub fn t_test(x: &[f64], mu: f64) -> (f64, f64) {
+    let (m, se) = mean_se(x);
+    if se == 0.0 {
+        let ok = (m - mu).abs() <= 1e-5 * mu.abs().max(1e-12);
+        return if ok { (0.0, 1.0) } else { (f64::INFINITY, 0.0) };
+    }
+    let t = (m - mu) / se;
+    let dist = StudentsT::new(0.0, 1.0, x.len() as f64 - 1.0).unwrap();
+    (t, 2.0 * (1.0 - dist.cdf(t.abs())))
+}
+
+/// Šidák-corrected per-test level for m tests at family-wise alpha.
+pub fn sidak(alpha: f64, m: usize) -> f64 {
+    1.0 - (1.0 - alpha).powf(1.0 / m as f64)
+}
+
+/// Mean of an image over pixels and channels.
+pub fn image_mean(img: &mislab::image::Image) -> f64 {
+    let m = img.mean();
+    (m[0] + m[1] + m[2]) / 3.0
+}

@@ -1,0 +1,156 @@
+//! Furnace tests: every strategy C_{i,j}, unweighted, for every path
+//! length, against the closed form Le·a^(n−2); every combination against
+//! Σ_n Le·a^(n−2) truncated at the maximum number of vertices.
+//!
+//! Each render's image mean is one sample; R independent renders (fixed
+//! seeds) give a one-sample t-test per quantity. Family-wise significance
+//! α = 0.01 with Šidák's correction over all tests of a file. Negative
+//! controls: the same machinery must reject a dropped connection cosine
+//! and a dropped Russian-roulette factor.
+
+mod common;
+
+use common::{image_mean, sidak, t_test};
+use mislab::scene::builtin::furnace_with;
+use mislab::transport::bdpt::Defect;
+use mislab::transport::render::pyramid_strategies;
+use mislab::transport::{render, Estimator, RenderSettings};
+
+const ALBEDO: f32 = 0.5;
+const LE: f32 = 1.0;
+const NMAX: u32 = 5;
+const RUNS: u64 = 10;
+const SPP: u32 = 6;
+const ALPHA: f64 = 0.01;
+
+fn scene() -> mislab::scene::Scene {
+    let mut s = furnace_with(ALBEDO, LE, 0.3).unwrap();
+    s.camera = s.camera.with_resolution(12, 12);
+    s
+}
+
+fn expected(n: u32) -> f64 {
+    (LE * ALBEDO.powi(n as i32 - 2)) as f64
+}
+
+fn total() -> f64 {
+    (2..=NMAX).map(expected).sum()
+}
+
+/// Per-run image means of every pyramid strategy (unweighted), every
+/// per-length weighted sum, and the weighted image, for `est`.
+struct PyramidRuns {
+    strategies: Vec<(i32, i32)>,
+    unweighted: Vec<Vec<f64>>,
+    per_length_weighted: Vec<Vec<f64>>,
+    image: Vec<f64>,
+}
+
+fn pyramid_runs(est: &str, defect: Defect) -> PyramidRuns {
+    let scene = scene();
+    let est = Estimator::parse(est).unwrap();
+    let strategies = pyramid_strategies(NMAX);
+    let mut r = PyramidRuns {
+        unweighted: vec![Vec::new(); strategies.len()],
+        per_length_weighted: vec![Vec::new(); NMAX as usize + 1],
+        image: Vec::new(),
+        strategies,
+    };
+    for run in 0..RUNS {
+        let mut st = RenderSettings::new(SPP, NMAX, 1000 + run);
+        st.pyramid = true;
+        st.defect = defect;
+        let out = render(&scene, &est, &st, &|_| {});
+        assert_eq!(out.nonfinite, 0);
+        let mut per_len = vec![0.0; NMAX as usize + 1];
+        for (k, (_, u, w)) in out.pyramid.iter().enumerate() {
+            let (i, j) = r.strategies[k];
+            r.unweighted[k].push(image_mean(u));
+            per_len[(i + j + 2) as usize] += image_mean(w);
+        }
+        for n in 2..=NMAX as usize {
+            r.per_length_weighted[n].push(per_len[n]);
+        }
+        r.image.push(image_mean(&out.image));
+    }
+    r
+}
+
+/// Runs all checks of a pyramid render; returns the failures.
+fn pyramid_failures(r: &PyramidRuns, level: f64, print: bool) -> Vec<String> {
+    let mut fails = Vec::new();
+    let mut check = |name: String, x: &[f64], mu: f64| {
+        let (t, p) = t_test(x, mu);
+        let m = x.iter().sum::<f64>() / x.len() as f64;
+        if print {
+            println!("{name:>22}: mean {m:.5} expected {mu:.5} t {t:+.2} p {p:.3}");
+        }
+        if p < level {
+            fails.push(format!("{name}: mean {m} expected {mu} (t = {t:.2}, p = {p:.2e})"));
+        }
+    };
+    for (k, &(i, j)) in r.strategies.iter().enumerate() {
+        check(format!("C[{i},{j}] unweighted"), &r.unweighted[k], expected((i + j + 2) as u32));
+    }
+    for n in 2..=NMAX {
+        check(format!("balance n={n}"), &r.per_length_weighted[n as usize], expected(n));
+    }
+    check("balance image".into(), &r.image, total());
+    fails
+}
+
+const COMBINATIONS: &[&str] = &[
+    "pt", "nee", "lt", "lt-nee", "uniform", "power", "power:3", "max", "cutoff:0.1", "family:i=1", "family:j=1", "C[1,1]",
+];
+
+/// Number of tests in this file (for Šidák).
+fn tests_in_file() -> usize {
+    pyramid_strategies(NMAX).len() + (NMAX as usize - 1) + 1 + COMBINATIONS.len()
+}
+
+#[test]
+fn every_strategy_and_length_matches_the_closed_form() {
+    let level = sidak(ALPHA, tests_in_file());
+    let r = pyramid_runs("balance", Defect::None);
+    let fails = pyramid_failures(&r, level, true);
+    assert!(fails.is_empty(), "per-test level {level:.2e}:\n{}", fails.join("\n"));
+}
+
+#[test]
+fn every_combination_matches_the_truncated_series() {
+    let level = sidak(ALPHA, tests_in_file());
+    let scene = scene();
+    let mut fails = Vec::new();
+    for name in COMBINATIONS {
+        let est = Estimator::parse(name).unwrap();
+        let expect = match est {
+            Estimator::Strategy { i, j } => expected((i + j + 2) as u32),
+            _ => total(),
+        };
+        let means: Vec<f64> = (0..RUNS)
+            .map(|run| image_mean(&render(&scene, &est, &RenderSettings::new(SPP, NMAX, 77 + run), &|_| {}).image))
+            .collect();
+        let (t, p) = t_test(&means, expect);
+        println!("{name:>12}: mean {:.5} expected {expect:.5} t {t:+.2} p {p:.3}", means.iter().sum::<f64>() / RUNS as f64);
+        if p < level {
+            fails.push(format!("{name}: t = {t:.2}, p = {p:.2e}"));
+        }
+    }
+    assert!(fails.is_empty(), "{}", fails.join("\n"));
+}
+
+#[test]
+fn negative_control_dropped_cosine_is_detected() {
+    let level = sidak(ALPHA, tests_in_file());
+    let r = pyramid_runs("balance", Defect::DropConnectionCosine { i: 1, j: 1 });
+    let fails = pyramid_failures(&r, level, false);
+    assert!(fails.iter().any(|f| f.starts_with("C[1,1] unweighted")), "the dropped cosine went unnoticed: {fails:?}");
+}
+
+#[test]
+fn negative_control_dropped_russian_roulette_is_detected() {
+    let level = sidak(ALPHA, tests_in_file());
+    let r = pyramid_runs("balance", Defect::DropRussianRoulette);
+    let fails = pyramid_failures(&r, level, false);
+    assert!(fails.iter().any(|f| f.starts_with("balance image")), "the dropped RR factor went unnoticed: {fails:?}");
+}

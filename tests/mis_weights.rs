@@ -1,0 +1,188 @@
+//! MIS bookkeeping on random paths in random scenes (diffuse, glossy,
+//! conductor, mirror, glass; pinhole and thin lens):
+//! - the densities the strategies computed incrementally during the walks
+//!   equal the densities recomputed from scratch from the path's vertices
+//!   (relative 1e-3, the f32 storage of the vertices);
+//! - for every combination the weights sum to 1 (within 1e-6) over the
+//!   strategies able to produce the path and are 0 for the others;
+//! - negative control: a deliberately wrong density (the lens density
+//!   doubled) is caught by the from-scratch comparison.
+
+use mislab::camera::Camera;
+use mislab::material::{Conductor, Dielectric, Diffuse, Microfacet, MicrofacetKind, Mirror, Phong, Sum};
+use mislab::math::{Rgb, Vec3};
+use mislab::rng::Sampler;
+use mislab::scene::{Emission, Scene, SceneBuilder, SceneDefaults};
+use mislab::transport::bdpt::{sample_pixel, Plan, Scratch, Sink};
+use mislab::transport::mis::{can_produce, strategy_densities, weight, Combination};
+use mislab::transport::vertex::{cos_at, pdf_area, Kind, Vertex};
+use mislab::transport::Estimator;
+
+/// A closed box with random materials, a random sphere or two, a quad
+/// light and a sphere light.
+fn random_scene(seed: u64, lens_radius: f32) -> Scene {
+    let mut rng = Sampler::new(&[seed, 42]);
+    let mut b = SceneBuilder::new("random");
+    let mut mats = Vec::new();
+    mats.push(b.material("diffuse", Box::new(Diffuse::new(Rgb::new(0.7, 0.5, 0.3)))));
+    mats.push(b.material("phong", Box::new(Phong::new(Rgb::splat(0.6), 20.0))));
+    mats.push(b.material("mirror", Box::new(Mirror::new(Rgb::splat(0.9)))));
+    mats.push(b.material("glass", Box::new(Dielectric::new(1.5))));
+    mats.push(b.material(
+        "conductor",
+        Box::new(Conductor::new(Microfacet::new(MicrofacetKind::Ggx, 0.3), Rgb::new(0.2, 0.9, 1.1), Rgb::new(3.9, 2.4, 2.1))),
+    ));
+    mats.push(b.material(
+        "sum",
+        Box::new(Sum::new(vec![Box::new(Diffuse::new(Rgb::splat(0.2))), Box::new(Phong::new(Rgb::splat(0.5), 60.0))])),
+    ));
+    let mut pick = |rng: &mut Sampler| mats[(rng.next_f32() * mats.len() as f32) as usize % mats.len()];
+    let c = |x: f32, y: f32, z: f32| Vec3::new(x, y, z);
+    let walls = [
+        [c(-1., -1., -1.), c(1., -1., -1.), c(1., 1., -1.), c(-1., 1., -1.)],
+        [c(-1., -1., 1.), c(-1., 1., 1.), c(1., 1., 1.), c(1., -1., 1.)],
+        [c(-1., -1., -1.), c(-1., 1., -1.), c(-1., 1., 1.), c(-1., -1., 1.)],
+        [c(1., -1., -1.), c(1., -1., 1.), c(1., 1., 1.), c(1., 1., -1.)],
+        [c(-1., -1., -1.), c(-1., -1., 1.), c(1., -1., 1.), c(1., -1., -1.)],
+        [c(-1., 1., -1.), c(1., 1., -1.), c(1., 1., 1.), c(-1., 1., 1.)],
+    ];
+    for (k, w) in walls.iter().enumerate() {
+        // keep two walls diffuse so that there is always something to connect to
+        let m = if k < 2 { mats[0] } else { pick(&mut rng) };
+        b.quad(w[0], w[1], w[2], w[3], m, None);
+    }
+    for _ in 0..2 {
+        let center = c(rng.next_f32() - 0.5, rng.next_f32() - 0.8, rng.next_f32() - 0.5);
+        let m = pick(&mut rng);
+        b.sphere(center, 0.2 + 0.2 * rng.next_f32(), m, None);
+    }
+    let light = Some(Emission { radiance: Rgb::splat(5.0), two_sided: false });
+    b.quad(c(-0.3, 0.99, -0.3), c(0.3, 0.99, -0.3), c(0.3, 0.99, 0.3), c(-0.3, 0.99, 0.3), mats[0], light);
+    b.sphere(c(0.6, 0.5, 0.2), 0.1, mats[0], Some(Emission { radiance: Rgb::splat(3.0), two_sided: false }));
+    let cam = Camera::look_at(c(0.0, 0.0, 0.95), c(0.0, -0.2, 0.0), Vec3::Y, 60.0, 12, 12, lens_radius, 1.5);
+    b.build(cam, SceneDefaults { max_vertices: 7, spp: 1 }).unwrap()
+}
+
+/// p→ and p← of every vertex of z, from the vertices alone.
+fn densities_from_scratch(scene: &Scene, z: &[Vertex], lens_factor: f64) -> (Vec<f64>, Vec<f64>) {
+    let n = z.len();
+    let mut fwd = vec![0.0; n];
+    let mut rev = vec![0.0; n];
+    let light = if z[0].kind == Kind::Light { z[0].id } else { z[0].light };
+    fwd[0] = scene.lights.pdf_point(light) as f64;
+    let d01 = z[1].p - z[0].p;
+    let w01 = d01.normalize();
+    fwd[1] = scene.lights.pdf_direction(light, z[0].ng, w01) as f64 * cos_at(z[1].ng, w01) as f64
+        / d01.length_squared() as f64;
+    for k in 2..n {
+        let arrival = (z[k - 2].p - z[k - 1].p).normalize();
+        fwd[k] = pdf_area(scene, &z[k - 1], arrival, z[k].p, z[k].ng);
+    }
+    rev[n - 1] = scene.camera.lens_pdf_area() as f64 * lens_factor;
+    rev[n - 2] = pdf_area(scene, &z[n - 1], Vec3::ZERO, z[n - 2].p, z[n - 2].ng);
+    for k in (0..n.saturating_sub(2)).rev() {
+        let arrival = (z[k + 2].p - z[k + 1].p).normalize();
+        rev[k] = pdf_area(scene, &z[k + 1], arrival, z[k].p, z[k].ng);
+    }
+    (fwd, rev)
+}
+
+const RULES: &[Combination] = &[
+    Combination::Uniform,
+    Combination::Balance,
+    Combination::Power(2.0),
+    Combination::Power(3.5),
+    Combination::Maximum,
+    Combination::Cutoff(0.1),
+];
+
+#[derive(Default)]
+struct Audit<'a> {
+    scene: Option<&'a Scene>,
+    lens_factor: f64,
+    paths: usize,
+    density_mismatches: usize,
+    worst_density: f64,
+    weight_failures: Vec<String>,
+    lengths: [usize; 8],
+    delta_paths: usize,
+}
+
+impl Sink for Audit<'_> {
+    fn add(&mut self, _: i32, _: i32, _: Option<u32>, _: Rgb, _: f64) {}
+    fn audit(&mut self, z: &[Vertex], fwd: &[f64], rev: &[f64], delta: &[bool], s: usize) {
+        let scene = self.scene.unwrap();
+        let n = z.len();
+        self.paths += 1;
+        self.lengths[n.min(7)] += 1;
+        if delta.iter().any(|&d| d) {
+            self.delta_paths += 1;
+        }
+        let (f2, r2) = densities_from_scratch(scene, z, self.lens_factor);
+        for k in 0..n {
+            for (a, b) in [(fwd[k], f2[k]), (rev[k], r2[k])] {
+                let rel = (a - b).abs() / a.abs().max(b.abs()).max(1e-30);
+                self.worst_density = self.worst_density.max(rel);
+                if rel > 1e-3 {
+                    self.density_mismatches += 1;
+                }
+            }
+        }
+        let mut p = vec![0.0; n + 1];
+        let mut ok = vec![false; n + 1];
+        strategy_densities(fwd, rev, &mut p);
+        can_produce(&p, delta, !scene.camera.is_pinhole(), &mut ok);
+        if !ok[s] {
+            self.weight_failures.push(format!("strategy {s} produced a path it cannot produce (n = {n})"));
+        }
+        for &rule in RULES {
+            let w: Vec<f64> = (0..=n).map(|m| weight(rule, m, &p, &ok)).collect();
+            let sum: f64 = w.iter().sum();
+            if (sum - 1.0).abs() > 1e-6 {
+                self.weight_failures.push(format!("{rule:?}: weights sum to {sum} (n = {n}, p = {p:?})"));
+            }
+            for m in 0..=n {
+                if !ok[m] && w[m] != 0.0 {
+                    self.weight_failures.push(format!("{rule:?}: strategy {m} cannot produce the path but has weight {}", w[m]));
+                }
+            }
+        }
+    }
+}
+
+fn audit_scene(seed: u64, lens: f32, lens_factor: f64) -> (usize, usize, f64, Vec<String>, [usize; 8], usize) {
+    let scene = random_scene(seed, lens);
+    let est = Estimator::parse("balance").unwrap();
+    let mut plan = Plan::new(&scene, &est, 7, true);
+    plan.audit = true;
+    let mut sink = Audit { scene: Some(&scene), lens_factor, ..Default::default() };
+    let mut scratch = Scratch::default();
+    for pass in 0..4u64 {
+        for py in 0..12 {
+            for px in 0..12 {
+                let mut sampler = Sampler::new(&[seed, pass, (py * 12 + px) as u64]);
+                sample_pixel(&plan, &mut sampler, px, py, &mut scratch, &mut sink);
+            }
+        }
+    }
+    (sink.paths, sink.density_mismatches, sink.worst_density, sink.weight_failures, sink.lengths, sink.delta_paths)
+}
+
+#[test]
+fn incremental_densities_match_and_weights_sum_to_one() {
+    for seed in 0..6u64 {
+        for lens in [0.0f32, 0.08] {
+            let (paths, mism, worst, fails, lengths, deltas) = audit_scene(seed, lens, 1.0);
+            println!("seed {seed} lens {lens}: {paths} paths (by length {lengths:?}, {deltas} through delta vertices), worst relative density error {worst:.2e}");
+            assert!(paths > 500, "too few paths audited: {paths}");
+            assert_eq!(mism, 0, "seed {seed} lens {lens}: {mism} density mismatches (worst {worst})");
+            assert!(fails.is_empty(), "seed {seed} lens {lens}: {}", fails[..fails.len().min(5)].join("\n"));
+        }
+    }
+}
+
+#[test]
+fn negative_control_wrong_lens_density_is_caught() {
+    let (_, mism, _, _, _, _) = audit_scene(3, 0.08, 2.0);
+    assert!(mism > 0, "a doubled lens density went unnoticed");
+}
