@@ -1,6 +1,8 @@
 //! Lambertian diffuse reflection D: f = ρ/π, cosine-weighted sampling.
+//! Two-sided: reflects on the side of `wo`.
 use super::{Bsdf, BsdfSample, Mode};
-use crate::math::{Rgb, Vec2, Vec3};
+use crate::math::{Rgb, Vec2, Vec3, INV_PI};
+use crate::sampling::cosine_hemisphere;
 
 #[derive(Clone, Debug)]
 pub struct Diffuse {
@@ -14,10 +16,50 @@ impl Diffuse {
 }
 
 impl Bsdf for Diffuse {
-    fn eval(&self, wo: Vec3, wi: Vec3, _mode: Mode) -> Rgb { let _ = (wo, wi); todo!("materials helper") }
-    fn pdf(&self, wo: Vec3, wi: Vec3) -> f32 { let _ = (wo, wi); todo!("materials helper") }
-    fn sample(&self, wo: Vec3, uc: f32, u: Vec2, _mode: Mode) -> Option<BsdfSample> { let _ = (wo, uc, u); todo!("materials helper") }
-    fn albedo(&self, _wo: Vec3) -> Rgb { self.reflectance }
-    fn is_delta(&self) -> bool { false }
-    fn name(&self) -> &'static str { "diffuse" }
+    /// f = ρ/π for `wo`, `wi` on the same side, else zero.
+    fn eval(&self, wo: Vec3, wi: Vec3, _mode: Mode) -> Rgb {
+        if wo.z * wi.z > 0.0 {
+            self.reflectance * INV_PI
+        } else {
+            Rgb::ZERO
+        }
+    }
+
+    /// p(wi) = |cos θi|/π on `wo`'s side.
+    fn pdf(&self, wo: Vec3, wi: Vec3) -> f32 {
+        if wo.z * wi.z > 0.0 {
+            wi.z.abs() * INV_PI
+        } else {
+            0.0
+        }
+    }
+
+    fn sample(&self, wo: Vec3, _uc: f32, u: Vec2, _mode: Mode) -> Option<BsdfSample> {
+        if wo.z == 0.0 {
+            return None;
+        }
+        let mut wi = cosine_hemisphere(u);
+        if wi.z <= 0.0 {
+            return None;
+        }
+        if wo.z < 0.0 {
+            wi.z = -wi.z;
+        }
+        Some(BsdfSample {
+            wi,
+            f: self.reflectance * INV_PI,
+            pdf: wi.z.abs() * INV_PI,
+            delta: false,
+        })
+    }
+
+    fn albedo(&self, _wo: Vec3) -> Rgb {
+        self.reflectance
+    }
+    fn is_delta(&self) -> bool {
+        false
+    }
+    fn name(&self) -> &'static str {
+        "diffuse"
+    }
 }

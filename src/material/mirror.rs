@@ -1,4 +1,5 @@
 //! Ideal mirror S_M (delta BRDF) with RGB reflectance, no Fresnel.
+//! Two-sided: reflects on the side of `wo`.
 use super::{Bsdf, BsdfSample, Mode};
 use crate::math::{Rgb, Vec2, Vec3};
 
@@ -13,11 +14,39 @@ impl Mirror {
     }
 }
 
+/// Mirror direction of `w` about the local normal z: (−x, −y, z).
+#[inline]
+pub fn reflect_z(w: Vec3) -> Vec3 {
+    Vec3::new(-w.x, -w.y, w.z)
+}
+
 impl Bsdf for Mirror {
-    fn eval(&self, _wo: Vec3, _wi: Vec3, _mode: Mode) -> Rgb { Rgb::ZERO }
-    fn pdf(&self, _wo: Vec3, _wi: Vec3) -> f32 { 0.0 }
-    fn sample(&self, wo: Vec3, uc: f32, u: Vec2, _mode: Mode) -> Option<BsdfSample> { let _ = (wo, uc, u); todo!("materials helper") }
-    fn albedo(&self, _wo: Vec3) -> Rgb { self.reflectance }
-    fn is_delta(&self) -> bool { true }
-    fn name(&self) -> &'static str { "mirror" }
+    fn eval(&self, _wo: Vec3, _wi: Vec3, _mode: Mode) -> Rgb {
+        Rgb::ZERO
+    }
+    fn pdf(&self, _wo: Vec3, _wi: Vec3) -> f32 {
+        0.0
+    }
+    /// wi = reflect(wo), pdf = 1, f = ρ/|cos θi| so the weight f|cos|/pdf = ρ.
+    fn sample(&self, wo: Vec3, _uc: f32, _u: Vec2, _mode: Mode) -> Option<BsdfSample> {
+        if wo.z == 0.0 || !wo.is_finite() {
+            return None;
+        }
+        let wi = reflect_z(wo);
+        Some(BsdfSample {
+            wi,
+            f: self.reflectance / wi.z.abs(),
+            pdf: 1.0,
+            delta: true,
+        })
+    }
+    fn albedo(&self, _wo: Vec3) -> Rgb {
+        self.reflectance
+    }
+    fn is_delta(&self) -> bool {
+        true
+    }
+    fn name(&self) -> &'static str {
+        "mirror"
+    }
 }

@@ -1,8 +1,12 @@
 //! Sum of non-delta lobes (e.g. diffuse + Phong floor, diffuse + glossy
 //! plates): f = Σ f_k, sampled by choosing a lobe with probability
 //! proportional to its albedo (max channel), pdf = the mixture density.
+//!
+//! Lobe k is chosen with probability q_k = max_channel(a_k(wo)) / Σ_j
+//! max_channel(a_j(wo)) (uniform when all albedos are zero); the returned
+//! density is the mixture Σ_k q_k p_k(wi) and the value the full Σ_k f_k.
 use super::{Bsdf, BsdfSample, Mode};
-use crate::math::{Rgb, Vec2, Vec3};
+use crate::math::{max_channel, Rgb, Vec2, Vec3};
 
 #[derive(Debug)]
 pub struct Sum {
@@ -10,16 +14,114 @@ pub struct Sum {
 }
 
 impl Sum {
+    /// Panics when a lobe is a delta BSDF (a mixture density with a delta
+    /// part cannot be expressed by one solid-angle pdf).
     pub fn new(lobes: Vec<Box<dyn Bsdf>>) -> Sum {
+        assert!(
+            lobes.iter().all(|l| !l.is_delta()),
+            "Sum: delta lobes are not supported"
+        );
         Sum { lobes }
+    }
+
+    /// Unnormalised selection weight of lobe `k`: max_channel(a_k(wo)),
+    /// zero when not positive and finite.
+    fn weight(&self, k: usize, wo: Vec3) -> f32 {
+        let a = max_channel(self.lobes[k].albedo(wo));
+        if a.is_finite() && a > 0.0 {
+            a
+        } else {
+            0.0
+        }
+    }
+
+    /// Lobe-selection probability q_k for `wo` given the weight total
+    /// (uniform when the total is zero).
+    fn prob(&self, k: usize, wo: Vec3, total: f32) -> f32 {
+        if total > 0.0 {
+            self.weight(k, wo) / total
+        } else {
+            1.0 / self.lobes.len() as f32
+        }
+    }
+
+    fn total_weight(&self, wo: Vec3) -> f32 {
+        (0..self.lobes.len()).map(|k| self.weight(k, wo)).sum()
+    }
+
+    /// Lobe-selection probabilities q_k for `wo`.
+    pub fn lobe_probabilities(&self, wo: Vec3) -> Vec<f32> {
+        let total = self.total_weight(wo);
+        (0..self.lobes.len())
+            .map(|k| self.prob(k, wo, total))
+            .collect()
     }
 }
 
 impl Bsdf for Sum {
-    fn eval(&self, wo: Vec3, wi: Vec3, mode: Mode) -> Rgb { let _ = (wo, wi, mode); todo!("materials helper") }
-    fn pdf(&self, wo: Vec3, wi: Vec3) -> f32 { let _ = (wo, wi); todo!("materials helper") }
-    fn sample(&self, wo: Vec3, uc: f32, u: Vec2, mode: Mode) -> Option<BsdfSample> { let _ = (wo, uc, u, mode); todo!("materials helper") }
-    fn albedo(&self, wo: Vec3) -> Rgb { self.lobes.iter().map(|l| l.albedo(wo)).sum() }
-    fn is_delta(&self) -> bool { false }
-    fn name(&self) -> &'static str { "sum" }
+    fn eval(&self, wo: Vec3, wi: Vec3, mode: Mode) -> Rgb {
+        self.lobes.iter().map(|l| l.eval(wo, wi, mode)).sum()
+    }
+
+    /// Mixture density Σ_k q_k p_k(wi).
+    fn pdf(&self, wo: Vec3, wi: Vec3) -> f32 {
+        let total = self.total_weight(wo);
+        let mut pdf = 0.0;
+        for (k, lobe) in self.lobes.iter().enumerate() {
+            let qk = self.prob(k, wo, total);
+            if qk > 0.0 {
+                pdf += qk * lobe.pdf(wo, wi);
+            }
+        }
+        pdf
+    }
+
+    fn sample(&self, wo: Vec3, uc: f32, u: Vec2, mode: Mode) -> Option<BsdfSample> {
+        if self.lobes.is_empty() {
+            return None;
+        }
+        let total = self.total_weight(wo);
+        let nl = self.lobes.len();
+        // Choose lobe k by inverting the CDF of q; remap uc for the lobe.
+        let mut acc = 0.0f32;
+        let mut chosen = None;
+        let mut last_positive = None;
+        for k in 0..nl {
+            let qk = self.prob(k, wo, total);
+            if qk > 0.0 {
+                last_positive = Some(k);
+            }
+            if qk > 0.0 && (uc < acc + qk || k + 1 == nl) {
+                chosen = Some((k, ((uc - acc) / qk).clamp(0.0, 0.999_999_94)));
+                break;
+            }
+            acc += qk;
+        }
+        let (k, uc_lobe) = match chosen {
+            Some(c) => c,
+            // Rounding left uc beyond the last positive lobe: take that lobe.
+            None => (last_positive?, 0.5),
+        };
+        let s = self.lobes[k].sample(wo, uc_lobe, u, mode)?;
+        let pdf = self.pdf(wo, s.wi);
+        if pdf <= 0.0 || !pdf.is_finite() {
+            return None;
+        }
+        Some(BsdfSample {
+            wi: s.wi,
+            f: self.eval(wo, s.wi, mode),
+            pdf,
+            delta: false,
+        })
+    }
+
+    fn albedo(&self, wo: Vec3) -> Rgb {
+        self.lobes.iter().map(|l| l.albedo(wo)).sum()
+    }
+    fn is_delta(&self) -> bool {
+        false
+    }
+    fn name(&self) -> &'static str {
+        "sum"
+    }
 }
