@@ -93,6 +93,10 @@ fn diffuse_gof() {
     for (k, deg) in [0.0f32, 60.0, -35.0].into_iter().enumerate() {
         check_material_gof("diffuse", &d, wo_at(deg), 100 + k as u64);
     }
+    // Negative control: the density off by a small factor (3 %).
+    let wo = wo_at(20.0);
+    let r = gof(&d, wo, 110, &|wi| 1.03 * d.pdf(wo, wi) as f64);
+    reject("diffuse pdf x 1.03", &r);
 }
 
 #[test]

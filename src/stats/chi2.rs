@@ -17,6 +17,7 @@
 //!   expectation is that small) form one pooled cell; if the pool's own
 //!   expectation is still below 5 it is merged into the regular cell with
 //!   the smallest expectation.
+//! - Density values that are negative or not finite count as zero.
 //! - Pearson's X² = Σ (O − E)²/E over the remaining cells, dof = cells − 1,
 //!   p = P(χ²_dof ≥ X²).
 
@@ -195,11 +196,11 @@ fn pearson(
         })
         .sum();
     let dof = cells.len().saturating_sub(1);
-    let p_value = if dof == 0 {
+    let p_value = if !statistic.is_finite() {
+        0.0
+    } else if dof == 0 {
         // A single cell carries no information about the shape.
         1.0
-    } else if !statistic.is_finite() {
-        0.0
     } else {
         ChiSquared::new(dof as f64)
             .map(|d| d.sf(statistic))
