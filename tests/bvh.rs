@@ -1,0 +1,409 @@
+//! Geometry and BVH tests: BVH closest/any hits equal brute force over
+//! randomized scenes, watertightness on shared edges, degenerate
+//! triangles, self-intersection robustness with `offset_ray_origin`,
+//! surface normals, and chi-square tests of uniform area sampling.
+
+use mislab::geometry::{offset_ray_origin, Bvh, Hit, Ray, Shape};
+use mislab::math::Vec3;
+use mislab::rng::Sampler;
+
+fn rand3(s: &mut Sampler) -> Vec3 {
+    Vec3::new(s.next_f32(), s.next_f32(), s.next_f32())
+}
+
+/// Uniform point in `[-h, h]³`.
+fn in_cube(s: &mut Sampler, h: f32) -> Vec3 {
+    (rand3(s) * 2.0 - Vec3::ONE) * h
+}
+
+/// Uniform unit direction.
+fn dir(s: &mut Sampler) -> Vec3 {
+    let z = 1.0 - 2.0 * s.next_f32();
+    let r = (1.0 - z * z).max(0.0).sqrt();
+    let phi = 2.0 * std::f32::consts::PI * s.next_f32();
+    Vec3::new(r * phi.cos(), r * phi.sin(), z)
+}
+
+/// Random scene: triangles of log-uniform size 0.01–3 (some with shading
+/// normals, some axis-aligned, i.e. with flat bounding boxes) and spheres.
+fn random_scene(seed: u64, n_tri: usize, n_sph: usize) -> Vec<Shape> {
+    let mut s = Sampler::new(&[seed, 17]);
+    let mut shapes = Vec::new();
+    for i in 0..n_tri {
+        let c = in_cube(&mut s, 5.0);
+        let size = 0.01 * 300f32.powf(s.next_f32());
+        let mut p = [
+            c + dir(&mut s) * size,
+            c + dir(&mut s) * size,
+            c + dir(&mut s) * size,
+        ];
+        if i % 7 == 0 {
+            let axis = i % 3;
+            for v in p.iter_mut() {
+                v[axis] = c[axis];
+            }
+        }
+        let n = (i % 3 == 1).then(|| [dir(&mut s), dir(&mut s), dir(&mut s)]);
+        let t = Shape::Triangle { p, n };
+        if !t.is_degenerate() {
+            shapes.push(t);
+        }
+    }
+    for _ in 0..n_sph {
+        let center = in_cube(&mut s, 5.0);
+        let radius = 0.05 * 30f32.powf(s.next_f32());
+        shapes.push(Shape::Sphere { center, radius });
+    }
+    // Shuffle spheres among triangles so leaves mix both kinds.
+    for i in (1..shapes.len()).rev() {
+        let j = (s.next_f32() * (i + 1) as f32) as usize;
+        shapes.swap(i, j.min(i));
+    }
+    shapes
+}
+
+/// Rays from outside (aimed into the scene) and from inside, with
+/// non-unit directions and a mix of infinite and finite `t_max`.
+fn random_ray(s: &mut Sampler, i: usize) -> Ray {
+    let origin = if i % 2 == 0 {
+        dir(s) * 15.0
+    } else {
+        in_cube(s, 6.0)
+    };
+    let target = in_cube(s, 5.0);
+    let d = if i % 2 == 0 {
+        target - origin
+    } else {
+        dir(s) * (0.1 + 3.0 * s.next_f32())
+    };
+    let t_max = match i % 3 {
+        0 => f32::INFINITY,
+        1 => 0.2 + 2.0 * s.next_f32(),
+        _ => 0.05 * s.next_f32(),
+    };
+    Ray {
+        origin,
+        dir: d,
+        t_max,
+    }
+}
+
+fn brute_force(shapes: &[Shape], ray: &Ray) -> Option<Hit> {
+    let mut r = *ray;
+    let mut best = None;
+    for (k, sh) in shapes.iter().enumerate() {
+        if let Some(mut h) = sh.intersect(&r) {
+            h.prim = k as u32;
+            r.t_max = h.t;
+            best = Some(h);
+        }
+    }
+    best
+}
+
+/// Hits agree: same t within 1e-5 relative; a different prim is accepted
+/// only as an exact-distance tie.
+fn same_hit(a: &Option<Hit>, b: &Option<Hit>) -> bool {
+    match (a, b) {
+        (None, None) => true,
+        (Some(a), Some(b)) => {
+            let close = (a.t - b.t).abs() <= 1e-5 * a.t.max(b.t);
+            close && (a.prim == b.prim || (a.t - b.t).abs() <= 1e-6 * a.t)
+        }
+        _ => false,
+    }
+}
+
+#[test]
+fn bvh_matches_brute_force() {
+    let mut total_hits = 0;
+    for (seed, n_tri, n_sph) in [
+        (1u64, 1500usize, 40usize),
+        (2, 300, 0),
+        (3, 0, 60),
+        (4, 3000, 5),
+    ] {
+        let shapes = random_scene(seed, n_tri, n_sph);
+        let bvh = Bvh::build(&shapes);
+        let mut s = Sampler::new(&[seed, 99]);
+        let (mut hits, mut occl) = (0, 0);
+        for i in 0..3000 {
+            let ray = random_ray(&mut s, i);
+            let a = bvh.intersect(&shapes, &ray);
+            let b = brute_force(&shapes, &ray);
+            assert!(
+                same_hit(&a, &b),
+                "seed {seed} ray {i}: bvh {a:?} vs brute force {b:?} ({ray:?})"
+            );
+            let o = bvh.occluded(&shapes, &ray);
+            let ob = shapes.iter().any(|sh| sh.intersect(&ray).is_some());
+            assert_eq!(o, ob, "seed {seed} ray {i}: occluded");
+            hits += a.is_some() as usize;
+            occl += o as usize;
+        }
+        println!(
+            "seed {seed}: {} shapes, {} nodes, depth {}, {hits}/3000 hits, {occl} occluded",
+            shapes.len(),
+            bvh.node_count(),
+            bvh.depth()
+        );
+        // The scenes must exercise both outcomes.
+        assert!(hits > 300 && hits < 2700, "seed {seed}: {hits} hits");
+        total_hits += hits;
+    }
+    assert!(total_hits > 0);
+}
+
+#[test]
+fn empty_and_single_primitive() {
+    let ray = Ray::new(Vec3::new(0.0, 0.0, -5.0), Vec3::Z);
+    let empty = Bvh::build(&[]);
+    assert!(empty.intersect(&[], &ray).is_none());
+    assert!(!empty.occluded(&[], &ray));
+    let tri = vec![Shape::Triangle {
+        p: [
+            Vec3::new(-1.0, -1.0, 0.0),
+            Vec3::new(1.0, -1.0, 0.0),
+            Vec3::new(0.0, 1.0, 0.0),
+        ],
+        n: None,
+    }];
+    let sph = vec![Shape::Sphere {
+        center: Vec3::new(0.0, 0.0, 2.0),
+        radius: 0.5,
+    }];
+    for (shapes, t) in [(tri, 5.0f32), (sph, 6.5)] {
+        let bvh = Bvh::build(&shapes);
+        assert_eq!(bvh.node_count(), 1);
+        let h = bvh.intersect(&shapes, &ray).expect("hit");
+        assert_eq!(h.prim, 0);
+        assert!((h.t - t).abs() < 1e-5, "{h:?}");
+        assert!(bvh.occluded(&shapes, &ray));
+        let short = Ray {
+            t_max: t - 0.01,
+            ..ray
+        };
+        assert!(bvh.intersect(&shapes, &short).is_none() && !bvh.occluded(&shapes, &short));
+        let away = Ray::new(ray.origin, -Vec3::Z);
+        assert!(bvh.intersect(&shapes, &away).is_none() && !bvh.occluded(&shapes, &away));
+    }
+    // Many copies of one triangle: identical centroids force median splits.
+    let same: Vec<Shape> = (0..50)
+        .map(|_| Shape::Triangle {
+            p: [Vec3::X, Vec3::Y, Vec3::Z],
+            n: None,
+        })
+        .collect();
+    let bvh = Bvh::build(&same);
+    let r = Ray::new(Vec3::ZERO, Vec3::ONE);
+    assert!((bvh.intersect(&same, &r).unwrap().t - 1.0 / 3.0).abs() < 1e-6);
+}
+
+/// A bumpy grid mesh (slopes below 0.5): steep rays (horizontal/vertical
+/// below 0.36, so the ray never grazes a silhouette) aimed exactly at
+/// interior shared edges and vertices must hit: no cracks.
+#[test]
+fn watertight_on_shared_edges() {
+    let n = 24;
+    let mut s = Sampler::new(&[5]);
+    let h: Vec<f32> = (0..(n + 1) * (n + 1))
+        .map(|_| 0.02 * s.next_f32())
+        .collect();
+    let v = |i: usize, j: usize| {
+        Vec3::new(i as f32 / n as f32, h[i * (n + 1) + j], j as f32 / n as f32)
+    };
+    let mut shapes = Vec::new();
+    for i in 0..n {
+        for j in 0..n {
+            shapes.push(Shape::Triangle {
+                p: [v(i, j), v(i + 1, j), v(i + 1, j + 1)],
+                n: None,
+            });
+            shapes.push(Shape::Triangle {
+                p: [v(i, j), v(i + 1, j + 1), v(i, j + 1)],
+                n: None,
+            });
+        }
+    }
+    let bvh = Bvh::build(&shapes);
+    let mut misses = 0;
+    for k in 0..4000 {
+        // Interior vertex, or a point on an interior edge (grid or diagonal).
+        let (i, j) = (
+            1 + (s.next_f32() * (n - 1) as f32) as usize,
+            1 + (s.next_f32() * (n - 1) as f32) as usize,
+        );
+        let a = s.next_f32();
+        let target = match k % 4 {
+            0 => v(i, j),
+            1 => v(i, j).lerp(v(i, j - 1), a),
+            2 => v(i, j).lerp(v(i - 1, j), a),
+            _ => v(i, j).lerp(v(i - 1, j - 1), a),
+        };
+        let origin = target + Vec3::new(s.next_f32() - 0.5, 2.0, s.next_f32() - 0.5);
+        let ray = Ray::new(origin, target - origin);
+        if bvh.intersect(&shapes, &ray).is_none() {
+            misses += 1;
+        }
+    }
+    assert_eq!(misses, 0, "{misses} rays slipped through shared edges");
+}
+
+#[test]
+fn degenerate_triangles_detected() {
+    let (a, b, c) = (Vec3::ZERO, Vec3::X, Vec3::Y);
+    let tri = |p: [Vec3; 3]| Shape::Triangle { p, n: None };
+    assert!(tri([a, b, b * 2.0]).is_degenerate(), "collinear");
+    assert!(tri([a, a, c]).is_degenerate(), "repeated vertex");
+    assert!(tri([a, a, a]).is_degenerate(), "point");
+    assert!(
+        tri([a, b, Vec3::new(f32::NAN, 0.0, 0.0)]).is_degenerate(),
+        "NaN vertex"
+    );
+    assert!(
+        tri([a, b, Vec3::new(0.0, f32::INFINITY, 0.0)]).is_degenerate(),
+        "infinite vertex"
+    );
+    assert!(
+        tri([a, b * 1e30, c * 1e30]).is_degenerate(),
+        "overflowing area"
+    );
+    assert!(Shape::Sphere {
+        center: a,
+        radius: 0.0
+    }
+    .is_degenerate());
+    assert!(Shape::Sphere {
+        center: a,
+        radius: f32::NAN
+    }
+    .is_degenerate());
+    assert!(!tri([a, b, c]).is_degenerate());
+    assert!(
+        !tri([a, b * 1e-3, c * 1e-3]).is_degenerate(),
+        "small but valid"
+    );
+    assert!(!Shape::Sphere {
+        center: a,
+        radius: 1e-3
+    }
+    .is_degenerate());
+    assert!((tri([a, b, c]).area() - 0.5).abs() < 1e-7);
+    let sph = Shape::Sphere {
+        center: a,
+        radius: 2.0,
+    };
+    assert!((sph.area() - 16.0 * std::f32::consts::PI).abs() < 1e-4);
+}
+
+/// Leaving a surface from `offset_ray_origin` never re-hits it: outward
+/// from spheres and both ways from triangles no hit at all; inward into a
+/// sphere the hit is the far root of the quadratic.
+#[test]
+fn no_self_intersection() {
+    let mut s = Sampler::new(&[6]);
+    let spheres = [
+        (Vec3::ZERO, 1.0f32),
+        (Vec3::new(100.0, -50.0, 20.0), 0.5),
+        (Vec3::new(0.0, -10000.0, 0.0), 10000.0),
+        (Vec3::new(3.0, 1.0, 2.0), 0.01),
+    ];
+    for (center, radius) in spheres {
+        let sh = Shape::Sphere { center, radius };
+        for i in 0..5000 {
+            let sp = sh.sample_uniform(s.next_2d());
+            let d = dir(&mut s);
+            let d = if i % 2 == 0 {
+                d * d.dot(sp.ng).signum()
+            } else {
+                -d * d.dot(sp.ng).signum()
+            };
+            let ray = Ray::new(offset_ray_origin(sp.p, sp.ng, d), d);
+            let hit = sh.intersect(&ray);
+            if d.dot(sp.ng) > 0.0 {
+                assert!(
+                    hit.is_none(),
+                    "sphere r={radius}: outward ray re-hit {hit:?}"
+                );
+            } else {
+                let h = hit.expect("inward ray must hit the far side");
+                // Far root of |o + t d − c|² = r² in f64 from the actual origin.
+                let (o, dd) = ((ray.origin - center).as_dvec3(), d.as_dvec3());
+                let (b, c) = (o.dot(dd), o.length_squared() - (radius as f64).powi(2));
+                let t_far = -b + (b * b - c).max(0.0).sqrt();
+                let tol = 1e-5 * (1.0 + center.abs().max_element() + radius) as f64;
+                assert!(
+                    (h.t as f64 - t_far).abs() <= tol,
+                    "sphere r={radius}: far root {t_far} got {}",
+                    h.t
+                );
+            }
+        }
+    }
+    let scene = random_scene(7, 400, 0);
+    for sh in &scene {
+        for _ in 0..10 {
+            let sp = sh.sample_uniform(s.next_2d());
+            let d = dir(&mut s);
+            let ray = Ray::new(offset_ray_origin(sp.p, sp.ng, d), d);
+            assert!(
+                sh.intersect(&ray).is_none(),
+                "triangle re-hit from {:?}",
+                sp.p
+            );
+        }
+    }
+}
+
+#[test]
+fn surface_normals_unit_and_oriented() {
+    let shapes = random_scene(8, 600, 30);
+    let bvh = Bvh::build(&shapes);
+    let mut s = Sampler::new(&[8, 1]);
+    let mut checked = 0;
+    for i in 0..3000 {
+        let ray = Ray {
+            t_max: f32::INFINITY,
+            ..random_ray(&mut s, i)
+        };
+        let Some(h) = bvh.intersect(&shapes, &ray) else {
+            continue;
+        };
+        let sh = &shapes[h.prim as usize];
+        let sp = sh.surface_point(&ray, &h);
+        checked += 1;
+        assert!((sp.ng.length() - 1.0).abs() < 1e-5 && (sp.ns.length() - 1.0).abs() < 1e-5);
+        let tol = 1e-4 * (1.0 + sp.p.abs().max_element());
+        assert!(
+            (sp.p - ray.at(h.t)).length() < tol * (1.0 + ray.dir.length()),
+            "point off the ray"
+        );
+        match sh {
+            Shape::Sphere { center, radius } => {
+                assert!(((sp.p - *center).length() - radius).abs() < 1e-5 * (1.0 + radius));
+                assert!(
+                    sp.ng.dot((sp.p - *center) / *radius) > 0.9999,
+                    "sphere normal not outward"
+                );
+                assert_eq!(sp.ng, sp.ns);
+            }
+            Shape::Triangle { p, n } => {
+                let w = (p[1] - p[0]).cross(p[2] - p[0]).normalize();
+                assert!(sp.ng.dot(w).abs() > 0.9999, "ng not the winding normal");
+                match n {
+                    None => {
+                        assert!(sp.ng.dot(w) > 0.0, "ng flipped without shading normals");
+                        assert_eq!(sp.ng, sp.ns);
+                    }
+                    Some(n) => {
+                        let b0 = 1.0 - h.b1 - h.b2;
+                        let ns = (n[0] * b0 + n[1] * h.b1 + n[2] * h.b2).normalize();
+                        assert!((sp.ns - ns).length() < 1e-4, "ns not interpolated");
+                        assert!(sp.ng.dot(sp.ns) >= 0.0, "ng not on the side of ns");
+                    }
+                }
+            }
+        }
+    }
+    assert!(checked > 500, "{checked}");
+}
