@@ -20,12 +20,12 @@ const ALBEDO: f32 = 0.5;
 const LE: f32 = 1.0;
 const NMAX: u32 = 5;
 const RUNS: u64 = 10;
-const SPP: u32 = 6;
+const SPP: u32 = 24;
 const ALPHA: f64 = 0.01;
 
 fn scene() -> mislab::scene::Scene {
-    let mut s = furnace_with(ALBEDO, LE, 0.3).unwrap();
-    s.camera = s.camera.with_resolution(12, 12);
+    let mut s = furnace_with(ALBEDO, LE, 0.45).unwrap();
+    s.camera = s.camera.with_resolution(24, 24);
     s
 }
 

@@ -8,7 +8,7 @@
 //! and samples a direction with the material's density p_j; the weight
 //! f·|cos|/(p_j·P_j) is carried in `beta` (it is exactly albedo/P_j for a
 //! Lambertian). Emission starts with throughput 1/p(y) and a
-//! cosine-weighted direction; the eye subpath starts with throughput 1
+//! cosine-weighted direction; the eye subpath starts with 1/p(y_0) = A_pe at the lens
 //! (pixel importance sampling, see `camera`). The lens is a transparent
 //! sensor: a light-walk ray that crosses it from the front records
 //! C_{i,−1} and goes on, so that eye-side and light-side strategies see
@@ -211,7 +211,9 @@ pub fn sample_pixel(
             ng: camera.forward,
             ns: camera.forward,
             wo: Vec3::ZERO,
-            beta: Rgb::ONE,
+            // 1/p(y_0) = A_pe: with W_e cos/p_ω = 1/A_pe the eye walk then
+            // starts with throughput exactly 1 at y_1.
+            beta: Rgb::splat(1.0 / camera.lens_pdf_area()),
             id: 0,
             light: NO_LIGHT,
             delta: false,
@@ -478,14 +480,8 @@ fn light_hits_lens(plan: &Plan, sc: &mut Scratch, hit: LensHit, sink: &mut impl 
         let pp = sc.light[i - 2];
         sc.rev[i - 2] = pdf_area(scene, &prev, -to_prev, pp.p, pp.ng);
     }
-    let w = weigh(plan, sc, n);
-    sink.add(
-        i as i32 - 1,
-        -1,
-        Some(camera.pixel_index(raster) as u32),
-        value,
-        w,
-    );
+    let px = Some(camera.pixel_index(raster) as u32);
+    emit(plan, sc, i as i32, -1, px, value, Some(lens), sink);
 }
 
 /// C_{i,j}, i, j ≥ 0: connect x_i and y_j with one deterministic edge.

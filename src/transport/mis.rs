@@ -16,6 +16,10 @@
 //! z_{s−1}—z_s touches no delta vertex (s = 0 needs an area emitter, always
 //! true here; s = n needs a lens of finite area) and p_s > 0.
 
+/// Relative tolerance within which the maximum heuristic treats densities
+/// as tied.
+const TIE: f64 = 1e-4;
+
 /// Strategy s of a path with n vertices as the lecture's (i, j).
 #[inline]
 pub fn strategy_ij(s: usize, n: usize) -> (i32, i32) {
@@ -82,7 +86,8 @@ pub enum Combination {
     Balance,
     /// w_s = p_s^β / Σ p_m^β.
     Power(f64),
-    /// w_s = 1 for the largest p_s (ties: lowest s), else 0.
+    /// w_s = 1 for the largest p_s (ties within a relative 1e-4: lowest
+    /// s), else 0.
     Maximum,
     /// Strategies with p_m < α·max p dropped, balance among the rest.
     Cutoff(f64),
@@ -112,12 +117,13 @@ pub fn weight(rule: Combination, s: usize, p: &[f64], ok: &[bool]) -> f64 {
             1.0 / sum
         }
         Combination::Maximum => {
-            let best = (0..p.len())
-                .filter(|&m| ok[m])
-                .fold(None, |b: Option<usize>, m| match b {
-                    Some(k) if p[k] >= p[m] => Some(k),
-                    _ => Some(m),
-                });
+            // Densities of the same path computed along different
+            // strategies differ by rounding, and exact ties are common
+            // (in the furnace every area density is the same): values
+            // within a relative 1e-4 of the maximum count as tied, and the
+            // lowest tied s takes the path, consistently for every s.
+            let pmax = (0..p.len()).filter(|&m| ok[m]).map(|m| p[m]).fold(0.0, f64::max);
+            let best = (0..p.len()).find(|&m| ok[m] && p[m] >= pmax * (1.0 - TIE));
             if best == Some(s) {
                 1.0
             } else {
