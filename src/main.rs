@@ -1,2 +1,42 @@
-//! The `mislab` command line (cli helper).
-fn main() {}
+//! The `mislab` command line: argument parsing (clap derive) and dispatch.
+//! The commands themselves live in the binary-private modules `cli::*`.
+
+mod cli;
+
+use clap::{Parser, Subcommand};
+
+/// mislab: every bidirectional path tracing strategy C[i,j] and every MIS
+/// combination, rendered and measured.
+#[derive(Parser, Debug)]
+#[command(name = "mislab", version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Render a scene with one estimator to a linear float EXR (plus a PNG preview).
+    Render(cli::render::RenderArgs),
+    /// List the built-in scenes and the estimator name forms.
+    List,
+}
+
+/// Errors are printed with their chain of causes (no backtrace, whatever
+/// RUST_BACKTRACE says) and exit with status 1.
+fn main() -> std::process::ExitCode {
+    let result = match Cli::parse().command {
+        Command::Render(args) => cli::render::run(&args),
+        Command::List => cli::list::run(),
+    };
+    match result {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            for cause in e.chain().skip(1) {
+                eprintln!("  caused by: {cause}");
+            }
+            std::process::ExitCode::FAILURE
+        }
+    }
+}

@@ -1,0 +1,12 @@
+//! Implementations of the `mislab` subcommands (binary-private).
+//!
+//! - `render`: one scene, one estimator → EXR + PNG preview (+ pyramid).
+//! - `list`: built-in scenes and estimator name forms.
+//! - `scene`: resolves `--scene` (built-in name or scene file).
+
+pub mod list;
+pub mod render;
+pub mod scene;
+
+#[cfg(test)]
+mod tests;
