@@ -86,21 +86,42 @@ fn pyramid_failures(r: &PyramidRuns, level: f64, print: bool) -> Vec<String> {
             println!("{name:>22}: mean {m:.5} expected {mu:.5} t {t:+.2} p {p:.3}");
         }
         if p < level {
-            fails.push(format!("{name}: mean {m} expected {mu} (t = {t:.2}, p = {p:.2e})"));
+            fails.push(format!(
+                "{name}: mean {m} expected {mu} (t = {t:.2}, p = {p:.2e})"
+            ));
         }
     };
     for (k, &(i, j)) in r.strategies.iter().enumerate() {
-        check(format!("C[{i},{j}] unweighted"), &r.unweighted[k], expected((i + j + 2) as u32));
+        check(
+            format!("C[{i},{j}] unweighted"),
+            &r.unweighted[k],
+            expected((i + j + 2) as u32),
+        );
     }
     for n in 2..=NMAX {
-        check(format!("balance n={n}"), &r.per_length_weighted[n as usize], expected(n));
+        check(
+            format!("balance n={n}"),
+            &r.per_length_weighted[n as usize],
+            expected(n),
+        );
     }
     check("balance image".into(), &r.image, total());
     fails
 }
 
 const COMBINATIONS: &[&str] = &[
-    "pt", "nee", "lt", "lt-nee", "uniform", "power", "power:3", "max", "cutoff:0.1", "family:i=1", "family:j=1", "C[1,1]",
+    "pt",
+    "nee",
+    "lt",
+    "lt-nee",
+    "uniform",
+    "power",
+    "power:3",
+    "max",
+    "cutoff:0.1",
+    "family:i=1",
+    "family:j=1",
+    "C[1,1]",
 ];
 
 /// Number of tests in this file (for Šidák).
@@ -113,7 +134,11 @@ fn every_strategy_and_length_matches_the_closed_form() {
     let level = sidak(ALPHA, tests_in_file());
     let r = pyramid_runs("balance", Defect::None);
     let fails = pyramid_failures(&r, level, true);
-    assert!(fails.is_empty(), "per-test level {level:.2e}:\n{}", fails.join("\n"));
+    assert!(
+        fails.is_empty(),
+        "per-test level {level:.2e}:\n{}",
+        fails.join("\n")
+    );
 }
 
 #[test]
@@ -128,10 +153,23 @@ fn every_combination_matches_the_truncated_series() {
             _ => total(),
         };
         let means: Vec<f64> = (0..RUNS)
-            .map(|run| image_mean(&render(&scene, &est, &RenderSettings::new(SPP, NMAX, 77 + run), &|_| {}).image))
+            .map(|run| {
+                image_mean(
+                    &render(
+                        &scene,
+                        &est,
+                        &RenderSettings::new(SPP, NMAX, 77 + run),
+                        &|_| {},
+                    )
+                    .image,
+                )
+            })
             .collect();
         let (t, p) = t_test(&means, expect);
-        println!("{name:>12}: mean {:.5} expected {expect:.5} t {t:+.2} p {p:.3}", means.iter().sum::<f64>() / RUNS as f64);
+        println!(
+            "{name:>12}: mean {:.5} expected {expect:.5} t {t:+.2} p {p:.3}",
+            means.iter().sum::<f64>() / RUNS as f64
+        );
         if p < level {
             fails.push(format!("{name}: t = {t:.2}, p = {p:.2e}"));
         }
@@ -144,7 +182,10 @@ fn negative_control_dropped_cosine_is_detected() {
     let level = sidak(ALPHA, tests_in_file());
     let r = pyramid_runs("balance", Defect::DropConnectionCosine { i: 1, j: 1 });
     let fails = pyramid_failures(&r, level, false);
-    assert!(fails.iter().any(|f| f.starts_with("C[1,1] unweighted")), "the dropped cosine went unnoticed: {fails:?}");
+    assert!(
+        fails.iter().any(|f| f.starts_with("C[1,1] unweighted")),
+        "the dropped cosine went unnoticed: {fails:?}"
+    );
 }
 
 #[test]
@@ -152,5 +193,8 @@ fn negative_control_dropped_russian_roulette_is_detected() {
     let level = sidak(ALPHA, tests_in_file());
     let r = pyramid_runs("balance", Defect::DropRussianRoulette);
     let fails = pyramid_failures(&r, level, false);
-    assert!(fails.iter().any(|f| f.starts_with("balance image")), "the dropped RR factor went unnoticed: {fails:?}");
+    assert!(
+        fails.iter().any(|f| f.starts_with("balance image")),
+        "the dropped RR factor went unnoticed: {fails:?}"
+    );
 }

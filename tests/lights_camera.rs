@@ -23,13 +23,56 @@ const ALPHA: f64 = 0.01;
 fn two_lights(two_sided: bool) -> Scene {
     let mut b = SceneBuilder::new("lights");
     let m = b.material("black", Box::new(Diffuse::new(Rgb::ZERO)));
-    let q = |x0: f32| [Vec3::new(x0, 0.0, 0.0), Vec3::new(x0 + 1.0, 0.0, 0.0), Vec3::new(x0 + 1.0, 1.0, 0.0), Vec3::new(x0, 1.0, 0.0)];
+    let q = |x0: f32| {
+        [
+            Vec3::new(x0, 0.0, 0.0),
+            Vec3::new(x0 + 1.0, 0.0, 0.0),
+            Vec3::new(x0 + 1.0, 1.0, 0.0),
+            Vec3::new(x0, 1.0, 0.0),
+        ]
+    };
     let [a, bb, c, d] = q(0.0);
-    b.quad(a, bb, c, d, m, Some(Emission { radiance: Rgb::splat(1.0), two_sided: false }));
+    b.quad(
+        a,
+        bb,
+        c,
+        d,
+        m,
+        Some(Emission {
+            radiance: Rgb::splat(1.0),
+            two_sided: false,
+        }),
+    );
     let [a, bb, c, d] = q(2.0);
-    b.quad(a, bb, c, d, m, Some(Emission { radiance: Rgb::new(2.0, 3.0, 4.0), two_sided }));
-    let cam = Camera::look_at(Vec3::new(1.5, 0.5, 5.0), Vec3::new(1.5, 0.5, 0.0), Vec3::Y, 40.0, 8, 8, 0.0, 1.0);
-    b.build(cam, SceneDefaults { max_vertices: 4, spp: 1 }).unwrap()
+    b.quad(
+        a,
+        bb,
+        c,
+        d,
+        m,
+        Some(Emission {
+            radiance: Rgb::new(2.0, 3.0, 4.0),
+            two_sided,
+        }),
+    );
+    let cam = Camera::look_at(
+        Vec3::new(1.5, 0.5, 5.0),
+        Vec3::new(1.5, 0.5, 0.0),
+        Vec3::Y,
+        40.0,
+        8,
+        8,
+        0.0,
+        1.0,
+    );
+    b.build(
+        cam,
+        SceneDefaults {
+            max_vertices: 4,
+            spp: 1,
+        },
+    )
+    .unwrap()
 }
 
 /// Fraction of the power in the second emitter.
@@ -46,15 +89,33 @@ fn point_gof(two_sided: bool, claimed_second: f64) -> f64 {
         10,
         7,
         |s| {
-            let ls = scene.lights.sample_point(&scene.shapes, s.next_f32(), s.next_2d());
+            let ls = scene
+                .lights
+                .sample_point(&scene.shapes, s.next_f32(), s.next_2d());
             let p = ls.point.p;
             // x ∈ [0,1] ∪ [2,3] → u ∈ [0, 0.5) ∪ [0.5, 1)
-            let u = if p.x < 1.5 { p.x * 0.5 } else { 0.5 + (p.x - 2.0) * 0.5 };
-            Some(Vec2::new(u.clamp(0.0, 0.999_999), p.y.clamp(0.0, 0.999_999)))
+            let u = if p.x < 1.5 {
+                p.x * 0.5
+            } else {
+                0.5 + (p.x - 2.0) * 0.5
+            };
+            Some(Vec2::new(
+                u.clamp(0.0, 0.999_999),
+                p.y.clamp(0.0, 0.999_999),
+            ))
         },
-        |u| if u.x < 0.5 { 2.0 * (1.0 - claimed_second) } else { 2.0 * claimed_second },
+        |u| {
+            if u.x < 0.5 {
+                2.0 * (1.0 - claimed_second)
+            } else {
+                2.0 * claimed_second
+            }
+        },
     );
-    println!("emitter points (two-sided {two_sided}, claimed share {claimed_second:.3}): p = {:.4}", r.p_value);
+    println!(
+        "emitter points (two-sided {two_sided}, claimed share {claimed_second:.3}): p = {:.4}",
+        r.p_value
+    );
     r.p_value
 }
 
@@ -84,13 +145,20 @@ fn emission_gof(two_sided: bool, claim_uniform: bool) -> f64 {
         |s| Some(scene.lights.sample_direction(1, n, s.next_2d()).0),
         |w| {
             if claim_uniform {
-                if w.z > 0.0 { 1.0 / (2.0 * PI as f64) } else { 0.0 }
+                if w.z > 0.0 {
+                    1.0 / (2.0 * PI as f64)
+                } else {
+                    0.0
+                }
             } else {
                 scene.lights.pdf_direction(1, n, w) as f64
             }
         },
     );
-    println!("emission directions (two-sided {two_sided}, uniform claim {claim_uniform}): p = {:.4}", r.p_value);
+    println!(
+        "emission directions (two-sided {two_sided}, uniform claim {claim_uniform}): p = {:.4}",
+        r.p_value
+    );
     r.p_value
 }
 
@@ -115,7 +183,16 @@ fn negative_control_uniform_emission_claim_is_rejected() {
 
 #[test]
 fn lens_points_are_uniform_on_the_aperture() {
-    let cam = Camera::look_at(Vec3::ZERO, Vec3::new(0.0, 0.0, -1.0), Vec3::Y, 40.0, 8, 8, 0.5, 2.0);
+    let cam = Camera::look_at(
+        Vec3::ZERO,
+        Vec3::new(0.0, 0.0, -1.0),
+        Vec3::Y,
+        40.0,
+        8,
+        8,
+        0.5,
+        2.0,
+    );
     // (r²/R², φ/2π) is uniform on the square for a uniform disk sample
     let r = square_gof(
         100_000,
@@ -126,7 +203,10 @@ fn lens_points_are_uniform_on_the_aperture() {
             let p = cam.sample_lens(s.next_2d()) - cam.position;
             let (x, y) = (p.dot(cam.right), p.dot(cam.up));
             let phi = y.atan2(x).rem_euclid(2.0 * PI);
-            Some(Vec2::new(((x * x + y * y) / 0.25).min(0.999_999), (phi / (2.0 * PI)).min(0.999_999)))
+            Some(Vec2::new(
+                ((x * x + y * y) / 0.25).min(0.999_999),
+                (phi / (2.0 * PI)).min(0.999_999),
+            ))
         },
         |_| 1.0,
     );

@@ -9,7 +9,9 @@
 //!   doubled) is caught by the from-scratch comparison.
 
 use mislab::camera::Camera;
-use mislab::material::{Conductor, Dielectric, Diffuse, Microfacet, MicrofacetKind, Mirror, Phong, Sum};
+use mislab::material::{
+    Conductor, Dielectric, Diffuse, Microfacet, MicrofacetKind, Mirror, Phong, Sum,
+};
 use mislab::math::{Rgb, Vec3};
 use mislab::rng::Sampler;
 use mislab::scene::{Emission, Scene, SceneBuilder, SceneDefaults};
@@ -30,21 +32,59 @@ fn random_scene(seed: u64, lens_radius: f32) -> Scene {
     mats.push(b.material("glass", Box::new(Dielectric::new(1.5))));
     mats.push(b.material(
         "conductor",
-        Box::new(Conductor::new(Microfacet::new(MicrofacetKind::Ggx, 0.3), Rgb::new(0.2, 0.9, 1.1), Rgb::new(3.9, 2.4, 2.1))),
+        Box::new(Conductor::new(
+            Microfacet::new(MicrofacetKind::Ggx, 0.3),
+            Rgb::new(0.2, 0.9, 1.1),
+            Rgb::new(3.9, 2.4, 2.1),
+        )),
     ));
     mats.push(b.material(
         "sum",
-        Box::new(Sum::new(vec![Box::new(Diffuse::new(Rgb::splat(0.2))), Box::new(Phong::new(Rgb::splat(0.5), 60.0))])),
+        Box::new(Sum::new(vec![
+            Box::new(Diffuse::new(Rgb::splat(0.2))),
+            Box::new(Phong::new(Rgb::splat(0.5), 60.0)),
+        ])),
     ));
-    let mut pick = |rng: &mut Sampler| mats[(rng.next_f32() * mats.len() as f32) as usize % mats.len()];
+    let mut pick =
+        |rng: &mut Sampler| mats[(rng.next_f32() * mats.len() as f32) as usize % mats.len()];
     let c = |x: f32, y: f32, z: f32| Vec3::new(x, y, z);
     let walls = [
-        [c(-1., -1., -1.), c(1., -1., -1.), c(1., 1., -1.), c(-1., 1., -1.)],
-        [c(-1., -1., 1.), c(-1., 1., 1.), c(1., 1., 1.), c(1., -1., 1.)],
-        [c(-1., -1., -1.), c(-1., 1., -1.), c(-1., 1., 1.), c(-1., -1., 1.)],
-        [c(1., -1., -1.), c(1., -1., 1.), c(1., 1., 1.), c(1., 1., -1.)],
-        [c(-1., -1., -1.), c(-1., -1., 1.), c(1., -1., 1.), c(1., -1., -1.)],
-        [c(-1., 1., -1.), c(1., 1., -1.), c(1., 1., 1.), c(-1., 1., 1.)],
+        [
+            c(-1., -1., -1.),
+            c(1., -1., -1.),
+            c(1., 1., -1.),
+            c(-1., 1., -1.),
+        ],
+        [
+            c(-1., -1., 1.),
+            c(-1., 1., 1.),
+            c(1., 1., 1.),
+            c(1., -1., 1.),
+        ],
+        [
+            c(-1., -1., -1.),
+            c(-1., 1., -1.),
+            c(-1., 1., 1.),
+            c(-1., -1., 1.),
+        ],
+        [
+            c(1., -1., -1.),
+            c(1., -1., 1.),
+            c(1., 1., 1.),
+            c(1., 1., -1.),
+        ],
+        [
+            c(-1., -1., -1.),
+            c(-1., -1., 1.),
+            c(1., -1., 1.),
+            c(1., -1., -1.),
+        ],
+        [
+            c(-1., 1., -1.),
+            c(1., 1., -1.),
+            c(1., 1., 1.),
+            c(-1., 1., 1.),
+        ],
     ];
     for (k, w) in walls.iter().enumerate() {
         // keep two walls diffuse so that there is always something to connect to
@@ -52,15 +92,53 @@ fn random_scene(seed: u64, lens_radius: f32) -> Scene {
         b.quad(w[0], w[1], w[2], w[3], m, None);
     }
     for _ in 0..2 {
-        let center = c(rng.next_f32() - 0.5, rng.next_f32() - 0.8, rng.next_f32() - 0.5);
+        let center = c(
+            rng.next_f32() - 0.5,
+            rng.next_f32() - 0.8,
+            rng.next_f32() - 0.5,
+        );
         let m = pick(&mut rng);
         b.sphere(center, 0.2 + 0.2 * rng.next_f32(), m, None);
     }
-    let light = Some(Emission { radiance: Rgb::splat(5.0), two_sided: false });
-    b.quad(c(-0.3, 0.99, -0.3), c(0.3, 0.99, -0.3), c(0.3, 0.99, 0.3), c(-0.3, 0.99, 0.3), mats[0], light);
-    b.sphere(c(0.6, 0.5, 0.2), 0.1, mats[0], Some(Emission { radiance: Rgb::splat(3.0), two_sided: false }));
-    let cam = Camera::look_at(c(0.0, 0.0, 0.95), c(0.0, -0.2, 0.0), Vec3::Y, 60.0, 12, 12, lens_radius, 1.5);
-    b.build(cam, SceneDefaults { max_vertices: 7, spp: 1 }).unwrap()
+    let light = Some(Emission {
+        radiance: Rgb::splat(5.0),
+        two_sided: false,
+    });
+    b.quad(
+        c(-0.3, 0.99, -0.3),
+        c(0.3, 0.99, -0.3),
+        c(0.3, 0.99, 0.3),
+        c(-0.3, 0.99, 0.3),
+        mats[0],
+        light,
+    );
+    b.sphere(
+        c(0.6, 0.5, 0.2),
+        0.1,
+        mats[0],
+        Some(Emission {
+            radiance: Rgb::splat(3.0),
+            two_sided: false,
+        }),
+    );
+    let cam = Camera::look_at(
+        c(0.0, 0.0, 0.95),
+        c(0.0, -0.2, 0.0),
+        Vec3::Y,
+        60.0,
+        12,
+        12,
+        lens_radius,
+        1.5,
+    );
+    b.build(
+        cam,
+        SceneDefaults {
+            max_vertices: 7,
+            spp: 1,
+        },
+    )
+    .unwrap()
 }
 
 /// p→ and p← of every vertex of z, from the vertices alone.
@@ -68,7 +146,11 @@ fn densities_from_scratch(scene: &Scene, z: &[Vertex], lens_factor: f64) -> (Vec
     let n = z.len();
     let mut fwd = vec![0.0; n];
     let mut rev = vec![0.0; n];
-    let light = if z[0].kind == Kind::Light { z[0].id } else { z[0].light };
+    let light = if z[0].kind == Kind::Light {
+        z[0].id
+    } else {
+        z[0].light
+    };
     fwd[0] = scene.lights.pdf_point(light) as f64;
     let d01 = z[1].p - z[0].p;
     let w01 = d01.normalize();
@@ -133,29 +215,44 @@ impl Sink for Audit<'_> {
         strategy_densities(fwd, rev, &mut p);
         can_produce(&p, delta, !scene.camera.is_pinhole(), &mut ok);
         if !ok[s] {
-            self.weight_failures.push(format!("strategy {s} produced a path it cannot produce (n = {n})"));
+            self.weight_failures.push(format!(
+                "strategy {s} produced a path it cannot produce (n = {n})"
+            ));
         }
         for &rule in RULES {
             let w: Vec<f64> = (0..=n).map(|m| weight(rule, m, &p, &ok)).collect();
             let sum: f64 = w.iter().sum();
             if (sum - 1.0).abs() > 1e-6 {
-                self.weight_failures.push(format!("{rule:?}: weights sum to {sum} (n = {n}, p = {p:?})"));
+                self.weight_failures.push(format!(
+                    "{rule:?}: weights sum to {sum} (n = {n}, p = {p:?})"
+                ));
             }
             for m in 0..=n {
                 if !ok[m] && w[m] != 0.0 {
-                    self.weight_failures.push(format!("{rule:?}: strategy {m} cannot produce the path but has weight {}", w[m]));
+                    self.weight_failures.push(format!(
+                        "{rule:?}: strategy {m} cannot produce the path but has weight {}",
+                        w[m]
+                    ));
                 }
             }
         }
     }
 }
 
-fn audit_scene(seed: u64, lens: f32, lens_factor: f64) -> (usize, usize, f64, Vec<String>, [usize; 8], usize) {
+fn audit_scene(
+    seed: u64,
+    lens: f32,
+    lens_factor: f64,
+) -> (usize, usize, f64, Vec<String>, [usize; 8], usize) {
     let scene = random_scene(seed, lens);
     let est = Estimator::parse("balance").unwrap();
     let mut plan = Plan::new(&scene, &est, 7, true);
     plan.audit = true;
-    let mut sink = Audit { scene: Some(&scene), lens_factor, ..Default::default() };
+    let mut sink = Audit {
+        scene: Some(&scene),
+        lens_factor,
+        ..Default::default()
+    };
     let mut scratch = Scratch::default();
     for pass in 0..4u64 {
         for py in 0..12 {
@@ -165,7 +262,14 @@ fn audit_scene(seed: u64, lens: f32, lens_factor: f64) -> (usize, usize, f64, Ve
             }
         }
     }
-    (sink.paths, sink.density_mismatches, sink.worst_density, sink.weight_failures, sink.lengths, sink.delta_paths)
+    (
+        sink.paths,
+        sink.density_mismatches,
+        sink.worst_density,
+        sink.weight_failures,
+        sink.lengths,
+        sink.delta_paths,
+    )
 }
 
 #[test]
@@ -175,8 +279,15 @@ fn incremental_densities_match_and_weights_sum_to_one() {
             let (paths, mism, worst, fails, lengths, deltas) = audit_scene(seed, lens, 1.0);
             println!("seed {seed} lens {lens}: {paths} paths (by length {lengths:?}, {deltas} through delta vertices), worst relative density error {worst:.2e}");
             assert!(paths > 500, "too few paths audited: {paths}");
-            assert_eq!(mism, 0, "seed {seed} lens {lens}: {mism} density mismatches (worst {worst})");
-            assert!(fails.is_empty(), "seed {seed} lens {lens}: {}", fails[..fails.len().min(5)].join("\n"));
+            assert_eq!(
+                mism, 0,
+                "seed {seed} lens {lens}: {mism} density mismatches (worst {worst})"
+            );
+            assert!(
+                fails.is_empty(),
+                "seed {seed} lens {lens}: {}",
+                fails[..fails.len().min(5)].join("\n")
+            );
         }
     }
 }

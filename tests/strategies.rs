@@ -44,14 +44,20 @@ fn disagreements(defect: Defect, print: bool) -> Vec<String> {
         }
     }
     // pinhole camera: C[i,-1] cannot produce anything and is left out
-    let tested: Vec<usize> = (0..strategies.len()).filter(|&k| strategies[k].1 != -1).collect();
+    let tested: Vec<usize> = (0..strategies.len())
+        .filter(|&k| strategies[k].1 != -1)
+        .collect();
     let level = sidak(ALPHA, tested.len());
     let mut fails = Vec::new();
     for &k in &tested {
         let (i, j) = strategies[k];
         let (t, p) = t_test(&diffs[k], 0.0);
         if print {
-            println!("C[{i},{j}] (n = {}): image mean {:.5}, t = {t:+.2}, p = {p:.3}", i + j + 2, means[k]);
+            println!(
+                "C[{i},{j}] (n = {}): image mean {:.5}, t = {t:+.2}, p = {p:.3}",
+                i + j + 2,
+                means[k]
+            );
         }
         if p < level {
             fails.push(format!("C[{i},{j}]: t = {t:.2}, p = {p:.2e}"));
@@ -69,5 +75,8 @@ fn strategies_of_one_length_agree_on_the_cornell_box() {
 #[test]
 fn negative_control_dropped_cosine_disagrees() {
     let fails = disagreements(Defect::DropConnectionCosine { i: 1, j: 1 }, false);
-    assert!(fails.iter().any(|f| f.starts_with("C[1,1]")), "dropped cosine not detected: {fails:?}");
+    assert!(
+        fails.iter().any(|f| f.starts_with("C[1,1]")),
+        "dropped cosine not detected: {fails:?}"
+    );
 }

@@ -208,10 +208,8 @@ pub fn apply_overrides(scene: &mut Scene, args: &RenderArgs) -> Result<RenderSet
         bail!("--max-vertices {max_vertices}: a path needs at least 2 vertices (camera and light)");
     }
     Ok(RenderSettings {
-        spp,
-        max_vertices,
-        seed: args.seed,
         pyramid: args.pyramid,
+        ..RenderSettings::new(spp, max_vertices, args.seed)
     })
 }
 

@@ -245,12 +245,7 @@ fn a_nonfinite_image_writes_nothing() {
 
 #[test]
 fn summary_reports_rays_mean_nonfinite_and_notes() {
-    let s = RenderSettings {
-        spp: 4,
-        max_vertices: 8,
-        seed: 2,
-        pyramid: false,
-    };
+    let s = RenderSettings::new(4, 8, 2);
     let l = output_lines(
         "nee",
         &s,

@@ -367,7 +367,11 @@ fn shading_correction(ng: Vec3, ns: Vec3, wo: Vec3, wi: Vec3) -> f32 {
 fn weigh(plan: &Plan, sc: &mut Scratch, s: usize) -> f64 {
     let n = sc.fwd.len();
     if plan.rule == Combination::Single {
-        return if plan.estimator.chosen(n) == Some(s) { 1.0 } else { 0.0 };
+        return if plan.estimator.chosen(n) == Some(s) {
+            1.0
+        } else {
+            0.0
+        };
     }
     sc.p.resize(n + 1, 0.0);
     sc.ok.resize(n + 1, false);
@@ -379,12 +383,25 @@ fn weigh(plan: &Plan, sc: &mut Scratch, s: usize) -> f64 {
 /// Hands one contribution of C_{i,j} (strategy s, densities in `sc`) to
 /// the sink: weight, injected defects (tests), audit (tests).
 #[allow(clippy::too_many_arguments)]
-fn emit(plan: &Plan, sc: &mut Scratch, i: i32, j: i32, splat: Option<u32>, mut value: Rgb, lens: Option<Vertex>, sink: &mut impl Sink) {
+fn emit(
+    plan: &Plan,
+    sc: &mut Scratch,
+    i: i32,
+    j: i32,
+    splat: Option<u32>,
+    mut value: Rgb,
+    lens: Option<Vertex>,
+    sink: &mut impl Sink,
+) {
     let s = (i + 1) as usize;
     let n = sc.fwd.len();
     let mut w = weigh(plan, sc, s);
     match plan.defect {
-        Defect::ScaleStrategy { i: di, j: dj, factor } if (di, dj) == (i, j) => value *= factor,
+        Defect::ScaleStrategy {
+            i: di,
+            j: dj,
+            factor,
+        } if (di, dj) == (i, j) => value *= factor,
         Defect::ScaleWeights { n: dn, factor } if dn == n => w *= factor,
         _ => {}
     }

@@ -122,7 +122,10 @@ pub fn weight(rule: Combination, s: usize, p: &[f64], ok: &[bool]) -> f64 {
             // (in the furnace every area density is the same): values
             // within a relative 1e-4 of the maximum count as tied, and the
             // lowest tied s takes the path, consistently for every s.
-            let pmax = (0..p.len()).filter(|&m| ok[m]).map(|m| p[m]).fold(0.0, f64::max);
+            let pmax = (0..p.len())
+                .filter(|&m| ok[m])
+                .map(|m| p[m])
+                .fold(0.0, f64::max);
             let best = (0..p.len()).find(|&m| ok[m] && p[m] >= pmax * (1.0 - TIE));
             if best == Some(s) {
                 1.0

@@ -46,7 +46,13 @@ pub struct RenderSettings {
 
 impl RenderSettings {
     pub fn new(spp: u32, max_vertices: u32, seed: u64) -> RenderSettings {
-        RenderSettings { spp, max_vertices, seed, pyramid: false, defect: Defect::None }
+        RenderSettings {
+            spp,
+            max_vertices,
+            seed,
+            pyramid: false,
+            defect: Defect::None,
+        }
     }
 }
 
