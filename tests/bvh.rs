@@ -4,8 +4,9 @@
 //! surface normals, and chi-square tests of uniform area sampling.
 
 use mislab::geometry::{offset_ray_origin, Bvh, Hit, Ray, Shape};
-use mislab::math::Vec3;
+use mislab::math::{Vec2, Vec3};
 use mislab::rng::Sampler;
+use mislab::stats::chi2::{sidak, square_gof};
 
 fn rand3(s: &mut Sampler) -> Vec3 {
     Vec3::new(s.next_f32(), s.next_f32(), s.next_f32())
@@ -406,4 +407,131 @@ fn surface_normals_unit_and_oriented() {
         }
     }
     assert!(checked > 500, "{checked}");
+}
+
+/// Family-wise significance level of the sampling tests below, Šidák-split
+/// over the two tests that must pass; the negative controls must be
+/// rejected at the same per-test level.
+const ALPHA: f64 = 0.01;
+const N_GOF: usize = 200_000;
+
+fn gof_level() -> f64 {
+    sidak(ALPHA, 2)
+}
+
+/// Barycentrics `(b0, b1, b2)` of `x` in triangle `p` (least squares, f64).
+fn barycentric(p: &[Vec3; 3], x: Vec3) -> [f64; 3] {
+    let (e1, e2, v) = (
+        (p[1] - p[0]).as_dvec3(),
+        (p[2] - p[0]).as_dvec3(),
+        (x - p[0]).as_dvec3(),
+    );
+    let (d00, d01, d11) = (e1.dot(e1), e1.dot(e2), e2.dot(e2));
+    let (d20, d21) = (v.dot(e1), v.dot(e2));
+    let den = d00 * d11 - d01 * d01;
+    let b1 = (d11 * d20 - d01 * d21) / den;
+    let b2 = (d00 * d21 - d01 * d20) / den;
+    [1.0 - b1 - b2, b1, b2]
+}
+
+/// Area-preserving map of the triangle onto the unit square, with apex
+/// p2 (the warp under test uses p0): `x = (1 − b2)²`, `y = b1/(1 − b2)`.
+/// Uniform by area on the triangle ⇔ uniform on the square.
+fn triangle_to_square(p: &[Vec3; 3], x: Vec3) -> Option<Vec2> {
+    let b = barycentric(p, x);
+    let s = 1.0 - b[2];
+    if !(s > 0.0) {
+        return None;
+    }
+    Some(Vec2::new((s * s) as f32, (b[1] / s) as f32))
+}
+
+/// Area-preserving map of the sphere onto the unit square, with the x
+/// axis as pole (the warp under test uses z): `u = (1 − d_x)/2`,
+/// `v = atan2(d_z, d_y)/2π mod 1` (Archimedes).
+fn sphere_to_square(center: Vec3, radius: f32, x: Vec3) -> Option<Vec2> {
+    let d = ((x - center) / radius).as_dvec3();
+    let phi = d.z.atan2(d.y) / std::f64::consts::TAU;
+    Some(Vec2::new(
+        ((1.0 - d.x) * 0.5) as f32,
+        phi.rem_euclid(1.0) as f32,
+    ))
+}
+
+#[test]
+fn triangle_sampling_is_uniform_by_area() {
+    let p = [
+        Vec3::new(0.3, -1.0, 2.0),
+        Vec3::new(2.5, 0.4, 1.0),
+        Vec3::new(-0.7, 1.8, -0.5),
+    ];
+    let tri = Shape::Triangle {
+        p,
+        n: Some([Vec3::X, Vec3::Y, Vec3::Z]),
+    };
+    let w = (p[1] - p[0]).cross(p[2] - p[0]).normalize();
+    let tri = &tri;
+    let sample = |warp: fn(Vec2) -> Vec2| {
+        move |s: &mut Sampler| {
+            let sp = tri.sample_uniform(warp(s.next_2d()));
+            assert!((sp.p - p[0]).dot(w).abs() < 1e-5, "sample off the plane");
+            assert!(sp.ng.dot(w).abs() > 0.9999 && sp.ng.dot(sp.ns) >= 0.0);
+            triangle_to_square(&p, sp.p)
+        }
+    };
+    let ok = square_gof(N_GOF, 40, 40, 11, sample(|u| u), |_| 1.0);
+    println!(
+        "triangle uniform: p = {:.4} (chi2 {:.1}, dof {})",
+        ok.p_value, ok.statistic, ok.dof
+    );
+    assert!(ok.passes(gof_level()), "{ok:?}");
+    // Negative control: u₁ squared, i.e. the naive warp b0 = 1 − u₁,
+    // b1 = u₁u₂ (too many points near the apex p0).
+    let bad = square_gof(
+        N_GOF,
+        40,
+        40,
+        12,
+        sample(|u| Vec2::new(u.x * u.x, u.y)),
+        |_| 1.0,
+    );
+    println!("triangle naive warp (control): p = {:.3e}", bad.p_value);
+    assert!(
+        !bad.passes(gof_level()),
+        "negative control accepted: {bad:?}"
+    );
+}
+
+#[test]
+fn sphere_sampling_is_uniform_by_area() {
+    let (center, radius) = (Vec3::new(1.0, -2.0, 0.5), 1.7f32);
+    let sph = &Shape::Sphere { center, radius };
+    let sample = |warp: fn(Vec2) -> Vec2| {
+        move |s: &mut Sampler| {
+            let sp = sph.sample_uniform(warp(s.next_2d()));
+            assert!(((sp.p - center).length() - radius).abs() < 1e-5 * (1.0 + radius));
+            assert!(
+                sp.ng.dot((sp.p - center) / radius) > 0.9999,
+                "normal not outward"
+            );
+            sphere_to_square(center, radius, sp.p)
+        }
+    };
+    let ok = square_gof(N_GOF, 40, 40, 13, sample(|u| u), |_| 1.0);
+    println!(
+        "sphere uniform: p = {:.4} (chi2 {:.1}, dof {})",
+        ok.p_value, ok.statistic, ok.dof
+    );
+    assert!(ok.passes(gof_level()), "{ok:?}");
+    // Negative control: θ uniform instead of cos θ (z = cos πu₁).
+    let theta_uniform = |u: Vec2| Vec2::new((1.0 - (std::f32::consts::PI * u.x).cos()) * 0.5, u.y);
+    let bad = square_gof(N_GOF, 40, 40, 14, sample(theta_uniform), |_| 1.0);
+    println!(
+        "sphere theta-uniform warp (control): p = {:.3e}",
+        bad.p_value
+    );
+    assert!(
+        !bad.passes(gof_level()),
+        "negative control accepted: {bad:?}"
+    );
 }

@@ -18,6 +18,7 @@
 
 use super::{Hit, Ray, SurfacePoint};
 use crate::math::{Vec2, Vec3, PI};
+use crate::sampling::{uniform_sphere, uniform_triangle};
 
 /// Axis-aligned bounding box.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -280,23 +281,15 @@ impl Shape {
     }
 
     /// A point uniformly distributed by area (density 1/area) from `u ∈ [0,1)²`.
-    /// Triangle: barycentrics `b0 = 1 − √u₁`, `b1 = u₂√u₁` (the square-root
-    /// warp of Osada et al. 2002); sphere: Archimedes' map
-    /// `z = 1 − 2u₁`, `φ = 2πu₂`.
+    /// Triangle: barycentrics from [`uniform_triangle`]; sphere: the
+    /// direction from the centre from [`uniform_sphere`].
     pub fn sample_uniform(&self, u: Vec2) -> SurfacePoint {
         match self {
             Shape::Triangle { p, n } => {
-                let su = u.x.max(0.0).sqrt();
-                let b0 = 1.0 - su;
-                let b1 = u.y * su;
+                let (b0, b1) = uniform_triangle(u);
                 triangle_point(p, n, [b0, b1, (1.0 - b0 - b1).max(0.0)])
             }
-            Shape::Sphere { center, radius } => {
-                let z = 1.0 - 2.0 * u.x;
-                let r = (1.0 - z * z).max(0.0).sqrt();
-                let (s, c) = (2.0 * PI * u.y).sin_cos();
-                sphere_point(*center, *radius, Vec3::new(r * c, r * s, z))
-            }
+            Shape::Sphere { center, radius } => sphere_point(*center, *radius, uniform_sphere(u)),
         }
     }
 
