@@ -45,8 +45,7 @@ fn random_scene(seed: u64, lens_radius: f32) -> Scene {
             Box::new(Phong::new(Rgb::splat(0.5), 60.0)),
         ])),
     ));
-    let mut pick =
-        |rng: &mut Sampler| mats[(rng.next_f32() * mats.len() as f32) as usize % mats.len()];
+    let pick = |rng: &mut Sampler| mats[(rng.next_f32() * mats.len() as f32) as usize % mats.len()];
     let c = |x: f32, y: f32, z: f32| Vec3::new(x, y, z);
     let walls = [
         [
@@ -122,10 +121,10 @@ fn random_scene(seed: u64, lens_radius: f32) -> Scene {
         }),
     );
     let cam = Camera::look_at(
-        c(0.0, 0.0, 0.95),
-        c(0.0, -0.2, 0.0),
+        c(0.0, -0.3, 0.95),
+        c(0.3, 0.5, 0.0),
         Vec3::Y,
-        60.0,
+        75.0,
         12,
         12,
         lens_radius,
@@ -188,6 +187,7 @@ struct Audit<'a> {
     weight_failures: Vec<String>,
     lengths: [usize; 8],
     delta_paths: usize,
+    lens_paths: usize,
 }
 
 impl Sink for Audit<'_> {
@@ -200,12 +200,20 @@ impl Sink for Audit<'_> {
         if delta.iter().any(|&d| d) {
             self.delta_paths += 1;
         }
+        if s == n {
+            self.lens_paths += 1;
+        }
         let (f2, r2) = densities_from_scratch(scene, z, self.lens_factor);
         for k in 0..n {
             for (a, b) in [(fwd[k], f2[k]), (rev[k], r2[k])] {
                 let rel = (a - b).abs() / a.abs().max(b.abs()).max(1e-30);
                 self.worst_density = self.worst_density.max(rel);
                 if rel > 1e-3 {
+                    if self.density_mismatches < 3 {
+                        let kinds: Vec<_> =
+                            z.iter().map(|v| format!("{:?}{}", v.kind, v.id)).collect();
+                        eprintln!("mismatch n={n} s={s} k={k}: incremental {a:e} scratch {b:e}; fwd {fwd:?} vs {f2:?}; rev {rev:?} vs {r2:?}; {kinds:?}");
+                    }
                     self.density_mismatches += 1;
                 }
             }
@@ -243,7 +251,7 @@ fn audit_scene(
     seed: u64,
     lens: f32,
     lens_factor: f64,
-) -> (usize, usize, f64, Vec<String>, [usize; 8], usize) {
+) -> (usize, usize, f64, Vec<String>, [usize; 8], usize, usize) {
     let scene = random_scene(seed, lens);
     let est = Estimator::parse("balance").unwrap();
     let mut plan = Plan::new(&scene, &est, 7, true);
@@ -269,16 +277,24 @@ fn audit_scene(
         sink.weight_failures,
         sink.lengths,
         sink.delta_paths,
+        sink.lens_paths,
     )
 }
 
 #[test]
 fn incremental_densities_match_and_weights_sum_to_one() {
     for seed in 0..6u64 {
-        for lens in [0.0f32, 0.08] {
-            let (paths, mism, worst, fails, lengths, deltas) = audit_scene(seed, lens, 1.0);
-            println!("seed {seed} lens {lens}: {paths} paths (by length {lengths:?}, {deltas} through delta vertices), worst relative density error {worst:.2e}");
+        for lens in [0.0f32, 0.25] {
+            let (paths, mism, worst, fails, lengths, deltas, lens_hits) =
+                audit_scene(seed, lens, 1.0);
+            println!("seed {seed} lens {lens}: {paths} paths (by length {lengths:?}, {deltas} through delta vertices, {lens_hits} light walks into the lens), worst relative density error {worst:.2e}");
             assert!(paths > 500, "too few paths audited: {paths}");
+            assert!(lengths[2] > 0, "no path of 2 vertices audited");
+            assert_eq!(
+                lens_hits > 0,
+                lens > 0.0,
+                "lens hits only with a finite lens"
+            );
             assert_eq!(
                 mism, 0,
                 "seed {seed} lens {lens}: {mism} density mismatches (worst {worst})"
@@ -294,6 +310,6 @@ fn incremental_densities_match_and_weights_sum_to_one() {
 
 #[test]
 fn negative_control_wrong_lens_density_is_caught() {
-    let (_, mism, _, _, _, _) = audit_scene(3, 0.08, 2.0);
+    let (_, mism, _, _, _, _, _) = audit_scene(3, 0.25, 2.0);
     assert!(mism > 0, "a doubled lens density went unnoticed");
 }

@@ -187,7 +187,6 @@ pub fn sample_pixel(
                     &mut sc.light,
                     hits,
                     dir,
-                    pdf_dir,
                     beta,
                     Mode::Importance,
                     plan.light_len,
@@ -222,14 +221,12 @@ pub fn sample_pixel(
             pdf_rev: 0.0,
         });
         if plan.eye_len > 1 {
-            let pdf_dir = camera.pdf_direction(dir.dot(camera.forward));
             rays += walk(
                 scene,
                 sampler,
                 &mut sc.eye,
                 None,
                 dir,
-                pdf_dir,
                 Rgb::ONE,
                 Mode::Radiance,
                 plan.eye_len,
@@ -263,7 +260,12 @@ pub fn sample_pixel(
 }
 
 /// The random walk of either subpath, from its last vertex in direction
-/// `dir` sampled with solid-angle density `pdf_dir` (P_j included).
+/// `dir` (already sampled there) with subpath weight `beta`.
+///
+/// All MIS densities are computed from vertex positions (`pdf_area`), never
+/// from the sampled direction: the offset ray origins make the two differ
+/// slightly, and only a density that is a function of the path alone is
+/// the same whichever strategy produced the path (tests/mis_weights.rs).
 #[allow(clippy::too_many_arguments)]
 fn walk(
     scene: &Scene,
@@ -271,7 +273,6 @@ fn walk(
     path: &mut Vec<Vertex>,
     mut lens_hits: Option<&mut Vec<LensHit>>,
     mut dir: Vec3,
-    mut pdf_dir: f32,
     mut beta: Rgb,
     mode: Mode,
     max_len: usize,
@@ -296,33 +297,40 @@ fn walk(
         let Some((h, sp)) = hit else { break };
         let prim = scene.prims[h.prim as usize];
         let bsdf = scene.materials[prim.material as usize].as_ref();
-        let d2 = (sp.p - prev.p).length_squared();
+        let wo = (prev.p - sp.p).try_normalize().unwrap_or(-dir);
         path.push(Vertex {
             kind: Kind::Surface,
             p: sp.p,
             ng: sp.ng,
             ns: sp.ns,
-            wo: -dir,
+            wo,
             beta,
             id: prim.material,
             light: prim.light,
             delta: bsdf.is_delta(),
             delta_prob: 0.0,
-            pdf_fwd: pdf_dir * cos_at(sp.ng, dir) / d2,
+            pdf_fwd: pdf_area(scene, &prev, prev.wo, sp.p, sp.ng) as f32,
             pdf_rev: 0.0,
         });
+        let k = path.len() - 1;
+        if k >= 2 {
+            // The density with which a walk coming the other way (from
+            // this vertex, through path[k-1]) samples path[k-2].
+            let (a, b) = (path[k - 2], path[k - 1]);
+            path[k - 2].pdf_rev = pdf_area(scene, &b, -wo, a.p, a.ng) as f32;
+        }
         if path.len() >= max_len {
             break;
         }
         // Russian roulette with P_j, then the material's direction.
         let frame = Frame::from_normal(sp.ns);
-        let wo = frame.to_local(-dir);
-        let p_cont = continuation(bsdf, wo);
+        let wo_local = frame.to_local(wo);
+        let p_cont = continuation(bsdf, wo_local);
         if p_cont <= 0.0 || sampler.next_f32() >= p_cont {
             break;
         }
         let uc = sampler.next_f32();
-        let Some(bs) = bsdf.sample(wo, uc, sampler.next_2d(), mode) else {
+        let Some(bs) = bsdf.sample(wo_local, uc, sampler.next_2d(), mode) else {
             break;
         };
         if !(bs.pdf > 0.0) {
@@ -332,17 +340,12 @@ fn walk(
         let rr = if drop_rr { 1.0 } else { p_cont };
         let mut factor = bs.f * (bs.wi.z.abs() / (bs.pdf * rr));
         if mode == Mode::Importance {
-            factor *= shading_correction(sp.ng, sp.ns, -dir, wi);
+            factor *= shading_correction(sp.ng, sp.ns, wo, wi);
         }
         beta *= factor;
-        let k = path.len() - 1;
         if bs.delta {
             path[k].delta_prob = bs.pdf;
         }
-        // The density with which a walk coming the other way (from wi)
-        // would sample the previous vertex.
-        path[k - 1].pdf_rev = pdf_area(scene, &path[k], wi, prev.p, prev.ng) as f32;
-        pdf_dir = bs.pdf * p_cont;
         dir = wi;
         if !(beta.max_element() > 0.0) || !beta.is_finite() {
             break;
@@ -407,9 +410,9 @@ fn emit(
     }
     if plan.audit {
         let mut z: Vec<Vertex> = Vec::with_capacity(n);
-        if i >= 0 {
-            z.extend_from_slice(&sc.light[..=i as usize]);
-        }
+        // a lens hit is x_i itself: the light vertices are x_0..x_{i-1}
+        let light_count = if lens.is_some() { i } else { i + 1 };
+        z.extend_from_slice(&sc.light[..light_count.max(0) as usize]);
         z.extend(lens);
         if j >= 0 {
             z.extend(sc.eye[..=j as usize].iter().rev());
