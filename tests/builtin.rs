@@ -174,11 +174,11 @@ fn veach_mis_layout() {
     let c = &s.camera;
     assert_eq!((c.width, c.height), (768, 512));
     assert_eq!(s.lights.lights.len(), 5);
-    // Equal power of the four small lights: L·r² = 1.
+    // Equal power of the four small lights: L·r² = 1 (to the 4 digits published).
     for l in &s.lights.lights[..4] {
         let r2 = l.area / (4.0 * std::f32::consts::PI);
         assert!(
-            (l.radiance.x * r2 - 1.0).abs() < 1e-3,
+            (l.radiance.x * r2 - 1.0).abs() < 5e-3,
             "L r^2 = {}",
             l.radiance.x * r2
         );
