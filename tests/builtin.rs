@@ -240,6 +240,6 @@ fn smallvcm_scenes_are_not_mirrored() {
             "back"
         };
         assert_eq!(material_at(&s, centre).as_deref(), Some(expect), "{name}");
-        assert_eq!(s.has_delta_material(), true);
+        assert!(s.has_delta_material());
     }
 }

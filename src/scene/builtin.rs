@@ -504,8 +504,9 @@ fn smallvcm(variant: SmallVcmVariant) -> Result<Scene> {
         );
     }
     // Winding (−a,−a) → (−a,a) → (a,a) has normal −z: emits downwards.
+    // Radiance 25.03329895614464 as published, rounded to f32.
     let emission = Emission {
-        radiance: grey(25.03329895614464),
+        radiance: grey(25.033_299),
         two_sided: false,
     };
     b.quad(

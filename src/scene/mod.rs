@@ -13,6 +13,25 @@ use crate::light::{AreaLight, Lights};
 use crate::material::Bsdf;
 use crate::math::{Rgb, Vec3};
 
+/// A scene by name or path: a built-in name (`builtin::BUILTIN_SCENES`)
+/// or a pbrt-v4 file (resolved with `pbrt::resolve_scene_path`, i.e. also
+/// under `MISLAB_SCENES`).
+pub fn load_scene(name_or_path: &str) -> Result<Scene> {
+    if builtin::is_builtin(name_or_path) {
+        return builtin::builtin(name_or_path);
+    }
+    let path = pbrt::resolve_scene_path(name_or_path, None);
+    if path.is_file() {
+        return pbrt::load(&path);
+    }
+    let names: Vec<&str> = builtin::BUILTIN_SCENES.iter().map(|(n, _)| *n).collect();
+    anyhow::bail!(
+        "'{name_or_path}' is neither a built-in scene ({}) nor a scene file ({} does not exist)",
+        names.join(", "),
+        path.display()
+    )
+}
+
 /// `light` of a primitive that emits nothing.
 pub const NO_LIGHT: u32 = u32::MAX;
 

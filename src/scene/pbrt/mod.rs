@@ -24,6 +24,7 @@ pub mod lexer;
 pub mod materials;
 pub mod parser;
 pub mod ply;
+mod shapes;
 
 use std::path::{Path, PathBuf};
 
@@ -45,7 +46,11 @@ pub fn scenes_dir() -> Option<PathBuf> {
     if let Some(d) = std::env::var_os("MISLAB_SCENES") {
         return Some(PathBuf::from(d));
     }
-    Path::new(env!("CARGO_MANIFEST_DIR")).ancestors().skip(1).map(|a| a.join("shared/scenes")).find(|p| p.is_dir())
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .ancestors()
+        .skip(1)
+        .map(|a| a.join("shared/scenes"))
+        .find(|p| p.is_dir())
 }
 
 /// Resolves a path named in a scene spec: absolute paths as they are;

@@ -1,0 +1,141 @@
+//! pbrt-v4 materials → mislab BSDFs.
+//!
+//! - `diffuse`: `rgb reflectance` (default 0.5) → [`Diffuse`].
+//! - `conductor`: pbrt-v4's conductor uses the Trowbridge–Reitz (GGX)
+//!   distribution, so it maps to [`MicrofacetKind::Ggx`] with α = roughness
+//!   (`remaproughness false`) or α = √roughness (`remaproughness true`, the
+//!   default: pbrt-v4's roughness-to-alpha mapping); `rgb eta`, `rgb k`
+//!   required (named spectra are not supported). Anisotropic roughness is
+//!   an error. α < 1e-3 (pbrt-v4 treats it as perfectly smooth) becomes an
+//!   ideal [`Mirror`] with the normal-incidence Fresnel reflectance, with a
+//!   warning (mislab has no Fresnel mirror).
+//! - `dielectric`: `float eta` (default 1.5) with zero roughness →
+//!   [`Dielectric`]; rough dielectrics are errors.
+//!
+//! Any other type is unsupported: an error when a shape uses it.
+
+use anyhow::{bail, Result};
+
+use super::lexer::Loc;
+use super::parser::Params;
+use crate::material::{Bsdf, Conductor, Dielectric, Diffuse, Microfacet, MicrofacetKind, Mirror};
+use crate::math::Rgb;
+
+/// A validated material description.
+#[derive(Clone, Debug, PartialEq)]
+pub enum MatDesc {
+    Diffuse(Rgb),
+    Conductor {
+        alpha: f32,
+        eta: Rgb,
+        k: Rgb,
+    },
+    /// A conductor too smooth for the microfacet model: ideal mirror with
+    /// the normal-incidence Fresnel reflectance.
+    SmoothConductor(Rgb),
+    Dielectric(f32),
+}
+
+impl MatDesc {
+    pub fn build(&self) -> Box<dyn Bsdf> {
+        match *self {
+            MatDesc::Diffuse(r) => Box::new(Diffuse::new(r)),
+            MatDesc::Conductor { alpha, eta, k } => Box::new(Conductor::new(
+                Microfacet::new(MicrofacetKind::Ggx, alpha),
+                eta,
+                k,
+            )),
+            MatDesc::SmoothConductor(r) => Box::new(Mirror::new(r)),
+            MatDesc::Dielectric(eta) => Box::new(Dielectric::new(eta)),
+        }
+    }
+    pub fn is_dielectric(&self) -> bool {
+        matches!(self, MatDesc::Dielectric(_))
+    }
+}
+
+/// Conductor Fresnel reflectance at normal incidence, per channel:
+/// ((η−1)² + k²) / ((η+1)² + k²).
+pub fn conductor_f0(eta: Rgb, k: Rgb) -> Rgb {
+    let num = (eta - Rgb::ONE) * (eta - Rgb::ONE) + k * k;
+    let den = (eta + Rgb::ONE) * (eta + Rgb::ONE) + k * k;
+    num / den.max(Rgb::splat(1e-6))
+}
+
+fn roughness(p: &Params, loc: &Loc) -> Result<f32> {
+    let r = p.float("roughness")?.unwrap_or(0.0);
+    let u = p.float("uroughness")?.unwrap_or(r);
+    let v = p.float("vroughness")?.unwrap_or(r);
+    if (u - v).abs() > 1e-6 * u.abs().max(v.abs()).max(1.0) {
+        bail!("{loc}: anisotropic roughness (uroughness {u} ≠ vroughness {v}) is not supported");
+    }
+    if !(u >= 0.0 && u.is_finite()) {
+        bail!("{loc}: roughness must be non-negative, got {u}");
+    }
+    Ok(u as f32)
+}
+
+/// Converts a material of type `ty`. `Ok(Err(msg))` is a material mislab
+/// cannot render (reported when a shape uses it); `Err` a malformed one.
+/// Warnings (approximations) are appended to `warnings`.
+pub fn describe(
+    ty: &str,
+    p: &Params,
+    loc: &Loc,
+    warnings: &mut Vec<String>,
+) -> Result<std::result::Result<MatDesc, String>> {
+    for key in ["displacement", "normalmap"] {
+        if p.has(key) {
+            bail!(
+                "{}: material parameter '{key}' is not supported (it would change the image)",
+                p.loc(key).unwrap_or(loc)
+            );
+        }
+    }
+    let desc = match ty {
+        "diffuse" => MatDesc::Diffuse(p.rgb("reflectance")?.unwrap_or(Rgb::splat(0.5))),
+        "conductor" => {
+            if p.has("reflectance") {
+                bail!("{loc}: conductor with 'reflectance' is not supported (give rgb eta and k)");
+            }
+            let (Some(eta), Some(k)) = (p.rgb("eta")?, p.rgb("k")?) else {
+                bail!("{loc}: conductor needs \"rgb eta\" and \"rgb k\" (pbrt-v4's default named spectra are not supported)");
+            };
+            let r = roughness(p, loc)?;
+            let remap = p.bool("remaproughness")?.unwrap_or(true);
+            let alpha = if remap { r.sqrt() } else { r };
+            if alpha < 1e-3 {
+                let f0 = conductor_f0(eta, k);
+                warnings.push(format!(
+                    "{loc}: smooth conductor (alpha {alpha}) approximated by an ideal mirror of reflectance {f0:?} (no Fresnel falloff)"
+                ));
+                MatDesc::SmoothConductor(f0)
+            } else {
+                MatDesc::Conductor { alpha, eta, k }
+            }
+        }
+        "dielectric" => {
+            let eta = match p.ty("eta") {
+                None => 1.5,
+                Some("spectrum") => match p.floats("eta", &["spectrum"]) {
+                    Ok(Some([e])) => *e,
+                    _ => bail!("{loc}: dielectric \"spectrum eta\" must be one number (named spectra are not supported)"),
+                },
+                Some(_) => p.float("eta")?.unwrap_or(1.5),
+            };
+            if !(eta > 0.0 && eta.is_finite()) {
+                bail!("{loc}: dielectric eta must be positive, got {eta}");
+            }
+            if roughness(p, loc)? > 0.0 {
+                bail!("{loc}: rough dielectrics are not supported (roughness must be 0)");
+            }
+            let _ = p.bool("remaproughness")?;
+            MatDesc::Dielectric(eta as f32)
+        }
+        other => {
+            p.mark_all_used();
+            return Ok(Err(format!("material type '{other}' is not supported")));
+        }
+    };
+    Ok(Ok(desc))
+}
