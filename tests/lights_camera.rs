@@ -75,7 +75,8 @@ fn two_lights(two_sided: bool) -> Scene {
     .unwrap()
 }
 
-/// Fraction of the power in the second emitter.
+/// Fraction of the power in the second quad (emitters 2 and 3: every
+/// triangle is an emitter of its own).
 fn second_fraction(two_sided: bool) -> f64 {
     let p2 = 3.0 * if two_sided { 2.0 } else { 1.0 };
     p2 / (1.0 + p2)
@@ -126,7 +127,7 @@ fn emitter_points_follow_power() {
     assert!(point_gof(true, second_fraction(true)) >= level);
     // pdf_point agrees with the power share: density = share / area (area 1)
     let scene = two_lights(true);
-    assert!((scene.lights.pdf_point(1) as f64 - second_fraction(true)).abs() < 1e-5);
+    assert!((scene.lights.pdf_point(2) as f64 - second_fraction(true)).abs() < 1e-5);
 }
 
 #[test]
@@ -142,7 +143,7 @@ fn emission_gof(two_sided: bool, claim_uniform: bool) -> f64 {
         40,
         80,
         11,
-        |s| Some(scene.lights.sample_direction(1, n, s.next_2d()).0),
+        |s| Some(scene.lights.sample_direction(2, n, s.next_2d()).0),
         |w| {
             if claim_uniform {
                 if w.z > 0.0 {
@@ -151,7 +152,7 @@ fn emission_gof(two_sided: bool, claim_uniform: bool) -> f64 {
                     0.0
                 }
             } else {
-                scene.lights.pdf_direction(1, n, w) as f64
+                scene.lights.pdf_direction(2, n, w) as f64
             }
         },
     );
@@ -171,8 +172,8 @@ fn emission_directions_are_cosine_weighted() {
     let scene = two_lights(true);
     let mut s = mislab::rng::Sampler::new(&[5]);
     for _ in 0..1000 {
-        let (w, pdf) = scene.lights.sample_direction(1, Vec3::Z, s.next_2d());
-        assert!((pdf - scene.lights.pdf_direction(1, Vec3::Z, w)).abs() <= 1e-5 * pdf.max(1e-3));
+        let (w, pdf) = scene.lights.sample_direction(2, Vec3::Z, s.next_2d());
+        assert!((pdf - scene.lights.pdf_direction(2, Vec3::Z, w)).abs() <= 1e-5 * pdf.max(1e-3));
     }
 }
 
