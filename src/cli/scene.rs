@@ -1,6 +1,6 @@
 //! Resolving the `--scene` argument: a built-in name (`BUILTIN_SCENES`) or
-//! a scene file (`.pbrt` → the pbrt-v4 loader). A local stand-in until
-//! `scene::load_scene` exists.
+//! a scene file (`.pbrt` → the pbrt-v4 loader), found as given or under
+//! `MISLAB_SCENES` (`scene::pbrt::resolve_scene_path`).
 
 use std::path::Path;
 
@@ -30,7 +30,8 @@ pub fn classify(spec: &str) -> Result<SceneSpec> {
     if BUILTIN_SCENES.iter().any(|(n, _)| *n == spec) {
         return Ok(SceneSpec::Builtin(spec.to_string()));
     }
-    let path = Path::new(spec);
+    let resolved = pbrt::resolve_scene_path(spec, None);
+    let path: &Path = &resolved;
     let is_pbrt = path
         .extension()
         .is_some_and(|e| e.eq_ignore_ascii_case("pbrt"));
