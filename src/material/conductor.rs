@@ -16,7 +16,7 @@ use glam::DVec3;
 /// towards grazing, where narrow lobes change fastest).
 pub const ALBEDO_TABLE_SIZE: usize = 48;
 /// Strata of the albedo estimate of each table entry (u.x × u.y).
-pub const ALBEDO_STRATA: (usize, usize) = (32, 16);
+pub const ALBEDO_STRATA: (usize, usize) = (32, 32);
 /// |cos θo| used for the table's first node (the limit at grazing).
 const ALBEDO_MIN_COS: f32 = 1e-4;
 
@@ -56,46 +56,31 @@ impl Conductor {
     }
 
     /// Deterministic stratified importance-sampled estimate of the albedo
-    /// at cos θo = `mu`, the midpoint rule on `nx × ny` unequal strata of
-    /// the sample square (finer where u maps to the lobe's tail, where wi
-    /// crosses the horizon; each midpoint weighted by its stratum's area,
-    /// so the rule is exact for constant integrands).
-    /// - GGX: h from the visible normals; the estimand is
-    ///   ∫ f cos θi dωi = E[F(wo·h) G(wo, wi) / G1(wo)].
-    /// - Beckmann: h from D(h) cos θh (tan²θh = −α² ln(1 − u₁), φ = 2πu₂:
-    ///   cheaper than the Newton inversion, and the horizon is nearly a
-    ///   line of constant u₁); the estimand is
-    ///   E[F(wo·h) G(wo, wi) (wo·h) / (cos θo cos θh)].
-    ///
-    /// Both are zero when wo·h ≤ 0 or wi falls below the horizon.
+    /// at cos θo = `mu`: h from the visible normals of wo, for which
+    /// ∫ f cos θi dωi = E[F(wo·h) G(wo, wi) / G1(wo)] (zero when wi falls
+    /// below the horizon), by the midpoint rule on `nx × ny` unequal
+    /// strata of the sample square, finer where u maps to the lobe's tails
+    /// (where wi crosses the horizon): towards u.x → 1 for GGX, towards
+    /// both ends of both axes for Beckmann. Each midpoint is weighted by
+    /// its stratum's area, so the rule is exact for constant integrands.
     pub fn albedo_estimate(&self, mu: f32, nx: usize, ny: usize) -> Rgb {
         let mu = mu.clamp(1e-6, 1.0);
         let wo = Vec3::new((1.0 - mu * mu).max(0.0).sqrt(), 0.0, mu);
         let md = &self.distribution;
         let (bx, by) = match md.kind {
-            MicrofacetKind::Ggx => (strata_bounds(nx, 3), strata_bounds(ny, 1)),
-            MicrofacetKind::Beckmann => (strata_bounds(nx, 2), strata_bounds(ny, 1)),
+            MicrofacetKind::Ggx => (strata_bounds(nx, 3, false), strata_bounds(ny, 1, false)),
+            MicrofacetKind::Beckmann => (strata_bounds(nx, 2, true), strata_bounds(ny, 2, true)),
         };
+        let mid = |b: &[f64]| -> Vec<f32> {
+            b.windows(2).map(|w| (0.5 * (w[0] + w[1])) as f32).collect()
+        };
+        let mut hs = Vec::with_capacity(nx * ny);
+        md.sample_h_grid(wo, &mid(&bx), &mid(&by), &mut hs);
         let g1o = md.g1(wo);
-        let a2 = (md.alpha as f64).powi(2);
         let mut sum = DVec3::ZERO;
-        for x in bx.windows(2) {
-            for y in by.windows(2) {
-                let (ux, uy) = (0.5 * (x[0] + x[1]), 0.5 * (y[0] + y[1]));
-                let area = (x[1] - x[0]) * (y[1] - y[0]);
-                let (h, scale) = match md.kind {
-                    MicrofacetKind::Ggx => {
-                        (md.sample_h(wo, Vec2::new(ux as f32, uy as f32)), 1.0 / g1o)
-                    }
-                    MicrofacetKind::Beckmann => {
-                        let tan2 = -a2 * (1.0 - ux).ln();
-                        let cos_t = 1.0 / (1.0 + tan2).sqrt();
-                        let sin_t = (tan2 / (1.0 + tan2)).sqrt();
-                        let (sp, cp) = (2.0 * std::f64::consts::PI * uy).sin_cos();
-                        let h = Vec3::new((sin_t * cp) as f32, (sin_t * sp) as f32, cos_t as f32);
-                        (h, 1.0 / (mu * h.z))
-                    }
-                };
+        for (i, x) in bx.windows(2).enumerate() {
+            for (j, y) in by.windows(2).enumerate() {
+                let h = hs[i * ny + j];
                 let woh = wo.dot(h);
                 if woh <= 0.0 {
                     continue;
@@ -104,11 +89,9 @@ impl Conductor {
                 if wi.z <= 0.0 {
                     continue;
                 }
-                let w = match md.kind {
-                    MicrofacetKind::Ggx => md.g(wo, wi) * scale,
-                    MicrofacetKind::Beckmann => md.g(wo, wi) * woh * scale,
-                };
+                let w = md.g(wo, wi) / g1o;
                 if w.is_finite() {
+                    let area = (x[1] - x[0]) * (y[1] - y[0]);
                     sum += (self.fresnel(woh) * w).as_dvec3() * area;
                 }
             }
@@ -138,10 +121,20 @@ impl Conductor {
 }
 
 /// Boundaries 0 = b_0 < … < b_n = 1 of `n` strata of [0, 1]: uniform in
-/// v = i/n, mapped by u = 1 − (1 − v)^p (finer near 1 for p > 1).
-fn strata_bounds(n: usize, p: i32) -> Vec<f64> {
+/// v = i/n, mapped by u = 1 − (1 − v)^p (finer near 1 for p > 1) or, if
+/// `symmetric`, by its mirror-symmetric version about ½ (finer near 0
+/// and 1).
+fn strata_bounds(n: usize, p: i32, symmetric: bool) -> Vec<f64> {
     (0..=n)
-        .map(|i| 1.0 - (1.0 - i as f64 / n as f64).powi(p))
+        .map(|i| {
+            let v = i as f64 / n as f64;
+            if symmetric {
+                let t = 2.0 * v - 1.0;
+                0.5 * (1.0 + t.signum() * (1.0 - (1.0 - t.abs()).powi(p)))
+            } else {
+                1.0 - (1.0 - v).powi(p)
+            }
+        })
         .collect()
 }
 

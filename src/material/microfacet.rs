@@ -186,24 +186,96 @@ impl Microfacet {
     /// x̃ inverts the marginal CDF
     /// C(x) = cot θ (√π/2) erfc(−x) + e^{−x²}/2 (up to normalisation).
     fn sample_beckmann_vndf(&self, wo: Vec3, u: Vec2) -> Vec3 {
+        let frame = self.beckmann_frame(wo);
+        frame.normal(frame.slope_x(u.x as f64), beckmann_slope_y(u.y as f64))
+    }
+
+    fn beckmann_frame(&self, wo: Vec3) -> BeckmannFrame {
         let a = self.alpha as f64;
-        let (sx, sy, sz) = (a * wo.x as f64, a * wo.y as f64, wo.z as f64);
+        let (sx, sy, sz) = (a * wo.x as f64, a * wo.y as f64, wo.z.abs() as f64);
         let sr = (sx * sx + sy * sy).sqrt();
-        let ux = (u.x as f64).clamp(1e-9, 1.0 - 1e-9);
-        let uy = (u.y as f64).clamp(1e-9, 1.0 - 1e-9);
-        let ys = erf_inv(2.0 * uy - 1.0);
-        let (xs, cphi, sphi) = if sr < 1e-9 * sz {
-            (erf_inv(2.0 * ux - 1.0), 1.0, 0.0)
+        if sr < 1e-9 * sz || sr == 0.0 {
+            BeckmannFrame {
+                alpha: a,
+                cot: f64::INFINITY,
+                cphi: 1.0,
+                sphi: 0.0,
+            }
         } else {
-            let c = sz / sr; // cot θ of the stretched direction
-            (beckmann_visible_slope(c, ux), sx / sr, sy / sr)
-        };
-        // Rotate the slope to wo's azimuth, unstretch, slope → normal.
-        let mx = a * (cphi * xs - sphi * ys);
-        let my = a * (sphi * xs + cphi * ys);
+            BeckmannFrame {
+                alpha: a,
+                cot: sz / sr,
+                cphi: sx / sr,
+                sphi: sy / sr,
+            }
+        }
+    }
+
+    /// The normals `sample_h(wo, (ux[i], uy[j]))` for every grid point,
+    /// row-major in `i` (`out[i * uy.len() + j]`). For Beckmann the slope
+    /// inversion depends on one coordinate each, so this costs
+    /// `ux.len() + uy.len()` inversions instead of their product.
+    pub fn sample_h_grid(&self, wo: Vec3, ux: &[f32], uy: &[f32], out: &mut Vec<Vec3>) {
+        out.clear();
+        let wo = Vec3::new(wo.x, wo.y, wo.z.abs());
+        match self.kind {
+            MicrofacetKind::Ggx => {
+                for &x in ux {
+                    out.extend(uy.iter().map(|&y| self.sample_h(wo, Vec2::new(x, y))));
+                }
+            }
+            MicrofacetKind::Beckmann => {
+                let frame = self.beckmann_frame(wo);
+                let ys: Vec<f64> = uy.iter().map(|&y| beckmann_slope_y(y as f64)).collect();
+                for &x in ux {
+                    let xs = frame.slope_x(x as f64);
+                    out.extend(ys.iter().map(|&y| {
+                        let h = frame.normal(xs, y);
+                        if h.is_finite() && h.z > 0.0 {
+                            h
+                        } else {
+                            Vec3::Z
+                        }
+                    }));
+                }
+            }
+        }
+    }
+}
+
+/// wo's stretched configuration for Beckmann visible-slope sampling.
+struct BeckmannFrame {
+    alpha: f64,
+    /// cot θ of the stretched wo (+∞ at normal incidence).
+    cot: f64,
+    cphi: f64,
+    sphi: f64,
+}
+
+impl BeckmannFrame {
+    /// x̃ of the α = 1 configuration from u ∈ [0, 1).
+    fn slope_x(&self, u: f64) -> f64 {
+        let u = u.clamp(1e-9, 1.0 - 1e-9);
+        if self.cot.is_finite() {
+            beckmann_visible_slope(self.cot, u)
+        } else {
+            erf_inv(2.0 * u - 1.0)
+        }
+    }
+
+    /// Rotate the slope (x̃, ỹ) to wo's azimuth, unstretch by α, and turn
+    /// the slope into the normal (−x, −y, 1)/‖·‖.
+    fn normal(&self, xs: f64, ys: f64) -> Vec3 {
+        let mx = self.alpha * (self.cphi * xs - self.sphi * ys);
+        let my = self.alpha * (self.sphi * xs + self.cphi * ys);
         let n = (mx * mx + my * my + 1.0).sqrt();
         Vec3::new((-mx / n) as f32, (-my / n) as f32, (1.0 / n) as f32)
     }
+}
+
+/// ỹ of the α = 1 configuration: Gaussian with variance ½.
+fn beckmann_slope_y(u: f64) -> f64 {
+    erf_inv(2.0 * u.clamp(1e-9, 1.0 - 1e-9) - 1.0)
 }
 
 /// Solve C(x) = u·C(c) for x ∈ (−∞, c], with
