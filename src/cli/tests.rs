@@ -198,6 +198,7 @@ fn synthetic_output() -> RenderOutput {
         nonfinite: 3,
         notes: vec!["C[0,-1] cannot produce paths through a pinhole".into()],
         rays: 1_000_000,
+        snapshots: Vec::new(),
     }
 }
 

@@ -38,6 +38,10 @@ pub struct RenderSettings {
     pub seed: u64,
     /// Also accumulate every strategy C[i,j] separately.
     pub pyramid: bool,
+    /// Pass counts after which the image so far is kept (for convergence
+    /// curves: the image after k passes is an independent-run estimate
+    /// with k spp). Counts above `spp` are ignored.
+    pub snapshots: Vec<u32>,
     /// A deliberate defect for negative-control tests; `Defect::None`
     /// everywhere else (no spec or flag can set it).
     #[doc(hidden)]
@@ -51,6 +55,7 @@ impl RenderSettings {
             max_vertices,
             seed,
             pyramid: false,
+            snapshots: Vec::new(),
             defect: Defect::None,
         }
     }
@@ -66,6 +71,9 @@ pub struct RenderOutput {
     pub notes: Vec<String>,
     /// Rays traced (closest-hit and shadow).
     pub rays: u64,
+    /// (passes, image after that many passes, seconds since the start),
+    /// for each requested snapshot.
+    pub snapshots: Vec<(u32, Image, f64)>,
 }
 
 /// The strategies of the pyramid in a fixed order: n = 2..=max, s = 0..=n.
@@ -176,6 +184,8 @@ pub fn render(
     let mut pyr_u = vec![vec![[0.0f64; 3]; npix]; strategies.len()];
     let mut pyr_w = vec![vec![[0.0f64; 3]; npix]; strategies.len()];
     let (mut nonfinite, mut rays) = (0u64, 0u64);
+    let mut snapshots = Vec::new();
+    let start = std::time::Instant::now();
     let tiles: Vec<u32> = (0..h.div_ceil(TILE_ROWS)).collect();
 
     for pass in 0..settings.spp {
@@ -227,6 +237,14 @@ pub fn render(
             nonfinite += out.nonfinite;
             rays += out.rays;
         }
+        if settings.snapshots.contains(&(pass + 1)) {
+            let k = pass + 1;
+            snapshots.push((
+                k,
+                to_image(w, h, &film, 1.0 / k as f64),
+                start.elapsed().as_secs_f64(),
+            ));
+        }
         progress(pass + 1);
     }
 
@@ -258,12 +276,43 @@ pub fn render(
         nonfinite,
         notes,
         rays,
+        snapshots,
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn furnace_render(threads: usize, est: &str) -> RenderOutput {
+        let mut scene = crate::scene::builtin::furnace_with(0.5, 1.0, 0.2).unwrap();
+        scene.camera = scene.camera.with_resolution(9, 7);
+        let mut st = RenderSettings::new(4, 6, 3);
+        st.snapshots = vec![2, 4, 9];
+        st.pyramid = true;
+        let est = Estimator::parse(est).unwrap();
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| render(&scene, &est, &st, &|_| {}))
+    }
+
+    #[test]
+    fn bit_identical_at_any_thread_count_and_snapshots_are_partial_images() {
+        for est in ["balance", "lt", "pt"] {
+            let a = furnace_render(1, est);
+            let b = furnace_render(2, est);
+            assert_eq!(a.image, b.image, "{est}");
+            for (x, y) in a.pyramid.iter().zip(&b.pyramid) {
+                assert_eq!(x, y, "{est}");
+            }
+            let ks: Vec<u32> = a.snapshots.iter().map(|s| s.0).collect();
+            assert_eq!(ks, vec![2, 4]);
+            assert_eq!(a.snapshots[1].1, a.image);
+            assert_ne!(a.snapshots[0].1, a.image);
+        }
+    }
 
     #[test]
     fn pyramid_index_matches_order() {
