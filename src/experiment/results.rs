@@ -1,0 +1,189 @@
+//! The results store: what `mislab run` writes under `results/<name>/`
+//! and what plotting and checking read (they never render). The layout:
+//!
+//! ```text
+//! summary.json, spec.json
+//! reference/{mean,variance}.exr          I*_p and the variance of that mean
+//! estimators/<slug>/{mean,variance,mse,relmse,bias,max_sample}.exr
+//! pyramid/<C[i,j]>/{unweighted,weighted}/{mean,variance}.exr, pyramid/<C[i,j]>/weight.exr
+//! ```
+//! `variance` is the variance of ONE run's estimate, s²_p = Σ_r (I_{p,r} −
+//! m_p)² / (R − 1); the reference's `variance` is that of its mean.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result};
+use serde::{Deserialize, Serialize};
+
+use crate::image::{read_exr, Image};
+
+/// File-name form of an estimator name: `:` becomes `-`.
+pub fn slug(name: &str) -> String {
+    name.replace(':', "-")
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct ReferenceInfo {
+    pub estimator: String,
+    pub spp: u32,
+    /// Independent batches the reference was rendered in (its variance).
+    pub batches: u32,
+    /// Hash of everything the reference depends on.
+    pub key: String,
+    /// "rendered", "cached" or "file:<path>".
+    pub source: String,
+    pub mean: [f64; 3],
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct Timing {
+    pub median_s: f64,
+    pub min_s: f64,
+    pub max_s: f64,
+    pub per_run_s: Vec<f64>,
+    /// True when the time is that of a pass shared with other outputs.
+    pub shared_pass: bool,
+}
+
+/// One point of a convergence curve: the runs' images after `spp` passes.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct ConvergencePoint {
+    pub spp: u32,
+    /// Median over runs of the time to reach this many passes.
+    pub time_s: f64,
+    pub mse: f64,
+    pub rel_mse: f64,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct EstimatorSummary {
+    pub name: String,
+    pub slug: String,
+    pub image_mean: [f64; 3],
+    /// Mean over pixels and channels of the per-pixel MSE.
+    pub mse: f64,
+    /// Mean over pixels and channels of the per-pixel relMSE.
+    pub rel_mse: f64,
+    /// Mean over pixels and channels of m_p − I*_p, and its standard error.
+    pub bias: f64,
+    pub bias_se: f64,
+    pub time: Timing,
+    /// 1 / (relMSE · median time).
+    pub efficiency: f64,
+    /// efficiency / the best efficiency of the experiment.
+    pub relative_efficiency: f64,
+    pub rays_per_run: f64,
+    pub nonfinite: u64,
+    /// max over pixels of (largest single-run value / mean): a heavy-tail warning figure.
+    pub max_sample_ratio: f64,
+    pub notes: Vec<String>,
+    pub convergence: Vec<ConvergencePoint>,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct StrategySummary {
+    pub name: String,
+    pub i: i32,
+    pub j: i32,
+    pub s: i32,
+    pub t: i32,
+    pub n: i32,
+    pub unweighted_mean: [f64; 3],
+    pub weighted_mean: [f64; 3],
+    pub unweighted_variance_mean: f64,
+    pub weighted_variance_mean: f64,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct PyramidSummary {
+    /// The estimator whose weights the weighted images carry.
+    pub estimator: String,
+    pub strategies: Vec<StrategySummary>,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct Summary {
+    pub mislab_version: String,
+    pub experiment: String,
+    pub scene: String,
+    pub width: u32,
+    pub height: u32,
+    pub max_vertices: u32,
+    /// Samples per pixel of one run.
+    pub spp: u32,
+    /// R, completed runs.
+    pub runs: u32,
+    pub seed: u64,
+    pub epsilon: f64,
+    pub pinhole: bool,
+    pub reference: ReferenceInfo,
+    pub estimators: Vec<EstimatorSummary>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pyramid: Option<PyramidSummary>,
+    pub timings_note: String,
+}
+
+/// A results folder, opened for reading.
+pub struct Results {
+    pub dir: PathBuf,
+    pub summary: Summary,
+}
+
+impl Results {
+    /// Opens `dir/summary.json`; errors name the file (and the JSON line
+    /// and column).
+    pub fn load(dir: &Path) -> Result<Results> {
+        let path = dir.join("summary.json");
+        let text = std::fs::read_to_string(&path).with_context(|| {
+            format!(
+                "cannot read {} (is this a results folder? run `mislab run` first)",
+                path.display()
+            )
+        })?;
+        let summary: Summary = serde_json::from_str(&text).map_err(|e| {
+            anyhow::anyhow!(
+                "{}:{}:{}: corrupt summary: {e}",
+                path.display(),
+                e.line(),
+                e.column()
+            )
+        })?;
+        Ok(Results {
+            dir: dir.to_path_buf(),
+            summary,
+        })
+    }
+
+    /// Reads an EXR of the store by its path relative to the folder.
+    pub fn image(&self, rel: &str) -> Result<Image> {
+        let path = self.dir.join(rel);
+        let img =
+            read_exr(&path).with_context(|| format!("reading results image {}", path.display()))?;
+        if (img.width, img.height) != (self.summary.width, self.summary.height) {
+            anyhow::bail!(
+                "{}: {}x{} image in a {}x{} experiment",
+                path.display(),
+                img.width,
+                img.height,
+                self.summary.width,
+                self.summary.height
+            );
+        }
+        Ok(img)
+    }
+
+    /// `estimators/<slug>/<what>.exr` of estimator `name`.
+    pub fn estimator_image(&self, name: &str, what: &str) -> Result<Image> {
+        self.image(&format!("estimators/{}/{what}.exr", slug(name)))
+    }
+
+    /// `pyramid/<C[i,j]>/<kind>/<what>.exr` (kind: unweighted | weighted),
+    /// or `pyramid/<C[i,j]>/weight.exr` when `kind` is "weight".
+    pub fn pyramid_image(&self, strategy: &str, kind: &str, what: &str) -> Result<Image> {
+        if kind == "weight" {
+            self.image(&format!("pyramid/{strategy}/weight.exr"))
+        } else {
+            self.image(&format!("pyramid/{strategy}/{kind}/{what}.exr"))
+        }
+    }
+}
