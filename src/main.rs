@@ -20,6 +20,10 @@ enum Command {
     Render(cli::render::RenderArgs),
     /// List the built-in scenes and the estimator name forms.
     List,
+    /// Run an experiment spec: R independent runs of every estimator, statistics, results store.
+    Run(cli::experiment::RunArgs),
+    /// Render (or find in the cache) the reference of an experiment alone.
+    Reference(cli::experiment::ReferenceArgs),
 }
 
 /// Errors are printed with their chain of causes (no backtrace, whatever
@@ -28,6 +32,8 @@ fn main() -> std::process::ExitCode {
     let result = match Cli::parse().command {
         Command::Render(args) => cli::render::run(&args),
         Command::List => cli::list::run(),
+        Command::Run(args) => cli::experiment::run_cmd(&args),
+        Command::Reference(args) => cli::experiment::reference_cmd(&args),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

@@ -2,8 +2,10 @@
 //!
 //! - `render`: one scene, one estimator → EXR + PNG preview (+ pyramid).
 //! - `list`: built-in scenes and estimator name forms.
+//! - `experiment`: `run` and `reference` from experiment specs.
 //! - `scene`: resolves `--scene` (built-in name or scene file).
 
+pub mod experiment;
 pub mod list;
 pub mod render;
 pub mod scene;

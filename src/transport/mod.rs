@@ -12,3 +12,7 @@ pub mod vertex;
 
 pub use estimator::Estimator;
 pub use render::{render, RenderOutput, RenderSettings};
+
+/// Version of what the transport code estimates. Bump it whenever a change
+/// can alter rendered values: cached references are keyed by it.
+pub const TRANSPORT_VERSION: &str = "1";

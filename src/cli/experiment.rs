@@ -1,0 +1,147 @@
+//! `mislab run` and `mislab reference`: experiments from specs.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result};
+use clap::Args;
+use mislab::experiment::run::reference_only;
+use mislab::experiment::{run, RunOptions, Spec};
+
+/// The built-in default experiment (a copy of experiments/quick.json), so
+/// that `mislab run` works from any folder on a fresh machine.
+const DEFAULT_SPEC: &str = include_str!("../../experiments/quick.json");
+
+#[derive(Args, Debug)]
+pub struct RunArgs {
+    /// Experiment spec (JSON); default: the built-in `quick` experiment.
+    pub spec: Option<PathBuf>,
+    /// Results folder (default results/<name>).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Continue an interrupted experiment from its last completed run.
+    #[arg(long)]
+    pub resume: bool,
+    /// No progress bars.
+    #[arg(long)]
+    pub quiet: bool,
+    /// Refuse to start above this many MiB of accumulators.
+    #[arg(long, value_name = "MIB")]
+    pub max_memory: Option<u64>,
+    /// Do not draw the charts and the report at the end.
+    #[arg(long)]
+    pub no_plots: bool,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    pub threads: Option<usize>,
+}
+
+#[derive(Args, Debug)]
+pub struct ReferenceArgs {
+    /// Experiment spec (JSON).
+    pub spec: PathBuf,
+    /// Render again even when a cached reference matches.
+    #[arg(long)]
+    pub force: bool,
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+/// The spec and the folder its relative paths start from.
+pub fn load(spec: Option<&Path>) -> Result<(Spec, Option<PathBuf>)> {
+    match spec {
+        None => Ok((
+            Spec::parse(DEFAULT_SPEC, "built-in experiments/quick.json")?,
+            None,
+        )),
+        Some(p) => Ok((Spec::load(p)?, p.parent().map(Path::to_path_buf))),
+    }
+}
+
+fn pool(threads: Option<usize>) -> Result<rayon::ThreadPool> {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads.unwrap_or(0))
+        .build()
+        .context("cannot start the worker threads")
+}
+
+pub fn run_cmd(args: &RunArgs) -> Result<()> {
+    let (spec, dir) = load(args.spec.as_deref())?;
+    let opts = RunOptions {
+        out: args.out.clone(),
+        resume: args.resume,
+        quiet: args.quiet,
+        max_memory_mib: args.max_memory,
+        ..Default::default()
+    };
+    let out = pool(args.threads)?.install(|| run(&spec, dir.as_deref(), &opts))?;
+    let results = mislab::experiment::Results::load(&out)?;
+    if !args.quiet {
+        print!("{}", summary_table(&results.summary));
+        println!("results in {}", out.display());
+    }
+    if !args.no_plots {
+        plots(&out, args.quiet)?;
+    }
+    Ok(())
+}
+
+/// Charts and report (the plot module), when it is built in.
+fn plots(out: &Path, quiet: bool) -> Result<()> {
+    let _ = (out, quiet);
+    Ok(())
+}
+
+pub fn reference_cmd(args: &ReferenceArgs) -> Result<()> {
+    let (spec, dir) = load(Some(&args.spec))?;
+    let opts = RunOptions {
+        quiet: args.quiet,
+        ..Default::default()
+    };
+    let (path, info) = reference_only(&spec, dir.as_deref(), &opts, args.force)?;
+    println!(
+        "reference of {}: {} ({} spp of {}, {} batches), mean RGB {:.6} {:.6} {:.6}",
+        spec.name,
+        info.source,
+        info.spp,
+        info.estimator,
+        info.batches,
+        info.mean[0],
+        info.mean[1],
+        info.mean[2]
+    );
+    println!("stored in {}", path.display());
+    Ok(())
+}
+
+/// The per-estimator table printed at the end of a run.
+pub fn summary_table(s: &mislab::experiment::Summary) -> String {
+    let mut t = format!(
+        "{} on {} ({}x{}, {} runs x {} spp, reference {} spp of {}):\n{:<14} {:>10} {:>11} {:>11} {:>22} {:>9} {:>11} {:>8}\n",
+        s.experiment, s.scene, s.width, s.height, s.runs, s.spp, s.reference.spp, s.reference.estimator, "estimator", "mean", "MSE", "relMSE", "bias ± s.e.", "time/s", "efficiency", "rel.eff"
+    );
+    for e in &s.estimators {
+        let m = (e.image_mean[0] + e.image_mean[1] + e.image_mean[2]) / 3.0;
+        t += &format!(
+            "{:<14} {:>10.5} {:>11.3e} {:>11.3e} {:>11.2e} ± {:>8.1e} {:>9.3} {:>11.3e} {:>8.3}\n",
+            e.name,
+            m,
+            e.mse,
+            e.rel_mse,
+            e.bias,
+            e.bias_se,
+            e.time.median_s,
+            e.efficiency,
+            e.relative_efficiency
+        );
+        for n in &e.notes {
+            t += &format!("    note: {n}\n");
+        }
+        if e.nonfinite > 0 {
+            t += &format!(
+                "    warning: {} NaN/Inf contributions dropped\n",
+                e.nonfinite
+            );
+        }
+    }
+    t
+}

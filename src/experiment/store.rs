@@ -1,0 +1,226 @@
+//! Writing the results store from the finished accumulators: the
+//! per-pixel images (mean, variance, MSE, relMSE, bias, largest sample)
+//! and the summary figures (NOTATION.md, "What the harness measures").
+
+use std::path::Path;
+
+use anyhow::{Context, Result};
+
+use super::reference::Reference;
+use super::results::{
+    slug, ConvergencePoint, EstimatorSummary, PyramidSummary, StrategySummary, Summary, Timing,
+};
+use super::run::Accum;
+use super::Spec;
+use crate::image::Image;
+use crate::scene::Scene;
+use crate::stats::accum::to_image;
+use crate::transport::Estimator;
+
+/// Writes an EXR, creating its folder.
+fn write_exr(path: &Path, img: &Image) -> Result<()> {
+    if let Some(d) = path.parent() {
+        std::fs::create_dir_all(d).with_context(|| format!("cannot create {}", d.display()))?;
+    }
+    crate::image::write_exr(path, img)
+}
+
+fn mean_of(v: &[f64]) -> f64 {
+    v.iter().sum::<f64>() / v.len().max(1) as f64
+}
+
+fn channel_means(v: &[f64]) -> [f64; 3] {
+    let n = (v.len() / 3).max(1) as f64;
+    let mut m = [0.0; 3];
+    for c in v.chunks_exact(3) {
+        for k in 0..3 {
+            m[k] += c[k];
+        }
+    }
+    m.map(|x| x / n)
+}
+
+pub(crate) fn median(v: &[f64]) -> f64 {
+    let mut s = v.to_vec();
+    s.sort_by(|a, b| a.total_cmp(b));
+    match s.len() {
+        0 => 0.0,
+        n if n % 2 == 1 => s[n / 2],
+        n => 0.5 * (s[n / 2 - 1] + s[n / 2]),
+    }
+}
+
+/// Writes every image of the store into `dir` and returns the summary.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn write_store(
+    spec: &Spec,
+    dir: &Path,
+    scene: &Scene,
+    max_vertices: u32,
+    ests: &[Estimator],
+    owner: Option<usize>,
+    strategies: &[(i32, i32)],
+    accums: &[Accum],
+    reference: &Reference,
+    levels: &[u32],
+) -> Result<Summary> {
+    let (w, h) = (scene.camera.width, scene.camera.height);
+    let img = |v: &[f64]| to_image(w, h, v);
+    write_exr(&dir.join("reference/mean.exr"), &img(&reference.mean))?;
+    write_exr(
+        &dir.join("reference/variance.exr"),
+        &img(&reference.variance),
+    )?;
+    let eps = spec.epsilon;
+    let mut summaries = Vec::new();
+    for (est, acc) in ests.iter().zip(accums) {
+        let name = est.name();
+        let r = acc.header.runs_done as f64;
+        let base = dir.join("estimators").join(slug(&name));
+        let variance = acc.stats.variance();
+        let mse: Vec<f64> = acc.err.sq_err.iter().map(|s| s / r).collect();
+        let relmse: Vec<f64> = mse
+            .iter()
+            .zip(&reference.mean)
+            .map(|(m, i)| m / (i * i + eps))
+            .collect();
+        let bias: Vec<f64> = acc
+            .stats
+            .mean
+            .iter()
+            .zip(&reference.mean)
+            .map(|(m, i)| m - i)
+            .collect();
+        write_exr(&base.join("mean.exr"), &img(&acc.stats.mean))?;
+        write_exr(&base.join("variance.exr"), &img(&variance))?;
+        write_exr(&base.join("mse.exr"), &img(&mse))?;
+        write_exr(&base.join("relmse.exr"), &img(&relmse))?;
+        write_exr(&base.join("bias.exr"), &img(&bias))?;
+        write_exr(&base.join("max_sample.exr"), &img(&acc.err.max))?;
+        // The standard error of the mean bias over pixels, taking pixels
+        // as independent: sqrt(Σ (s²_p/R + var I*_p)) / P.
+        let p = bias.len() as f64;
+        let bias_se = (variance
+            .iter()
+            .zip(&reference.variance)
+            .map(|(s, v)| s / r + v)
+            .sum::<f64>())
+        .sqrt()
+            / p;
+        let image_scale = mean_of(&acc.stats.mean).abs().max(1e-12);
+        let max_sample_ratio = acc
+            .err
+            .max
+            .iter()
+            .zip(&acc.stats.mean)
+            .map(|(mx, m)| mx / m.abs().max(1e-3 * image_scale))
+            .fold(0.0, f64::max);
+        let t = &acc.header.times;
+        let rel_mse = mean_of(&relmse);
+        let convergence = levels
+            .iter()
+            .enumerate()
+            .map(|(l, &spp)| ConvergencePoint {
+                spp,
+                time_s: median(&acc.header.level_times[l]),
+                mse: acc.header.level_mse[l] / r,
+                rel_mse: acc.header.level_rel_mse[l] / r,
+            })
+            .collect();
+        summaries.push(EstimatorSummary {
+            name: name.clone(),
+            slug: slug(&name),
+            image_mean: channel_means(&acc.stats.mean),
+            mse: mean_of(&mse),
+            rel_mse,
+            bias: mean_of(&bias),
+            bias_se,
+            time: Timing {
+                median_s: median(t),
+                min_s: t.iter().cloned().fold(f64::INFINITY, f64::min),
+                max_s: t.iter().cloned().fold(0.0, f64::max),
+                per_run_s: t.clone(),
+                shared_pass: acc.pyramid.len() > 0,
+            },
+            efficiency: 1.0 / (rel_mse * median(t)),
+            relative_efficiency: 0.0,
+            rays_per_run: acc.header.rays as f64 / r,
+            nonfinite: acc.header.nonfinite,
+            max_sample_ratio,
+            notes: acc.header.notes.clone(),
+            convergence,
+        });
+    }
+    let best = summaries
+        .iter()
+        .map(|s| s.efficiency)
+        .filter(|e| e.is_finite())
+        .fold(0.0, f64::max);
+    for s in summaries.iter_mut() {
+        s.relative_efficiency = if best > 0.0 { s.efficiency / best } else { 0.0 };
+    }
+    let pyramid = match owner {
+        None => None,
+        Some(k) => {
+            let acc = &accums[k];
+            let mut list = Vec::new();
+            for (m, &(i, j)) in strategies.iter().enumerate() {
+                let name = format!("C[{i},{j}]");
+                let base = dir.join("pyramid").join(&name);
+                let (u, wt) = &acc.pyramid[m];
+                let (uv, wv) = (u.variance(), wt.variance());
+                write_exr(&base.join("unweighted/mean.exr"), &img(&u.mean))?;
+                write_exr(&base.join("unweighted/variance.exr"), &img(&uv))?;
+                write_exr(&base.join("weighted/mean.exr"), &img(&wt.mean))?;
+                write_exr(&base.join("weighted/variance.exr"), &img(&wv))?;
+                let weight: Vec<f64> = u
+                    .mean
+                    .iter()
+                    .zip(&wt.mean)
+                    .map(|(a, b)| if *a != 0.0 { b / a } else { 0.0 })
+                    .collect();
+                write_exr(&base.join("weight.exr"), &img(&weight))?;
+                list.push(StrategySummary {
+                    name,
+                    i,
+                    j,
+                    s: i + 1,
+                    t: j + 1,
+                    n: i + j + 2,
+                    unweighted_mean: channel_means(&u.mean),
+                    weighted_mean: channel_means(&wt.mean),
+                    unweighted_variance_mean: mean_of(&uv),
+                    weighted_variance_mean: mean_of(&wv),
+                });
+            }
+            Some(PyramidSummary {
+                estimator: ests[k].name(),
+                strategies: list,
+            })
+        }
+    };
+    let timings_note = match owner {
+        Some(k) => format!(
+            "timings are wall-clock seconds per run of one estimator alone; the runs of '{}' also accumulated the strategy pyramid (a shared pass), so its time includes that cost",
+            ests[k].name()
+        ),
+        None => "timings are wall-clock seconds per run of one estimator alone".into(),
+    };
+    Ok(Summary {
+        mislab_version: env!("CARGO_PKG_VERSION").into(),
+        experiment: spec.name.clone(),
+        scene: scene.name.clone(),
+        width: w,
+        height: h,
+        max_vertices,
+        spp: spec.spp,
+        runs: accums.first().map_or(0, |a| a.header.runs_done),
+        seed: spec.seed,
+        epsilon: eps,
+        pinhole: scene.camera.is_pinhole(),
+        reference: reference.info.clone(),
+        estimators: summaries,
+        pyramid,
+        timings_note,
+    })
+}

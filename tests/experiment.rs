@@ -1,0 +1,164 @@
+//! The experiment harness end to end on tiny specs: determinism at 1 and 2
+//! threads, bit-identical `--resume`, the reference cache, nothing
+//! overwritten by a failed run, the memory limit.
+
+use std::path::{Path, PathBuf};
+
+use mislab::experiment::{run, Results, RunOptions, Spec};
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("mislab-exp-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn spec(extra: &str) -> Spec {
+    Spec::parse(
+        &format!(
+            r#"{{"name":"tiny","scene":"furnace","resolution":[8,6],"max_vertices":4,"camera":{{"aperture":0.2}},
+               "estimators":["pt","balance","lt"],"pyramid":true,"spp":4,"runs":4,
+               "reference":{{"estimator":"balance","spp":32,"batches":4}},"seed":9{extra}}}"#
+        ),
+        "tiny.json",
+    )
+    .unwrap()
+}
+
+fn opts(dir: &Path) -> RunOptions {
+    RunOptions {
+        out: Some(dir.join("tiny")),
+        references: Some(dir.join("refs")),
+        quiet: true,
+        ..Default::default()
+    }
+}
+
+/// Every file of a results folder with its bytes, summary.json without
+/// its timing fields.
+fn contents(dir: &Path) -> Vec<(String, Vec<u8>)> {
+    let mut out = Vec::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                stack.push(p);
+            } else {
+                let rel = p.strip_prefix(dir).unwrap().display().to_string();
+                let mut bytes = std::fs::read(&p).unwrap();
+                if rel == "summary.json" {
+                    let mut v: serde_json::Value = serde_json::from_slice(&bytes).unwrap();
+                    v["reference"]["source"] = serde_json::Value::Null;
+                    for e in v["estimators"].as_array_mut().unwrap() {
+                        for k in ["time", "efficiency", "relative_efficiency"] {
+                            e[k] = serde_json::Value::Null;
+                        }
+                        for c in e["convergence"].as_array_mut().unwrap() {
+                            c["time_s"] = serde_json::Value::Null;
+                        }
+                    }
+                    bytes = serde_json::to_vec(&v).unwrap();
+                }
+                out.push((rel, bytes));
+            }
+        }
+    }
+    out.sort();
+    out
+}
+
+fn in_pool<T: Send>(threads: usize, f: impl FnOnce() -> T + Send) -> T {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap()
+        .install(f)
+}
+
+#[test]
+fn bit_identical_at_one_and_two_threads() {
+    let (a, b) = (tmp("t1"), tmp("t2"));
+    let s = spec("");
+    let ra = in_pool(1, || run(&s, None, &opts(&a)).unwrap());
+    let rb = in_pool(2, || run(&s, None, &opts(&b)).unwrap());
+    let (ca, cb) = (contents(&ra), contents(&rb));
+    assert!(ca.len() > 20, "too few files: {}", ca.len());
+    assert_eq!(
+        ca.iter().map(|c| &c.0).collect::<Vec<_>>(),
+        cb.iter().map(|c| &c.0).collect::<Vec<_>>()
+    );
+    for (x, y) in ca.iter().zip(&cb) {
+        assert!(x.1 == y.1, "{} differs between 1 and 2 threads", x.0);
+    }
+    let r = Results::load(&ra).unwrap();
+    assert_eq!(r.summary.runs, 4);
+    assert_eq!(r.summary.estimators.len(), 3);
+    assert_eq!(r.summary.pyramid.as_ref().unwrap().estimator, "balance");
+    assert!(r.estimator_image("balance", "relmse").is_ok());
+    assert!(r.pyramid_image("C[1,-1]", "unweighted", "mean").is_ok());
+}
+
+#[test]
+fn resume_gives_the_uninterrupted_result_and_failures_overwrite_nothing() {
+    let (a, b) = (tmp("full"), tmp("resumed"));
+    let s = spec("");
+    let full = run(&s, None, &opts(&a)).unwrap();
+    // a previous result in b survives a failed (interrupted) run
+    let first = run(&s, None, &opts(&b)).unwrap();
+    let before = contents(&first);
+    let mut o = opts(&b);
+    o.stop_after_runs = Some(5);
+    let s2 = spec(r#","epsilon":0.02"#); // another spec, so that results would differ
+    assert!(run(&s2, None, &o).is_err());
+    assert_eq!(
+        contents(&first),
+        before,
+        "a failed run changed the previous results"
+    );
+    // resume the interrupted run of s2 and compare with an uninterrupted s2
+    o.stop_after_runs = None;
+    o.resume = true;
+    let resumed = run(&s2, None, &o).unwrap();
+    let c = tmp("full2");
+    let full2 = run(&s2, None, &opts(&c)).unwrap();
+    let (x, y) = (contents(&resumed), contents(&full2));
+    assert_eq!(x.len(), y.len());
+    for (p, q) in x.iter().zip(&y) {
+        assert!(
+            p.1 == q.1,
+            "{} differs between resumed and uninterrupted runs",
+            p.0
+        );
+    }
+    assert_ne!(
+        contents(&full),
+        x,
+        "the two specs should give different summaries"
+    );
+}
+
+#[test]
+fn reference_is_cached_by_key_and_memory_limit_refuses() {
+    let d = tmp("cache");
+    let s = spec("");
+    let r1 = Results::load(&run(&s, None, &opts(&d)).unwrap()).unwrap();
+    assert_eq!(r1.summary.reference.source, "rendered");
+    let r2 = Results::load(&run(&s, None, &opts(&d)).unwrap()).unwrap();
+    assert_eq!(r2.summary.reference.source, "cached");
+    assert_eq!(r1.summary.reference.key, r2.summary.reference.key);
+    let s3 = Spec::parse(
+        &serde_json::to_string(&s)
+            .unwrap()
+            .replace("\"spp\":32", "\"spp\":36"),
+        "x",
+    )
+    .unwrap();
+    let r3 = Results::load(&run(&s3, None, &opts(&d)).unwrap()).unwrap();
+    assert_eq!(r3.summary.reference.source, "rendered");
+    assert_ne!(r3.summary.reference.key, r1.summary.reference.key);
+    let mut o = opts(&d);
+    o.max_memory_mib = Some(0);
+    let e = run(&s, None, &o).unwrap_err().to_string();
+    assert!(e.contains("--max-memory"), "{e}");
+}
