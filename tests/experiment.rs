@@ -51,7 +51,12 @@ fn contents(dir: &Path) -> Vec<(String, Vec<u8>)> {
                     let mut v: serde_json::Value = serde_json::from_slice(&bytes).unwrap();
                     v["reference"]["source"] = serde_json::Value::Null;
                     for e in v["estimators"].as_array_mut().unwrap() {
-                        for k in ["time", "efficiency", "relative_efficiency"] {
+                        for k in [
+                            "time",
+                            "efficiency",
+                            "efficiency_mse",
+                            "relative_efficiency",
+                        ] {
                             e[k] = serde_json::Value::Null;
                         }
                         for c in e["convergence"].as_array_mut().unwrap() {
@@ -161,4 +166,84 @@ fn reference_is_cached_by_key_and_memory_limit_refuses() {
     o.max_memory_mib = Some(0);
     let e = run(&s, None, &o).unwrap_err().to_string();
     assert!(e.contains("--max-memory"), "{e}");
+}
+
+/// On the furnace against its analytic image (a constant EXR given as the
+/// reference): MSE equals the variance (no bias) within the sampling
+/// tolerance, and MSE falls as 1/spp (log-log slope −1 ± 0.1).
+#[test]
+fn furnace_mse_is_variance_and_falls_as_one_over_spp() {
+    let d = tmp("analytic");
+    // paths of 2..=4 vertices: Le (1 + a + a²) with a = 0.5, Le = 1
+    let exact = 1.0 + 0.5 + 0.25;
+    let img = mislab::image::Image {
+        width: 8,
+        height: 6,
+        data: vec![[exact; 3]; 48],
+    };
+    mislab::image::write_exr(&d.join("exact.exr"), &img).unwrap();
+    let s = Spec::parse(
+        &format!(
+            r#"{{"name":"tiny","scene":"furnace","resolution":[8,6],"max_vertices":4,"estimators":["pt","balance"],
+               "spp":64,"runs":24,"reference":{{"path":"{}"}},"seed":3}}"#,
+            d.join("exact.exr").display()
+        ),
+        "analytic.json",
+    )
+    .unwrap();
+    let r = Results::load(&run(&s, None, &opts(&d)).unwrap()).unwrap();
+    for e in &r.summary.estimators {
+        // E[MSE] = σ² + bias² against the exact image and E[s²] = σ²: with
+        // no bias MSE/s² ≈ 1. Over 144 pixel-channels of 24 runs each the
+        // ratio's relative standard deviation is about sqrt(2/(24·144)) ≈
+        // 2.4 % (more with correlated pixels): allow 0.1.
+        let ratio = e.mse / e.variance_mean;
+        println!(
+            "{}: MSE {:.4e}, variance {:.4e}, ratio {ratio:.4}",
+            e.name, e.mse, e.variance_mean
+        );
+        assert!(
+            (ratio - 1.0).abs() < 0.1,
+            "{}: MSE/variance = {ratio}",
+            e.name
+        );
+        let c = &e.convergence;
+        let (a, b) = (c.first().unwrap(), c.last().unwrap());
+        let slope = (b.mse.ln() - a.mse.ln()) / ((b.spp as f64).ln() - (a.spp as f64).ln());
+        println!(
+            "{}: convergence slope {slope:.3} over spp {}..{}",
+            e.name, a.spp, b.spp
+        );
+        assert!((slope + 1.0).abs() < 0.1, "{}: slope {slope}", e.name);
+    }
+}
+
+/// Negative control of the test above: a biased reference (2 % off; the 0.1 tolerance
+/// on MSE/s² corresponds to a bias of about 1.3 % here) makes
+/// MSE exceed the variance.
+#[test]
+fn negative_control_biased_reference_breaks_mse_equals_variance() {
+    let d = tmp("analytic-neg");
+    let img = mislab::image::Image {
+        width: 8,
+        height: 6,
+        data: vec![[1.75 * 1.02; 3]; 48],
+    };
+    mislab::image::write_exr(&d.join("off.exr"), &img).unwrap();
+    let s = Spec::parse(
+        &format!(
+            r#"{{"name":"tiny","scene":"furnace","resolution":[8,6],"max_vertices":4,"estimators":["balance"],
+               "spp":64,"runs":24,"reference":{{"path":"{}"}},"seed":3}}"#,
+            d.join("off.exr").display()
+        ),
+        "analytic.json",
+    )
+    .unwrap();
+    let r = Results::load(&run(&s, None, &opts(&d)).unwrap()).unwrap();
+    let e = &r.summary.estimators[0];
+    let ratio = e.mse / e.variance_mean;
+    assert!(
+        ratio > 1.1,
+        "a 2% bias went unnoticed: MSE/variance = {ratio}"
+    );
 }

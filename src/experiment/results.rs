@@ -60,6 +60,8 @@ pub struct EstimatorSummary {
     pub name: String,
     pub slug: String,
     pub image_mean: [f64; 3],
+    /// Mean over pixels and channels of the one-run variance s²_p.
+    pub variance_mean: f64,
     /// Mean over pixels and channels of the per-pixel MSE.
     pub mse: f64,
     /// Mean over pixels and channels of the per-pixel relMSE.
@@ -70,6 +72,8 @@ pub struct EstimatorSummary {
     pub time: Timing,
     /// 1 / (relMSE · median time).
     pub efficiency: f64,
+    /// 1 / (MSE · median time).
+    pub efficiency_mse: f64,
     /// efficiency / the best efficiency of the experiment.
     pub relative_efficiency: f64,
     pub rays_per_run: f64,
