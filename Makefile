@@ -4,13 +4,16 @@
 CARGO ?= cargo
 MISLAB := target/release/mislab
 
-.PHONY: run test bench build fmt clippy
+.PHONY: run experiments test bench build fmt clippy
 
-## Build in release and run the main job on a built-in default scene.
-## (For now one render of `cornell` with path tracing + NEE; later an experiment.)
+## Build in release and run the main job: the built-in default experiment
+## (experiments/quick.json) into results/quick/.
 run: build
-	mkdir -p results/render
-	$(MISLAB) render --scene cornell --estimator nee --spp 64 --out results/render/cornell-nee.exr
+	$(MISLAB) run
+
+## Every experiment of experiments/ (the bitterli-* ones need MISLAB_SCENES or ../shared/scenes).
+experiments: build
+	for s in experiments/*.json; do $(MISLAB) run $$s || exit 1; done
 
 ## The test suite (the command .ci/run runs).
 test:

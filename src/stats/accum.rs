@@ -139,6 +139,30 @@ mod tests {
         }
     }
 
+    /// s² is unbiased: over many groups of R = 4 uniform draws its mean is
+    /// σ² = 1/12 within 4 standard errors (fixed seed).
+    #[test]
+    fn sample_variance_is_unbiased() {
+        let mut rng = crate::rng::Sampler::new(&[77]);
+        let groups = 20_000;
+        let vals: Vec<f64> = (0..groups)
+            .map(|_| {
+                let mut st = PixelStats::new(1);
+                for _ in 0..4 {
+                    let x = rng.next_f32();
+                    st.add(&Image { width: 1, height: 1, data: vec![[x, x, x]] });
+                }
+                st.variance()[0]
+            })
+            .collect();
+        let m = vals.iter().sum::<f64>() / groups as f64;
+        let se = (vals.iter().map(|v| (v - m).powi(2)).sum::<f64>() / (groups as f64 - 1.0) / groups as f64).sqrt();
+        assert!((m - 1.0 / 12.0).abs() < 4.0 * se, "mean s² {m} vs 1/12 (se {se})");
+        // negative control: the biased 1/R estimator is caught by the same rule
+        let biased = m * 3.0 / 4.0;
+        assert!((biased - 1.0 / 12.0).abs() > 4.0 * se);
+    }
+
     #[test]
     fn welford_matches_two_pass_and_merge_matches_sequential() {
         let xs = [0.3f32, 1.7, -0.2, 5.0, 2.5, 0.01];
