@@ -24,6 +24,11 @@ enum Command {
     Run(cli::experiment::RunArgs),
     /// Render (or find in the cache) the reference of an experiment alone.
     Reference(cli::experiment::ReferenceArgs),
+    /// Print the summary table of a results folder.
+    Show {
+        /// A results folder (results/<name>).
+        dir: std::path::PathBuf,
+    },
 }
 
 /// Errors are printed with their chain of causes (no backtrace, whatever
@@ -34,6 +39,7 @@ fn main() -> std::process::ExitCode {
         Command::List => cli::list::run(),
         Command::Run(args) => cli::experiment::run_cmd(&args),
         Command::Reference(args) => cli::experiment::reference_cmd(&args),
+        Command::Show { dir } => cli::experiment::show_cmd(&dir),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

@@ -91,6 +91,14 @@ fn plots(out: &Path, quiet: bool) -> Result<()> {
     Ok(())
 }
 
+/// `mislab show results/X`: the summary table of a stored experiment.
+pub fn show_cmd(dir: &Path) -> Result<()> {
+    let r = mislab::experiment::Results::load(dir)?;
+    print!("{}", summary_table(&r.summary));
+    println!("{}", r.summary.timings_note);
+    Ok(())
+}
+
 pub fn reference_cmd(args: &ReferenceArgs) -> Result<()> {
     let (spec, dir) = load(Some(&args.spec))?;
     let opts = RunOptions {
