@@ -84,8 +84,8 @@ pub struct Spec {
     pub camera: CameraSpec,
     /// Estimator names (see `mislab list`).
     pub estimators: Vec<String>,
-    /// Also store every strategy C[i,j] (unweighted and weighted by the
-    /// first combined estimator in the list, or balance).
+    /// Also store every strategy C[i,j] (unweighted, and weighted by
+    /// `balance` when listed, else by the first combination in the list).
     #[serde(default)]
     pub pyramid: bool,
     /// Samples per pixel of one run.
