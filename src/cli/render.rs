@@ -127,15 +127,19 @@ impl OutputPaths {
         ))
     }
 
-    /// Fails early, before any rendering, if the output directory does not
-    /// exist or cannot be written (probed with a temporary file).
+    /// Creates the output directory if needed and fails early, before any
+    /// rendering, if it cannot be written (probed with a temporary file).
     pub fn check_writable(&self) -> Result<()> {
         let dir = match self.exr.parent() {
             Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
             _ => PathBuf::from("."),
         };
+        if !dir.exists() {
+            std::fs::create_dir_all(&dir)
+                .with_context(|| format!("cannot create output directory {}", dir.display()))?;
+        }
         if !dir.is_dir() {
-            bail!("output directory {} does not exist", dir.display());
+            bail!("output directory {} is not a directory", dir.display());
         }
         if self.exr.is_dir() {
             bail!("--out {} is a directory", self.exr.display());

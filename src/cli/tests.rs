@@ -22,7 +22,7 @@ fn render_args(argv: &[&str]) -> Result<RenderArgs, clap::Error> {
     let full: Vec<&str> = ["mislab", "render"].iter().chain(argv).copied().collect();
     match Cli::try_parse_from(full)?.command {
         Command::Render(a) => Ok(a),
-        Command::List => unreachable!(),
+        _ => unreachable!("only render is parsed here"),
     }
 }
 
@@ -162,11 +162,19 @@ fn output_paths() {
     for bad in ["out.png", "out", "dir/.exr"] {
         assert!(OutputPaths::new(Path::new(bad)).is_err(), "{bad}");
     }
-    let e = OutputPaths::new(Path::new("/no/such/dir/a.exr"))
+    // a missing folder is created; one that cannot be (below a file) is an error
+    let m = scratch_dir("mkdir");
+    OutputPaths::new(&m.join("new/sub/a.exr"))
+        .unwrap()
+        .check_writable()
+        .unwrap();
+    assert!(m.join("new/sub").is_dir());
+    std::fs::write(m.join("file"), b"x").unwrap();
+    let e = OutputPaths::new(&m.join("file/a.exr"))
         .unwrap()
         .check_writable()
         .unwrap_err();
-    assert!(e.to_string().contains("does not exist"), "{e}");
+    assert!(e.to_string().contains("is not a directory"), "{e}");
     let d = scratch_dir("probe");
     OutputPaths::new(&d.join("a.exr"))
         .unwrap()
