@@ -274,6 +274,16 @@ pub fn run(args: &RenderArgs) -> Result<()> {
     }
     let mut scene = super::scene::resolve(&args.scene)?;
     let settings = apply_overrides(&mut scene, args)?;
+    if !args.quiet {
+        // what this estimator cannot produce, said before rendering
+        for n in est.coverage_notes(
+            scene.camera.is_pinhole(),
+            scene.has_delta_material(),
+            settings.max_vertices,
+        ) {
+            eprintln!("note: {n}");
+        }
+    }
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(args.threads.unwrap_or(0))
         .build()

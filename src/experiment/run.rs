@@ -261,6 +261,17 @@ pub fn run(spec: &Spec, spec_dir: Option<&Path>, opts: &RunOptions) -> Result<Pa
             mib
         );
     }
+    if !opts.quiet {
+        for e in &ests {
+            for n in e.coverage_notes(
+                scene.camera.is_pinhole(),
+                scene.has_delta_material(),
+                max_vertices,
+            ) {
+                eprintln!("note: {n}");
+            }
+        }
+    }
     if let Some(limit) = opts.max_memory_mib {
         if mib > limit {
             bail!("experiment {} needs about {mib} MiB for its accumulators, more than --max-memory {limit} MiB (reduce resolution, estimators or the pyramid)", spec.name);
