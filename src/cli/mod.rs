@@ -2,8 +2,10 @@
 //!
 //! - `render`: one scene, one estimator → EXR + PNG preview (+ pyramid).
 //! - `list`: built-in scenes and estimator name forms.
+//! - `compare`: two EXRs → image and block means, ratios.
 //! - `scene`: resolves `--scene` (built-in name or scene file).
 
+pub mod compare;
 pub mod list;
 pub mod render;
 pub mod scene;
