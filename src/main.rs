@@ -29,6 +29,8 @@ enum Command {
         /// A results folder (results/<name>).
         dir: std::path::PathBuf,
     },
+    /// Compare two EXR images: image mean and a grid of block means per channel, ratios A/B.
+    Compare(cli::compare::CompareArgs),
 }
 
 /// Errors are printed with their chain of causes (no backtrace, whatever
@@ -40,6 +42,7 @@ fn main() -> std::process::ExitCode {
         Command::Run(args) => cli::experiment::run_cmd(&args),
         Command::Reference(args) => cli::experiment::reference_cmd(&args),
         Command::Show { dir } => cli::experiment::show_cmd(&dir),
+        Command::Compare(args) => cli::compare::run(&args),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,
