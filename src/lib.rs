@@ -13,6 +13,7 @@ pub mod image;
 pub mod light;
 pub mod material;
 pub mod math;
+pub mod plot;
 pub mod rng;
 pub mod sampling;
 pub mod scene;

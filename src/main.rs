@@ -20,6 +20,8 @@ enum Command {
     Render(cli::render::RenderArgs),
     /// List the built-in scenes and the estimator name forms.
     List,
+    /// Regenerate the charts and report of a results folder (no rendering).
+    Plot(cli::plot::PlotArgs),
 }
 
 /// Errors are printed with their chain of causes (no backtrace, whatever
@@ -28,6 +30,7 @@ fn main() -> std::process::ExitCode {
     let result = match Cli::parse().command {
         Command::Render(args) => cli::render::run(&args),
         Command::List => cli::list::run(),
+        Command::Plot(args) => cli::plot::run(&args),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

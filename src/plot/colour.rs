@@ -1,0 +1,274 @@
+//! Colour maps, tone mapping and resampling for the image sheets.
+//!
+//! - [`viridis`]: a perceptually ordered sequential map (piecewise linear
+//!   through nine samples of matplotlib's viridis), for weights and for
+//!   log-scaled variances/errors.
+//! - [`diverging`]: blue–white–red for signed quantities (bias / s.e.).
+//! - [`tonemap_stops`]: the exposure that maps the reference mean's
+//!   luminance to [`KEY`]; thumbnails are then `image::tonemap_srgb8`.
+
+use crate::image::Image;
+
+/// Linear value the reference image's mean luminance is exposed to.
+pub const KEY: f64 = 0.25;
+
+/// Colour of pixels without a value (no contribution, undefined ratio).
+pub const NO_DATA: [u8; 3] = [150, 150, 150];
+
+fn lerp_table(table: &[[u8; 3]], t: f64) -> [u8; 3] {
+    let t = if t.is_finite() {
+        t.clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    let x = t * (table.len() - 1) as f64;
+    let k = (x.floor() as usize).min(table.len() - 2);
+    let f = x - k as f64;
+    let mut out = [0u8; 3];
+    for c in 0..3 {
+        let v = table[k][c] as f64 * (1.0 - f) + table[k + 1][c] as f64 * f;
+        out[c] = v.round().clamp(0.0, 255.0) as u8;
+    }
+    out
+}
+
+/// Sequential map for t ∈ [0, 1] (clamped): dark purple → teal → yellow.
+pub fn viridis(t: f64) -> [u8; 3] {
+    const V: [[u8; 3]; 9] = [
+        [68, 1, 84],
+        [71, 44, 122],
+        [59, 81, 139],
+        [44, 113, 142],
+        [33, 144, 141],
+        [39, 173, 129],
+        [92, 200, 99],
+        [170, 220, 50],
+        [253, 231, 37],
+    ];
+    lerp_table(&V, t)
+}
+
+/// Diverging map for t ∈ [−1, 1] (clamped): blue (−1) → white (0) → red (+1).
+pub fn diverging(t: f64) -> [u8; 3] {
+    const D: [[u8; 3]; 5] = [
+        [33, 102, 172],
+        [103, 169, 207],
+        [247, 247, 247],
+        [239, 138, 98],
+        [178, 24, 43],
+    ];
+    lerp_table(&D, (t + 1.0) / 2.0)
+}
+
+/// Rec. 709 luminance Y = 0.2126 R + 0.7152 G + 0.0722 B.
+pub fn luminance(c: [f64; 3]) -> f64 {
+    0.2126 * c[0] + 0.7152 * c[1] + 0.0722 * c[2]
+}
+
+/// Exposure in stops such that 2^stops · Y(reference mean) = [`KEY`]
+/// (0 when the reference is black or not finite).
+pub fn tonemap_stops(reference_mean: [f64; 3]) -> f32 {
+    let y = luminance(reference_mean);
+    if y.is_finite() && y > 0.0 {
+        (KEY / y).log2() as f32
+    } else {
+        0.0
+    }
+}
+
+/// Thumbnail size for an image of `w × h` aiming at `target` pixels of
+/// width: an integer upscale of small images (crisp pixels), an integer
+/// box downscale of large ones.
+pub fn thumb_size(w: u32, h: u32, target: u32) -> (u32, u32) {
+    let (w, h) = (w.max(1), h.max(1));
+    if w <= target {
+        let k = (target / w).max(1);
+        (w * k, h * k)
+    } else {
+        let d = w.div_ceil(target);
+        ((w / d).max(1), (h / d).max(1))
+    }
+}
+
+/// A scalar per-pixel field with its resolution (NaN = no data).
+#[derive(Clone, Debug)]
+pub struct Field {
+    pub width: u32,
+    pub height: u32,
+    pub data: Vec<f64>,
+}
+
+impl Field {
+    /// The mean over channels of every pixel.
+    pub fn channel_mean(img: &Image) -> Field {
+        Field {
+            width: img.width,
+            height: img.height,
+            data: img
+                .data
+                .iter()
+                .map(|p| (p[0] as f64 + p[1] as f64 + p[2] as f64) / 3.0)
+                .collect(),
+        }
+    }
+    /// Pixelwise `f(a, b)` of two fields of one size.
+    pub fn zip(&self, other: &Field, f: impl Fn(f64, f64) -> f64) -> Field {
+        Field {
+            width: self.width,
+            height: self.height,
+            data: self
+                .data
+                .iter()
+                .zip(&other.data)
+                .map(|(&a, &b)| f(a, b))
+                .collect(),
+        }
+    }
+}
+
+/// Resamples RGB8 pixels `src` (w × h) to (tw, th): nearest neighbour
+/// (exact for integer upscales, a subsample for downscales of tone-mapped
+/// bytes, which are never averaged in sRGB).
+pub fn resample_rgb8(src: &[u8], w: u32, h: u32, tw: u32, th: u32) -> Vec<u8> {
+    let mut out = Vec::with_capacity((tw * th * 3) as usize);
+    for y in 0..th {
+        let sy = ((y as u64 * h as u64) / th as u64) as u32;
+        for x in 0..tw {
+            let sx = ((x as u64 * w as u64) / tw as u64) as u32;
+            let i = ((sy * w + sx) * 3) as usize;
+            out.extend_from_slice(&src[i..i + 3]);
+        }
+    }
+    out
+}
+
+/// Box-filters a linear image down by an integer factor so that a
+/// tone-mapped thumbnail shows averages, not a subsample, of the pixels.
+pub fn box_down(img: &Image, d: u32) -> Image {
+    if d <= 1 {
+        return img.clone();
+    }
+    let (w, h) = ((img.width / d).max(1), (img.height / d).max(1));
+    let mut out = Image::new(w, h);
+    for y in 0..h {
+        for x in 0..w {
+            let mut s = [0f64; 3];
+            let mut n = 0f64;
+            for yy in y * d..((y + 1) * d).min(img.height) {
+                for xx in x * d..((x + 1) * d).min(img.width) {
+                    let p = img.get(xx, yy);
+                    for c in 0..3 {
+                        s[c] += p[c] as f64;
+                    }
+                    n += 1.0;
+                }
+            }
+            let n = n.max(1.0);
+            out.data[(y * w + x) as usize] =
+                [(s[0] / n) as f32, (s[1] / n) as f32, (s[2] / n) as f32];
+        }
+    }
+    out
+}
+
+/// A tone-mapped thumbnail of `img` of size `thumb_size(w, h, target)`.
+pub fn thumbnail(img: &Image, stops: f32, target: u32) -> (u32, u32, Vec<u8>) {
+    let (tw, th) = thumb_size(img.width, img.height, target);
+    let small = if tw < img.width {
+        box_down(img, img.width.div_ceil(target))
+    } else {
+        img.clone()
+    };
+    let rgb = crate::image::tonemap_srgb8(&small, stops);
+    (
+        tw,
+        th,
+        resample_rgb8(&rgb, small.width, small.height, tw, th),
+    )
+}
+
+/// How a scalar field becomes colour.
+#[derive(Clone, Copy, Debug)]
+pub enum Scale {
+    /// viridis over [lo, hi].
+    Linear { lo: f64, hi: f64 },
+    /// viridis over [log10 lo, log10 hi]; values ≤ 0 are NO_DATA.
+    Log { lo: f64, hi: f64 },
+    /// diverging over [−m, m].
+    Signed { m: f64 },
+}
+
+impl Scale {
+    /// Position in the colour bar, 0..1 (NaN when the value has no colour).
+    pub fn t(&self, v: f64) -> f64 {
+        if !v.is_finite() {
+            return f64::NAN;
+        }
+        match *self {
+            Scale::Linear { lo, hi } => (v - lo) / (hi - lo).max(1e-300),
+            Scale::Log { lo, hi } => {
+                if v <= 0.0 {
+                    f64::NAN
+                } else {
+                    (v.log10() - lo.log10()) / (hi.log10() - lo.log10()).max(1e-12)
+                }
+            }
+            Scale::Signed { m } => (v / m.max(1e-300) + 1.0) / 2.0,
+        }
+    }
+    /// The colour at bar position t ∈ [0, 1].
+    pub fn colour_at(&self, t: f64) -> [u8; 3] {
+        if !t.is_finite() {
+            return NO_DATA;
+        }
+        match self {
+            Scale::Signed { .. } => diverging(2.0 * t - 1.0),
+            _ => viridis(t),
+        }
+    }
+    pub fn colour(&self, v: f64) -> [u8; 3] {
+        self.colour_at(self.t(v))
+    }
+}
+
+/// A false-colour thumbnail of a scalar field.
+pub fn false_colour(f: &Field, scale: Scale, target: u32) -> (u32, u32, Vec<u8>) {
+    let (tw, th) = thumb_size(f.width, f.height, target);
+    let mut rgb = Vec::with_capacity(f.data.len() * 3);
+    for &v in &f.data {
+        rgb.extend_from_slice(&scale.colour(v));
+    }
+    (tw, th, resample_rgb8(&rgb, f.width, f.height, tw, th))
+}
+
+/// The `q`-quantile (0..1) of the finite values (None if there are none).
+pub fn quantile(values: impl IntoIterator<Item = f64>, q: f64) -> Option<f64> {
+    let mut v: Vec<f64> = values.into_iter().filter(|x| x.is_finite()).collect();
+    if v.is_empty() {
+        return None;
+    }
+    v.sort_by(f64::total_cmp);
+    let k = ((v.len() - 1) as f64 * q.clamp(0.0, 1.0)).round() as usize;
+    Some(v[k])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn maps_and_sizes() {
+        assert_eq!(viridis(0.0), [68, 1, 84]);
+        assert_eq!(viridis(1.0), [253, 231, 37]);
+        assert_eq!(viridis(f64::NAN), [68, 1, 84]);
+        assert_eq!(diverging(0.0), [247, 247, 247]);
+        assert_eq!(diverging(-5.0), [33, 102, 172]);
+        assert_eq!(thumb_size(64, 48, 192), (192, 144));
+        assert_eq!(thumb_size(640, 360, 192), (160, 90));
+        assert!((tonemap_stops([0.25, 0.25, 0.25])).abs() < 1e-6);
+        let s = Scale::Log { lo: 1e-3, hi: 1e1 };
+        assert!((s.t(1e-1) - 0.5).abs() < 1e-12);
+        assert_eq!(s.colour(0.0), NO_DATA);
+        assert_eq!(quantile([3.0, 1.0, 2.0, f64::NAN], 0.5), Some(2.0));
+    }
+}
