@@ -1,10 +1,10 @@
 # mislab: the commands a newcomer needs (see README.md).
-# Later issues add: experiments, plots, check.
+# Later issues add: experiments, check.
 
 CARGO ?= cargo
 MISLAB := target/release/mislab
 
-.PHONY: run test bench build fmt clippy
+.PHONY: run test bench build fmt clippy plots
 
 ## Build in release and run the main job on a built-in default scene.
 ## (For now one render of `cornell` with path tracing + NEE; later an experiment.)
@@ -22,6 +22,17 @@ bench:
 
 build:
 	$(CARGO) build --release
+
+## Regenerate every experiment's charts and report (and results/index.html)
+## from the stored results alone: `mislab plot` on each results/*/ with a
+## summary.json, except results/references.
+plots: build
+	@found=0; for d in results/*/; do \
+	  d=$${d%/}; \
+	  [ "$$d" = results/references ] && continue; \
+	  [ -f "$$d/summary.json" ] || continue; \
+	  found=1; $(MISLAB) plot "$$d" || exit 1; \
+	done; [ $$found = 1 ] || echo "no results/*/summary.json yet (run make experiments)"
 
 fmt:
 	$(CARGO) fmt

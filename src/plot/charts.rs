@@ -54,7 +54,10 @@ fn loglog_panel<DB: DrawingBackend>(
         .margin(14)
         .x_label_area_size(56)
         .y_label_area_size(92)
-        .build_cartesian_2d((xr.0..xr.1).log_scale(), (yr.0..yr.1).log_scale())
+        .build_cartesian_2d(
+            (xr.0 / 1.15..xr.1 * 1.15).log_scale(),
+            (yr.0 / 1.3..yr.1 * 1.3).log_scale(),
+        )
         .map_err(pe)?;
     chart
         .configure_mesh()
@@ -64,7 +67,7 @@ fn loglog_panel<DB: DrawingBackend>(
         .axis_desc_style((SANS, 18))
         .x_label_formatter(&|v| fmt_num(*v))
         .y_label_formatter(&|v| fmt_num(*v))
-        .light_line_style(RGBColor(235, 235, 235))
+        .light_line_style(RGBColor(242, 242, 242))
         .draw()
         .map_err(pe)?;
     for (k, e) in s.estimators.iter().enumerate() {
@@ -79,14 +82,11 @@ fn loglog_panel<DB: DrawingBackend>(
             .draw_series(p.into_iter().map(|q| Circle::new(q, 4, c.filled())))
             .map_err(pe)?;
     }
-    // Guide ∝ 1/x through the median first point of the curves.
-    let mut firsts: Vec<(f64, f64)> = s
-        .estimators
-        .iter()
-        .filter_map(|e| pts(e).first().copied())
-        .collect();
-    firsts.sort_by(|a, b| a.1.total_cmp(&b.1));
-    if let Some(&(x0, y0)) = firsts.get(firsts.len() / 2) {
+    // Guide ∝ 1/x, a factor 2 below the lowest last point of the curves
+    // (so it never hides a curve that converges at the rate 1/N).
+    let lasts = s.estimators.iter().filter_map(|e| pts(e).last().copied());
+    if let Some((x0, y0)) = lasts.min_by(|a, b| a.1.total_cmp(&b.1)) {
+        let y0 = y0 / 2.0;
         let guide: Vec<(f64, f64)> = (0..=40)
             .map(|k| {
                 let gx = xr.0 * (xr.1 / xr.0).powf(k as f64 / 40.0);
@@ -131,7 +131,7 @@ impl Figure for Convergence<'_> {
             .map_err(pe)?;
         let areas = root.split_evenly((2, 2));
         let spp = "samples per pixel N";
-        let time = "time per run T (s, median)";
+        let time = "time T (s, median over runs)";
         loglog_panel(
             &areas[0],
             s,
@@ -216,12 +216,17 @@ impl Figure for Efficiency<'_> {
             .margin(18)
             .x_label_area_size(56)
             .y_label_area_size(200)
-            .build_cartesian_2d(x0..x1, (0..n).into_segmented())
+            .build_cartesian_2d(x0..x1, (0..n - 1).into_segmented())
             .map_err(pe)?;
         chart
             .configure_mesh()
             .disable_y_mesh()
             .y_labels(n)
+            .x_labels(if log {
+                (x1 - x0).ceil() as usize + 1
+            } else {
+                8
+            })
             .y_label_formatter(&|v| match v {
                 SegmentValue::CenterOf(i) => names.get(*i).cloned().unwrap_or_default(),
                 _ => String::new(),
@@ -315,9 +320,10 @@ impl Figure for VarianceByLength<'_> {
                 (SANS, 22),
             )
             .margin(16)
+            .margin_top(24)
             .x_label_area_size(60)
             .y_label_area_size(80)
-            .build_cartesian_2d((0..lengths.len().max(1)).into_segmented(), 0f64..108.0)
+            .build_cartesian_2d((0..lengths.len().max(1) - 1).into_segmented(), 0f64..109.0)
             .map_err(pe)?;
         chart
             .configure_mesh()
@@ -330,7 +336,15 @@ impl Figure for VarianceByLength<'_> {
                     .unwrap_or_default(),
                 _ => String::new(),
             })
-            .y_label_formatter(&|v| format!("{v:.0} %"))
+            .y_labels(12)
+            .y_label_formatter(&|v| {
+                if *v <= 100.5 {
+                    format!("{v:.0} %")
+                } else {
+                    String::new()
+                }
+            })
+            .light_line_style(TRANSPARENT)
             .x_desc("path length (vertices n; Σ = total weighted variance, mean over pixels)")
             .y_desc("share of Σ weighted variance (%)")
             .label_style((SANS, 17))
@@ -379,7 +393,7 @@ impl Figure for VarianceByLength<'_> {
             chart
                 .draw_series(std::iter::once(Text::new(
                     format!("Σ = {}", fmt_num(total)),
-                    (SegmentValue::CenterOf(i), 107.0),
+                    (SegmentValue::CenterOf(i), 107.5),
                     above.clone(),
                 )))
                 .map_err(pe)?;

@@ -124,6 +124,9 @@ impl Figure for Histograms<'_> {
                 .x_desc("z (bias / standard error)")
                 .y_desc("density")
                 .label_style((SANS, 15))
+                .x_label_formatter(&|v| super::fmt_num(*v))
+                .y_label_formatter(&|v| super::fmt_num(*v))
+                .light_line_style(RGBColor(242, 242, 242))
                 .axis_desc_style((SANS, 16))
                 .draw()
                 .map_err(pe)?;
@@ -173,6 +176,9 @@ impl Figure for QQ<'_> {
             .y_desc("sample quantile of z (clamped to ±6)")
             .label_style((SANS, 16))
             .axis_desc_style((SANS, 18))
+            .x_label_formatter(&|v| super::fmt_num(*v))
+            .y_label_formatter(&|v| super::fmt_num(*v))
+            .light_line_style(RGBColor(242, 242, 242))
             .draw()
             .map_err(pe)?;
         chart

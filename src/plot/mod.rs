@@ -214,7 +214,7 @@ pub(crate) fn fmt_num(v: f64) -> String {
         return "0".into();
     }
     let l = v.abs().log10();
-    if (l - l.round()).abs() < 1e-9 && !(0.0..=3.0).contains(&l.round()) {
+    if (l - l.round()).abs() < 1e-9 && !(-2.0..=3.0).contains(&l.round()) {
         let s = if v < 0.0 { "−" } else { "" };
         return format!("{s}{}", pow10_label(l.round() as i32));
     }

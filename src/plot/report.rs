@@ -42,7 +42,7 @@ fn url_seg(s: &str) -> String {
 }
 
 const CSS: &str = "body{font-family:'DejaVu Sans',Verdana,sans-serif;max-width:1400px;margin:24px auto;padding:0 16px;color:#222;line-height:1.4}\
-table{border-collapse:collapse;margin:12px 0;font-size:15px}th,td{border:1px solid #bbb;padding:4px 9px;text-align:right}\
+table{border-collapse:collapse;margin:12px 0;font-size:15px}th,td{border:1px solid #bbb;padding:4px 9px;text-align:right}td{white-space:nowrap}\
 th{background:#eee}td:first-child,th:first-child{text-align:left}figure{margin:18px 0}img{max-width:100%;border:1px solid #ccc}\
 img.px{image-rendering:pixelated}figcaption{color:#555;font-size:14px}pre{background:#f6f6f6;padding:10px;overflow:auto;font-size:13px}\
 .warn{color:#a40}";

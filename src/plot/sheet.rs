@@ -414,7 +414,7 @@ pub fn pyramid(res: &Results, plots: &Path) -> Result<Vec<PathBuf>> {
         m.entry(st.n).or_insert_with(Vec::new).push(st);
         m
     });
-    let max_n = by_n.keys().copied().max().unwrap_or(2);
+    let max_count = by_n.values().map(Vec::len).max().unwrap_or(1);
     let mut rows = Vec::new();
     let mut sheets: [Vec<Cell>; 4] = Default::default();
     let mut relvars = Vec::new();
@@ -426,7 +426,7 @@ pub fn pyramid(res: &Results, plots: &Path) -> Result<Vec<PathBuf>> {
             .map(|st| colour::luminance(st.weighted_mean))
             .sum();
         let boost = if y_row > 0.0 && y_ref > 0.0 {
-            (y_ref / y_row).log2().round().clamp(0.0, 10.0)
+            (y_ref / y_row).log2().round().clamp(0.0, 10.0) + 0.0
         } else {
             0.0
         };
@@ -434,10 +434,13 @@ pub fn pyramid(res: &Results, plots: &Path) -> Result<Vec<PathBuf>> {
             format!("n = {n}"),
             format!("length {} · {:+.0} EV", n - 1, boost),
         ]);
-        let offset = (max_n - n) as f64 / 2.0;
-        for st in strategies {
+        // Centred rows (a pyramid); within a row by s = i + 1.
+        let mut strategies = strategies.clone();
+        strategies.sort_by_key(|st| st.s);
+        let offset = (max_count - strategies.len()) as f64 / 2.0;
+        for (rank, st) in strategies.iter().enumerate() {
             let labels = vec![st.name.clone(), format!("(s,t) = ({},{})", st.s, st.t)];
-            let x = offset + st.s as f64;
+            let x = offset + rank as f64;
             let um = res.pyramid_image(&st.name, "unweighted", "mean")?;
             let uv = res.pyramid_image(&st.name, "unweighted", "variance")?;
             let wm = res.pyramid_image(&st.name, "weighted", "mean")?;
