@@ -272,6 +272,10 @@ pub fn images(res: &Results, plots: &Path) -> Result<Vec<PathBuf>> {
         stops,
         colour::KEY
     );
+    let short = format!(
+        "{} · {}×{} · {} spp × {} runs",
+        s.scene, s.width, s.height, s.spp, s.runs
+    );
     // Means.
     let (tw, th, rgb) = thumbnail(&reference, stops, ESTIMATOR_THUMB);
     let mut cells = vec![Cell {
@@ -354,14 +358,14 @@ pub fn images(res: &Results, plots: &Path) -> Result<Vec<PathBuf>> {
         .collect();
     let grid = Grid {
         title: format!("{}: per-pixel relMSE", s.experiment),
-        subtitle: format!(
-            "relMSE_p = (1/R) Σ_r (I_p,r − I*_p)² / (I*_p² + ε), ε = {}, mean over channels · {res_line}",
-            s.epsilon
-        ),
+        subtitle: short.clone(),
         row_labels: vec![],
         cells,
         bar: Some(bar_for(scale, "relMSE (log)")),
-        note: "One colour scale for all estimators; grey = no value.".into(),
+        note: format!(
+            "relMSE_p = (1/R) Σ_r (I_p,r − I*_p)² / (I*_p² + ε), ε = {}, mean over channels; one scale; grey = no value.",
+            s.epsilon
+        ),
     };
     files.extend(save(plots, "errors-relmse", &grid)?);
 
@@ -390,13 +394,13 @@ pub fn images(res: &Results, plots: &Path) -> Result<Vec<PathBuf>> {
     let grid = Grid {
         title: format!("{}: signed bias / standard error per pixel", s.experiment),
         subtitle: format!(
-            "z_p = mean_c(m_p − I*_p) / mean_c(√(s²_p/R + Var I*_p)), R = {} · clamped to ±4",
+            "z_p = mean_c(m_p − I*_p) / mean_c(√(s²_p/R + Var I*_p)), R = {} runs, clamped to ±4 · {short}",
             s.runs
         ),
         row_labels: vec![],
         cells,
         bar: Some(bar_for(scale, "z = bias / s.e.")),
-        note: "Blue: mean below the reference; red: above. Unbiased: |z| > 3 in ≈ 0.3 % of pixels; grey = no value.".into(),
+        note: "Blue: below the reference, red: above; if unbiased, |z| > 3 in ≈ 0.3 % of pixels; grey = no value.".into(),
     };
     files.extend(save(plots, "errors-zbias", &grid)?);
     Ok(files)
