@@ -1,10 +1,10 @@
 # mislab: the commands a newcomer needs (see README.md).
-# Later issues add: experiments, plots, check.
+# Later issues add: experiments, check.
 
 CARGO ?= cargo
 MISLAB := target/release/mislab
 
-.PHONY: run experiments test bench build fmt clippy
+.PHONY: run experiments plots test bench build fmt clippy
 
 ## Build in release and run the main job: the built-in default experiment
 ## (experiments/quick.json) into results/quick/.
@@ -25,6 +25,17 @@ bench:
 
 build:
 	$(CARGO) build --release
+
+## Regenerate every experiment's charts and report (and results/index.html)
+## from the stored results alone: `mislab plot` on each results/*/ with a
+## summary.json, except results/references.
+plots: build
+	@found=0; for d in results/*/; do \
+	  d=$${d%/}; \
+	  [ "$$d" = results/references ] && continue; \
+	  [ -f "$$d/summary.json" ] || continue; \
+	  found=1; $(MISLAB) plot "$$d" || exit 1; \
+	done; [ $$found = 1 ] || echo "no results/*/summary.json yet (run make experiments)"
 
 fmt:
 	$(CARGO) fmt

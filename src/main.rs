@@ -31,6 +31,8 @@ enum Command {
     },
     /// Compare two EXR images: image mean and a grid of block means per channel, ratios A/B.
     Compare(cli::compare::CompareArgs),
+    /// Regenerate the charts and report of a results folder (no rendering).
+    Plot(cli::plot::PlotArgs),
 }
 
 /// Errors are printed with their chain of causes (no backtrace, whatever
@@ -43,6 +45,7 @@ fn main() -> std::process::ExitCode {
         Command::Reference(args) => cli::experiment::reference_cmd(&args),
         Command::Show { dir } => cli::experiment::show_cmd(&dir),
         Command::Compare(args) => cli::compare::run(&args),
+        Command::Plot(args) => cli::plot::run(&args),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

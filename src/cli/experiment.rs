@@ -85,9 +85,12 @@ pub fn run_cmd(args: &RunArgs) -> Result<()> {
     Ok(())
 }
 
-/// Charts and report (the plot module), when it is built in.
+/// Charts and report of the results folder (`mislab::plot`).
 fn plots(out: &Path, quiet: bool) -> Result<()> {
-    let _ = (out, quiet);
+    let files = mislab::plot::plot_all(out).with_context(|| format!("drawing the charts of {}", out.display()))?;
+    if !quiet {
+        println!("{} charts and the report in {}", files.len(), out.display());
+    }
     Ok(())
 }
 

@@ -4,11 +4,13 @@
 //! - `list`: built-in scenes and estimator name forms.
 //! - `experiment`: `run`, `reference` and `show` from experiment specs.
 //! - `compare`: two EXRs → image and block means, ratios.
+//! - `plot`: charts and report of a results folder.
 //! - `scene`: resolves `--scene` (built-in name or scene file).
 
 pub mod compare;
 pub mod experiment;
 pub mod list;
+pub mod plot;
 pub mod render;
 pub mod scene;
 
