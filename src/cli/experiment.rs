@@ -87,7 +87,8 @@ pub fn run_cmd(args: &RunArgs) -> Result<()> {
 
 /// Charts and report of the results folder (`mislab::plot`).
 fn plots(out: &Path, quiet: bool) -> Result<()> {
-    let files = mislab::plot::plot_all(out).with_context(|| format!("drawing the charts of {}", out.display()))?;
+    let files = mislab::plot::plot_all(out)
+        .with_context(|| format!("drawing the charts of {}", out.display()))?;
     if !quiet {
         println!("{} charts and the report in {}", files.len(), out.display());
     }
