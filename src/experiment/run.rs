@@ -52,6 +52,13 @@ pub struct RunOptions {
     pub defect: Defect,
 }
 
+impl RunOptions {
+    /// The reference cache folder (default `results/references`).
+    pub fn reference_cache(&self) -> PathBuf {
+        self.references.clone().unwrap_or_else(reference::default_cache)
+    }
+}
+
 /// The scene of a spec with its overrides applied, and its identity for
 /// the reference key.
 pub fn prepare_scene(spec: &Spec, spec_dir: Option<&Path>) -> Result<(Scene, String, u32)> {
@@ -291,10 +298,7 @@ pub fn run(spec: &Spec, spec_dir: Option<&Path>, opts: &RunOptions) -> Result<Pa
     std::fs::create_dir_all(&state_dir)
         .with_context(|| format!("cannot create {}", state_dir.display()))?;
 
-    let cache = opts
-        .references
-        .clone()
-        .unwrap_or_else(reference::default_cache);
+    let cache = opts.reference_cache();
     let reference = reference::obtain(
         spec,
         spec_dir,
@@ -445,10 +449,7 @@ pub fn reference_only(
 ) -> Result<(PathBuf, super::results::ReferenceInfo)> {
     spec.validate()?;
     let (scene, scene_id, max_vertices) = prepare_scene(spec, spec_dir)?;
-    let cache = opts
-        .references
-        .clone()
-        .unwrap_or_else(reference::default_cache);
+    let cache = opts.reference_cache();
     let r = reference::obtain(
         spec,
         spec_dir,
