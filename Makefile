@@ -16,8 +16,11 @@ run: build
 test:
 	$(CARGO) test --release
 
-## Micro-benchmarks (criterion); later also `mislab bench`.
-bench:
+## Whole-render benchmark (`mislab bench`: paths/s, rays/s, peak RSS per
+## estimator and thread count, see README "Benchmarks"), then the criterion
+## micro-benchmarks (BVH traversal, one BDPT sample).
+bench: build
+	$(MISLAB) bench
 	$(CARGO) bench
 
 build:

@@ -20,6 +20,8 @@ enum Command {
     Render(cli::render::RenderArgs),
     /// List the built-in scenes and the estimator name forms.
     List,
+    /// Measure paths/s, rays/s and peak memory of renders (one child process per configuration).
+    Bench(cli::bench::BenchArgs),
 }
 
 /// Errors are printed with their chain of causes (no backtrace, whatever
@@ -28,6 +30,7 @@ fn main() -> std::process::ExitCode {
     let result = match Cli::parse().command {
         Command::Render(args) => cli::render::run(&args),
         Command::List => cli::list::run(),
+        Command::Bench(args) => cli::bench::run(&args),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

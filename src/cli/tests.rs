@@ -22,7 +22,7 @@ fn render_args(argv: &[&str]) -> Result<RenderArgs, clap::Error> {
     let full: Vec<&str> = ["mislab", "render"].iter().chain(argv).copied().collect();
     match Cli::try_parse_from(full)?.command {
         Command::Render(a) => Ok(a),
-        Command::List => unreachable!(),
+        _ => unreachable!("parsed as `render`"),
     }
 }
 

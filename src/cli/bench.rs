@@ -1,0 +1,359 @@
+//! `mislab bench`: throughput and memory of whole renders, one line per
+//! configuration (estimator × thread count), plus the ratios of issue 8
+//! measured side by side in the same run.
+//!
+//! Every configuration runs in a fresh child process of the same binary
+//! (the hidden `bench --one` mode), so that the peak resident set size
+//! (`VmHWM` of `/proc/self/status`) belongs to that configuration alone.
+//! The child loads the scene, renders without writing any file and prints
+//! one JSON line; the wall time is that of `render` only (scene loading and
+//! BVH build excluded). Figures:
+//! - paths/s = pixels × spp / wall seconds (one eye and one light subpath
+//!   per pixel per pass, as SmallVCM counts its iterations);
+//! - rays/s = closest-hit plus shadow rays / wall seconds;
+//! - CPU s = user + system time of the child (`/proc/self/stat`), which
+//!   shows how much of the wall time the machine actually gave us; on a
+//!   loaded machine paths per CPU second is the fairer single-core figure,
+//!   and the CPU-time ratio of n threads to one shows the work the threads
+//!   add (1.0: none), which wall-clock scaling cannot show when the cores
+//!   are shared.
+//!
+//! An estimator name followed by `+pyramid` also accumulates every strategy
+//! C[i,j] separately (`render --pyramid`, without writing the images).
+
+use std::process::Command;
+use std::time::Instant;
+
+use anyhow::{bail, Context, Result};
+use clap::Args;
+use mislab::transport::{render, Estimator, RenderSettings};
+use serde::{Deserialize, Serialize};
+
+use super::render::{parse_resolution, Resolution};
+
+/// SmallVCM's bidirectional path tracer on this kind of machine (issue 8):
+/// paths/s on one and on two threads, peak RSS in MB (scene 1, 512×512,
+/// 16 iterations).
+pub const SMALLVCM_PATHS_1T: f64 = 204e3;
+pub const SMALLVCM_PATHS_2T: f64 = 365e3;
+pub const SMALLVCM_RSS_MB: f64 = 128.0;
+
+/// Arguments of `mislab bench`.
+#[derive(Args, Debug, Clone)]
+pub struct BenchArgs {
+    /// Built-in scene name or pbrt-v4 scene file.
+    #[arg(long, default_value = "smallvcm-mirror")]
+    pub scene: String,
+    /// Image resolution WIDTHxHEIGHT.
+    #[arg(long, value_parser = parse_resolution, default_value = "512x512")]
+    pub resolution: Resolution,
+    /// Samples (passes) per pixel.
+    #[arg(long, default_value_t = 16)]
+    pub spp: u32,
+    /// Maximum number of path vertices (camera and light vertex included).
+    #[arg(long, default_value_t = 11)]
+    pub max_vertices: u32,
+    /// Comma-separated estimators; append `+pyramid` to accumulate every strategy.
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "balance,family:i=-1,family:j=0,balance+pyramid"
+    )]
+    pub estimators: Vec<String>,
+    /// Comma-separated thread counts [default: 1 and all cores].
+    #[arg(long, value_delimiter = ',')]
+    pub threads: Vec<usize>,
+    /// Seed of the random sequences.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Run one configuration in this process and print it as JSON (used by
+    /// the parent for a fresh process per configuration).
+    #[arg(long, hide = true)]
+    pub one: bool,
+}
+
+/// What one configuration measured (the child's JSON line).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Measurement {
+    pub estimator: String,
+    pub threads: usize,
+    pub paths: u64,
+    pub rays: u64,
+    pub wall_s: f64,
+    pub cpu_s: f64,
+    pub rss_mb: f64,
+    pub mean: [f64; 3],
+}
+
+impl Measurement {
+    pub fn paths_per_s(&self) -> f64 {
+        self.paths as f64 / self.wall_s.max(1e-9)
+    }
+    /// Paths per CPU second: the single-core speed, robust to machine load.
+    pub fn paths_per_cpu_s(&self) -> f64 {
+        self.paths as f64 / self.cpu_s.max(1e-9)
+    }
+    pub fn rays_per_s(&self) -> f64 {
+        self.rays as f64 / self.wall_s.max(1e-9)
+    }
+}
+
+/// An estimator entry: its name and whether `+pyramid` was asked for.
+fn split_pyramid(entry: &str) -> (&str, bool) {
+    match entry.trim().strip_suffix("+pyramid") {
+        Some(e) => (e.trim(), true),
+        None => (entry.trim(), false),
+    }
+}
+
+/// Peak resident set size of this process in MB (`VmHWM`), 0 if unknown.
+pub fn peak_rss_mb() -> f64 {
+    let status = std::fs::read_to_string("/proc/self/status").unwrap_or_default();
+    status
+        .lines()
+        .find_map(|l| l.strip_prefix("VmHWM:"))
+        .and_then(|v| v.trim().trim_end_matches("kB").trim().parse::<f64>().ok())
+        .map_or(0.0, |kb| kb / 1024.0)
+}
+
+/// User + system CPU seconds of this process (all threads), 0 if unknown.
+pub fn cpu_seconds() -> f64 {
+    let stat = std::fs::read_to_string("/proc/self/stat").unwrap_or_default();
+    // Fields after the parenthesized command name; utime, stime are 14, 15.
+    let Some(rest) = stat.rsplit_once(')').map(|(_, r)| r) else {
+        return 0.0;
+    };
+    let f: Vec<&str> = rest.split_whitespace().collect();
+    let ticks = |k: usize| f.get(k).and_then(|v| v.parse::<f64>().ok()).unwrap_or(0.0);
+    // `rest` starts at field 3 (state): field m is f[m - 3].
+    (ticks(14 - 3) + ticks(15 - 3)) / 100.0
+}
+
+/// The child: one render of one configuration, measured.
+fn run_one(args: &BenchArgs) -> Result<Measurement> {
+    let [entry] = args.estimators.as_slice() else {
+        bail!("bench --one takes exactly one estimator");
+    };
+    let (name, pyramid) = split_pyramid(entry);
+    let est = Estimator::parse(name)?;
+    let threads = *args.threads.first().unwrap_or(&1);
+    let mut scene = super::scene::resolve(&args.scene)?;
+    let r = args.resolution;
+    scene.camera = scene.camera.with_resolution(r.width, r.height);
+    let mut settings = RenderSettings::new(args.spp, args.max_vertices, args.seed);
+    settings.pyramid = pyramid;
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .context("cannot start the worker threads")?;
+    let cpu0 = cpu_seconds();
+    let start = Instant::now();
+    let out = pool.install(|| render(&scene, &est, &settings, &|_| {}));
+    let wall_s = start.elapsed().as_secs_f64();
+    let cpu_s = cpu_seconds() - cpu0;
+    Ok(Measurement {
+        estimator: entry.trim().to_string(),
+        threads,
+        paths: scene.camera.pixel_count() as u64 * args.spp as u64,
+        rays: out.rays,
+        wall_s,
+        cpu_s,
+        rss_mb: peak_rss_mb(),
+        mean: out.image.mean(),
+    })
+}
+
+/// Runs one configuration in a fresh child process.
+fn spawn_one(args: &BenchArgs, entry: &str, threads: usize) -> Result<Measurement> {
+    let exe = std::env::current_exe().context("cannot find the mislab binary")?;
+    let r = args.resolution;
+    let out = Command::new(exe)
+        .arg("bench")
+        .arg("--one")
+        .args(["--scene", &args.scene])
+        .args(["--resolution", &format!("{}x{}", r.width, r.height)])
+        .args(["--spp", &args.spp.to_string()])
+        .args(["--max-vertices", &args.max_vertices.to_string()])
+        .args(["--seed", &args.seed.to_string()])
+        .args(["--threads", &threads.to_string()])
+        .arg(format!("--estimators={entry}"))
+        .output()
+        .context("cannot run the benchmark child process")?;
+    if !out.status.success() {
+        bail!(
+            "benchmark of '{entry}' on {threads} threads failed: {}",
+            String::from_utf8_lossy(&out.stderr).trim()
+        );
+    }
+    let text = String::from_utf8_lossy(&out.stdout);
+    let line = text.lines().last().unwrap_or("");
+    serde_json::from_str(line).with_context(|| format!("unreadable child output '{line}'"))
+}
+
+/// Ratio a/b, or NaN when b is zero.
+fn ratio(a: f64, b: f64) -> f64 {
+    if b > 0.0 {
+        a / b
+    } else {
+        f64::NAN
+    }
+}
+
+fn row(m: &Measurement) -> String {
+    format!(
+        "{:<18} {:>3} {:>11.0} {:>9.3} {:>8.1} {:>8.3} {:>7.2} {:>11.0}   {:.5} {:.5} {:.5}",
+        m.estimator,
+        m.threads,
+        m.paths_per_s(),
+        m.rays_per_s() * 1e-6,
+        m.rss_mb,
+        m.wall_s,
+        m.cpu_s,
+        m.paths_per_cpu_s(),
+        m.mean[0],
+        m.mean[1],
+        m.mean[2]
+    )
+}
+
+/// The ratios of issue 8, from measurements of the same run.
+fn ratio_lines(ms: &[Measurement], threads: &[usize]) -> Vec<String> {
+    let find = |e: &str, t: usize| ms.iter().find(|m| m.estimator == e && m.threads == t);
+    let mut l = Vec::new();
+    let t1 = threads.iter().copied().min().unwrap_or(1);
+    let tn = threads.iter().copied().max().unwrap_or(1);
+    if tn > t1 {
+        for m in ms.iter().filter(|m| m.threads == t1) {
+            if let Some(n) = find(&m.estimator, tn) {
+                l.push(format!(
+                    "scaling  {:<18} {tn} threads / {t1} thread: {:.3}x paths/s ({:.3}x the CPU time)",
+                    m.estimator,
+                    ratio(n.paths_per_s(), m.paths_per_s()),
+                    ratio(n.cpu_s, m.cpu_s)
+                ));
+            }
+        }
+    }
+    for m in ms.iter() {
+        let (name, pyr) = split_pyramid(&m.estimator);
+        if !pyr {
+            continue;
+        }
+        if let Some(plain) = find(name, m.threads) {
+            l.push(format!(
+                "pyramid  {:<18} {} threads: {:.3}x the wall time of {name}",
+                m.estimator,
+                m.threads,
+                ratio(m.wall_s, plain.wall_s)
+            ));
+        }
+    }
+    if let Some(b) = find("balance", 1) {
+        l.push(format!(
+            "smallvcm balance 1 thread: {:.2}x SmallVCM's {:.0}k paths/s (target 1.5x); peak RSS {:.1} MB vs {:.0} MB",
+            b.paths_per_s() / SMALLVCM_PATHS_1T,
+            SMALLVCM_PATHS_1T * 1e-3,
+            b.rss_mb,
+            SMALLVCM_RSS_MB
+        ));
+    }
+    if let Some(b) = find("balance", 2) {
+        l.push(format!(
+            "smallvcm balance 2 threads: {:.2}x SmallVCM's {:.0}k paths/s",
+            b.paths_per_s() / SMALLVCM_PATHS_2T,
+            SMALLVCM_PATHS_2T * 1e-3
+        ));
+    }
+    l
+}
+
+pub fn run(args: &BenchArgs) -> Result<()> {
+    if args.one {
+        let m = run_one(args)?;
+        println!("{}", serde_json::to_string(&m)?);
+        return Ok(());
+    }
+    if args.spp == 0 || args.max_vertices < 2 {
+        bail!("--spp must be at least 1 and --max-vertices at least 2");
+    }
+    for e in &args.estimators {
+        Estimator::parse(split_pyramid(e).0).with_context(|| format!("--estimators '{e}'"))?;
+    }
+    let all = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let mut threads = args.threads.clone();
+    if threads.is_empty() {
+        threads = vec![1, all];
+    }
+    threads.dedup();
+    if threads.contains(&0) {
+        bail!("--threads: every count must be at least 1");
+    }
+    let r = args.resolution;
+    let load = std::fs::read_to_string("/proc/loadavg").unwrap_or_default();
+    println!(
+        "bench    {} at {}x{}, {} spp, max {} vertices, seed {}; {all} cores, load average {}",
+        args.scene,
+        r.width,
+        r.height,
+        args.spp,
+        args.max_vertices,
+        args.seed,
+        load.split_whitespace()
+            .take(3)
+            .collect::<Vec<_>>()
+            .join(" ")
+    );
+    println!(
+        "{:<18} {:>3} {:>11} {:>9} {:>8} {:>8} {:>7} {:>11}   mean R G B",
+        "estimator", "thr", "paths/s", "Mrays/s", "RSS MB", "wall s", "CPU s", "paths/CPU-s"
+    );
+    let mut ms = Vec::new();
+    // Thread counts side by side for each estimator, so that a change of
+    // machine load affects both members of a ratio alike.
+    for e in &args.estimators {
+        for &t in &threads {
+            let m = spawn_one(args, e.trim(), t)?;
+            println!("{}", row(&m));
+            ms.push(m);
+        }
+    }
+    for line in ratio_lines(&ms, &threads) {
+        println!("{line}");
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn pyramid_suffix_and_proc_readers() {
+        assert_eq!(split_pyramid("balance+pyramid"), ("balance", true));
+        assert_eq!(split_pyramid(" family:j=0 "), ("family:j=0", false));
+        assert!(peak_rss_mb() > 0.0);
+        assert!(cpu_seconds() >= 0.0);
+    }
+
+    #[test]
+    fn ratios_pair_thread_counts_and_pyramid() {
+        let m = |e: &str, t: usize, wall_s: f64| Measurement {
+            estimator: e.into(),
+            threads: t,
+            paths: 1000,
+            rays: 5000,
+            wall_s,
+            cpu_s: wall_s,
+            rss_mb: 10.0,
+            mean: [0.0; 3],
+        };
+        let ms = vec![
+            m("balance", 1, 2.0),
+            m("balance", 2, 1.0),
+            m("balance+pyramid", 1, 3.0),
+        ];
+        let l = ratio_lines(&ms, &[1, 2]).join("\n");
+        assert!(l.contains("2 threads / 1 thread: 2.000x"), "{l}");
+        assert!(l.contains("1.500x the wall time of balance"), "{l}");
+    }
+}
