@@ -10,8 +10,9 @@
 //! its parent); primitives are copied into leaf order (triangle vertices,
 //! or sphere centre and radius) beside an index array into `shapes`.
 //!
-//! Traversal: slab tests with a precomputed reciprocal direction (zero
-//! components replaced by ±`f32::MAX`, so no `0·∞` NaN arises), the far
+//! Traversal: slab tests on SIMD lanes (`Vec3A`) with a precomputed
+//! reciprocal direction (zero components replaced by ±`f32::MAX`, so no
+//! `0·∞` NaN arises), the far
 //! end of every slab interval widened by `1 + 2γ₃` (pbrt's conservative
 //! bound) so that flat boxes (axis-aligned triangles) are never missed.
 //! Both children of an interior node are tested; the nearer is visited
@@ -22,6 +23,7 @@
 use super::shape::{intersect_sphere, intersect_triangle, TriRay};
 use super::{Aabb, Hit, Ray, Shape};
 use crate::math::Vec3;
+use glam::Vec3A;
 
 /// Number of centroid bins per axis.
 pub const BINS: usize = 16;
@@ -38,13 +40,13 @@ const SPHERE_BIT: u32 = 1 << 31;
 /// `1 + 2γ₃` with `γₙ = nε/(1 − nε)`, `ε = 2⁻²⁴`.
 const SLAB_WIDEN: f32 = 1.0 + 2.0 * (3.0 * f32::EPSILON * 0.5) / (1.0 - 3.0 * f32::EPSILON * 0.5);
 
-/// A flattened node: bounds `b = [min.x, min.y, min.z, max.x, max.y,
-/// max.z]`; interior (`count == 0`): `offset` = right child, the left child
-/// is the next node; leaf: primitives `offset .. offset + count`.
+/// A flattened node: bounds `lo`, `hi` (SIMD lanes x, y, z); interior
+/// (`count == 0`): `offset` = right child, the left child is the next
+/// node; leaf: primitives `offset .. offset + count`.
 #[derive(Clone, Copy, Debug)]
-#[repr(C, align(32))]
 struct Node {
-    b: [f32; 6],
+    lo: Vec3A,
+    hi: Vec3A,
     offset: u32,
     count: u32,
 }
@@ -152,16 +154,9 @@ impl Bvh {
             bounds = bounds.union(&info[r as usize].bounds);
             cbounds = cbounds.grow(info[r as usize].centroid);
         }
-        let b = [
-            bounds.min.x,
-            bounds.min.y,
-            bounds.min.z,
-            bounds.max.x,
-            bounds.max.y,
-            bounds.max.z,
-        ];
         self.nodes.push(Node {
-            b,
+            lo: bounds.min.into(),
+            hi: bounds.max.into(),
             offset: first as u32,
             count: refs.len() as u32,
         });
@@ -307,12 +302,10 @@ impl Bvh {
     }
 }
 
-/// Per-ray slab-test constants: origin, reciprocal direction, and for each
-/// axis the index of the near bound in `Node::b` (far = near ± 3).
+/// Per-ray slab-test constants: origin and reciprocal direction (SIMD).
 struct SlabRay {
-    o: [f32; 3],
-    inv: [f32; 3],
-    near: [usize; 3],
+    o: Vec3A,
+    inv: Vec3A,
 }
 
 impl SlabRay {
@@ -326,34 +319,22 @@ impl SlabRay {
                 f32::MAX.copysign(d)
             }
         };
-        let inv = [rcp(ray.dir.x), rcp(ray.dir.y), rcp(ray.dir.z)];
-        let near = [
-            if inv[0] < 0.0 { 3 } else { 0 },
-            if inv[1] < 0.0 { 4 } else { 1 },
-            if inv[2] < 0.0 { 5 } else { 2 },
-        ];
         SlabRay {
-            o: ray.origin.to_array(),
-            inv,
-            near,
+            o: ray.origin.into(),
+            inv: Vec3A::new(rcp(ray.dir.x), rcp(ray.dir.y), rcp(ray.dir.z)),
         }
     }
 
     /// Entry distance into the node's box if the ray meets it within
-    /// `[0, t_max]`, else `+∞`.
+    /// `[0, t_max]`, else `+∞`. Per axis the slab distances of both bounds
+    /// are computed at once; the nearer is the entry, the farther (times
+    /// `1 + 2γ₃`) the exit. No NaN can arise: `inv` is finite.
     #[inline(always)]
     fn enter(&self, node: &Node, t_max: f32) -> f32 {
-        let b = &node.b;
-        let mut t0 = 0.0f32;
-        let mut t1 = t_max;
-        for k in 0..3 {
-            let n = self.near[k];
-            let f = if n < 3 { n + 3 } else { n - 3 };
-            let tn = (b[n] - self.o[k]) * self.inv[k];
-            let tf = (b[f] - self.o[k]) * self.inv[k] * SLAB_WIDEN;
-            t0 = if tn > t0 { tn } else { t0 };
-            t1 = if tf < t1 { tf } else { t1 };
-        }
+        let a = (node.lo - self.o) * self.inv;
+        let b = (node.hi - self.o) * self.inv;
+        let t0 = a.min(b).max_element().max(0.0);
+        let t1 = (a.max(b) * SLAB_WIDEN).min_element().min(t_max);
         if t0 <= t1 {
             t0
         } else {

@@ -87,11 +87,11 @@ pub fn pyramid_strategies(max_vertices: u32) -> Vec<(i32, i32)> {
     v
 }
 
+#[inline]
 fn pyramid_index(i: i32, j: i32) -> usize {
     let n = (i + j + 2) as usize;
-    // strategies of lengths 2..n-1 come first: Σ_{m=2}^{n-1} (m+1)
-    let before = (2..n).map(|m| m + 1).sum::<usize>();
-    before + (i + 1) as usize
+    // strategies of lengths 2..n-1 come first: Σ_{m=2}^{n-1} (m+1) = (n−2)(n+3)/2
+    (n - 2) * (n + 3) / 2 + (i + 1) as usize
 }
 
 /// What one tile of one pass produced.
@@ -99,17 +99,110 @@ struct TileOut {
     /// Eye-side sums of the tile's own pixels, weighted.
     own: Vec<[f64; 3]>,
     splats: Vec<(u32, Rgb)>,
-    /// (strategy index, pixel, unweighted, weighted).
-    pyramid: Vec<(u16, u32, Rgb, Rgb)>,
+    /// Pyramid contributions splatted to other pixels: (slot, pixel,
+    /// unweighted, weighted). The tile's own pixels are accumulated in
+    /// place (`TileSink::pyramid`).
+    pyramid_splats: Vec<(u16, u32, Rgb, Rgb)>,
     nonfinite: u64,
     rays: u64,
+}
+
+/// Where the pyramid of one render is accumulated. Strategies the plan
+/// never evaluates (C[i,−1] with a pinhole camera) get no slot and come
+/// out as zero images. Each tile owns the sums of its own pixels,
+/// pixel-major: `[(pixel_in_tile · slots + slot) · 2 + {0: unweighted,
+/// 1: weighted}]`, so that a worker adds its eye-side contributions in
+/// place and one pixel's strategies share cache lines.
+struct PyramidFilm {
+    /// Slot of each strategy of `pyramid_strategies`, `NO_SLOT` if none.
+    slot_of: Vec<u16>,
+    slots: usize,
+    tiles: Vec<Vec<[f64; 3]>>,
+}
+
+const NO_SLOT: u16 = u16::MAX;
+
+impl PyramidFilm {
+    /// Sums for the tiles of `TILE_ROWS` rows of a `w` × `h` image.
+    fn new(plan: &Plan, strategies: &[(i32, i32)], w: u32, h: u32) -> Self {
+        let mut slots = 0;
+        let slot_of = strategies
+            .iter()
+            .map(|&(i, j)| {
+                if plan.needs(i, j) {
+                    slots += 1;
+                    (slots - 1) as u16
+                } else {
+                    NO_SLOT
+                }
+            })
+            .collect();
+        let tiles = (0..h.div_ceil(TILE_ROWS))
+            .map(|t| {
+                let rows = (h - t * TILE_ROWS).min(TILE_ROWS);
+                let len = if strategies.is_empty() {
+                    0
+                } else {
+                    (rows * w) as usize * slots * 2
+                };
+                vec![[0.0; 3]; len]
+            })
+            .collect();
+        PyramidFilm {
+            slot_of,
+            slots,
+            tiles,
+        }
+    }
+
+    /// Converts to (name, unweighted, weighted) images, freeing each
+    /// tile's sums once copied (the peak memory stays that of the sums).
+    fn into_images(
+        self,
+        strategies: &[(i32, i32)],
+        w: u32,
+        h: u32,
+        scale: f64,
+    ) -> Vec<(String, Image, Image)> {
+        let mut imgs: Vec<(String, Image, Image)> = strategies
+            .iter()
+            .map(|&(i, j)| (format!("C[{i},{j}]"), Image::new(w, h), Image::new(w, h)))
+            .collect();
+        let tile_pixels = (TILE_ROWS * w) as usize;
+        let used: Vec<(usize, usize)> = (self.slot_of.iter().enumerate())
+            .filter(|&(_, &slot)| slot != NO_SLOT)
+            .map(|(k, &slot)| (k, slot as usize))
+            .collect();
+        for (t, sums) in self.tiles.into_iter().enumerate() {
+            let base = t * tile_pixels;
+            // Pixel-major reads follow the layout (sequential memory).
+            for (q, px) in sums.chunks_exact(2 * self.slots.max(1)).enumerate() {
+                for &(k, slot) in &used {
+                    let (_, u, wt) = &mut imgs[k];
+                    u.data[base + q] = scaled(px[2 * slot], scale);
+                    wt.data[base + q] = scaled(px[2 * slot + 1], scale);
+                }
+            }
+        }
+        imgs
+    }
+}
+
+fn scaled(s: [f64; 3], scale: f64) -> [f32; 3] {
+    [
+        (s[0] * scale) as f32,
+        (s[1] * scale) as f32,
+        (s[2] * scale) as f32,
+    ]
 }
 
 struct TileSink<'a> {
     out: &'a mut TileOut,
     own_index: usize,
-    pixel: u32,
-    pyramid: bool,
+    /// The tile's pyramid sums (empty without the pyramid) and the slots.
+    pyramid: &'a mut [[f64; 3]],
+    slot_of: &'a [u16],
+    slots: usize,
 }
 
 impl Sink for TileSink<'_> {
@@ -119,23 +212,23 @@ impl Sink for TileSink<'_> {
             self.out.nonfinite += 1;
             return;
         }
-        if self.pyramid {
-            let px = splat.unwrap_or(self.pixel);
-            self.out
-                .pyramid
-                .push((pyramid_index(i, j) as u16, px, value, weighted));
+        if !self.pyramid.is_empty() {
+            let slot = self.slot_of[pyramid_index(i, j)];
+            match splat {
+                Some(p) => self.out.pyramid_splats.push((slot, p, value, weighted)),
+                None => {
+                    let idx = (self.own_index * self.slots + slot as usize) * 2;
+                    add(&mut self.pyramid[idx], value);
+                    add(&mut self.pyramid[idx + 1], weighted);
+                }
+            }
         }
         if weight == 0.0 {
             return;
         }
         match splat {
             Some(p) => self.out.splats.push((p, weighted)),
-            None => {
-                let o = &mut self.out.own[self.own_index];
-                o[0] += weighted.x as f64;
-                o[1] += weighted.y as f64;
-                o[2] += weighted.z as f64;
-            }
+            None => add(&mut self.out.own[self.own_index], weighted),
         }
     }
 }
@@ -150,16 +243,7 @@ fn to_image(w: u32, h: u32, sums: &[[f64; 3]], scale: f64) -> Image {
     Image {
         width: w,
         height: h,
-        data: sums
-            .iter()
-            .map(|s| {
-                [
-                    (s[0] * scale) as f32,
-                    (s[1] * scale) as f32,
-                    (s[2] * scale) as f32,
-                ]
-            })
-            .collect(),
+        data: sums.iter().map(|&s| scaled(s, scale)).collect(),
     }
 }
 
@@ -181,22 +265,24 @@ pub fn render(
         Vec::new()
     };
     let mut film = vec![[0.0f64; 3]; npix];
-    let mut pyr_u = vec![vec![[0.0f64; 3]; npix]; strategies.len()];
-    let mut pyr_w = vec![vec![[0.0f64; 3]; npix]; strategies.len()];
     let (mut nonfinite, mut rays) = (0u64, 0u64);
     let mut snapshots = Vec::new();
     let start = std::time::Instant::now();
     let tiles: Vec<u32> = (0..h.div_ceil(TILE_ROWS)).collect();
+    let tile_pixels = (TILE_ROWS * w) as usize;
+    let mut pyr = PyramidFilm::new(&plan, &strategies, w, h);
+    let (slot_of, slots) = (pyr.slot_of.clone(), pyr.slots);
 
     for pass in 0..settings.spp {
         let outs: Vec<TileOut> = tiles
             .par_iter()
-            .map(|&t| {
+            .zip(pyr.tiles.par_iter_mut())
+            .map(|(&t, pyramid)| {
                 let (y0, y1) = (t * TILE_ROWS, ((t + 1) * TILE_ROWS).min(h));
                 let mut out = TileOut {
                     own: vec![[0.0; 3]; ((y1 - y0) * w) as usize],
                     splats: Vec::new(),
-                    pyramid: Vec::new(),
+                    pyramid_splats: Vec::new(),
                     nonfinite: 0,
                     rays: 0,
                 };
@@ -209,8 +295,9 @@ pub fn render(
                         let mut sink = TileSink {
                             out: &mut out,
                             own_index,
-                            pixel,
-                            pyramid: settings.pyramid,
+                            pyramid: &mut pyramid[..],
+                            slot_of: &slot_of,
+                            slots,
                         };
                         let r = sample_pixel(&plan, &mut sampler, px, py, &mut scratch, &mut sink);
                         out.rays += r;
@@ -230,9 +317,11 @@ pub fn render(
             for (p, v) in out.splats {
                 add(&mut film[p as usize], v);
             }
-            for (s, p, u, wt) in out.pyramid {
-                add(&mut pyr_u[s as usize][p as usize], u);
-                add(&mut pyr_w[s as usize][p as usize], wt);
+            for (slot, p, u, wt) in out.pyramid_splats {
+                let (pt, q) = (p as usize / tile_pixels, p as usize % tile_pixels);
+                let idx = (q * slots + slot as usize) * 2;
+                add(&mut pyr.tiles[pt][idx], u);
+                add(&mut pyr.tiles[pt][idx + 1], wt);
             }
             nonfinite += out.nonfinite;
             rays += out.rays;
@@ -249,17 +338,7 @@ pub fn render(
     }
 
     let scale = 1.0 / settings.spp.max(1) as f64;
-    let pyramid = strategies
-        .iter()
-        .enumerate()
-        .map(|(k, &(i, j))| {
-            (
-                format!("C[{i},{j}]"),
-                to_image(w, h, &pyr_u[k], scale),
-                to_image(w, h, &pyr_w[k], scale),
-            )
-        })
-        .collect();
+    let pyramid = pyr.into_images(&strategies, w, h, scale);
     let mut notes = estimator.coverage_notes(
         cam.is_pinhole(),
         scene.has_delta_material(),
