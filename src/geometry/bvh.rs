@@ -35,6 +35,9 @@ pub const COST_TRAVERSAL: f32 = 0.5;
 pub const MEDIAN_DEPTH: usize = 48;
 /// Traversal stack size: `MEDIAN_DEPTH + 32` levels suffice below 2³² prims.
 const STACK: usize = 96;
+/// Stack size for trees shallower than it (most scenes): a smaller array to
+/// initialize per ray.
+const STACK_SMALL: usize = 32;
 /// Flag in `prim_ids` marking a sphere.
 const SPHERE_BIT: u32 = 1 << 31;
 /// `1 + 2γ₃` with `γₙ = nε/(1 − nε)`, `ε = 2⁻²⁴`.
@@ -198,7 +201,11 @@ impl Bvh {
             self.prims.len(),
             "BVH built over other shapes"
         );
-        self.traverse::<false>(ray)
+        if self.depth < STACK_SMALL {
+            self.traverse::<false, STACK_SMALL>(ray)
+        } else {
+            self.traverse::<false, STACK>(ray)
+        }
     }
 
     /// Any hit with `t ∈ (0, ray.t_max)`.
@@ -209,12 +216,17 @@ impl Bvh {
             self.prims.len(),
             "BVH built over other shapes"
         );
-        self.traverse::<true>(ray).is_some()
+        if self.depth < STACK_SMALL {
+            self.traverse::<true, STACK_SMALL>(ray).is_some()
+        } else {
+            self.traverse::<true, STACK>(ray).is_some()
+        }
     }
 
-    /// The traversal loop; `ANY` returns at the first hit found.
+    /// The traversal loop; `ANY` returns at the first hit found. `N` > the
+    /// tree depth bounds the stack (at most one entry per level is pushed).
     #[inline(always)]
-    fn traverse<const ANY: bool>(&self, ray: &Ray) -> Option<Hit> {
+    fn traverse<const ANY: bool, const N: usize>(&self, ray: &Ray) -> Option<Hit> {
         if self.nodes.is_empty() || !(ray.t_max > 0.0) {
             return None;
         }
@@ -227,7 +239,7 @@ impl Bvh {
         if q.enter(&nodes[0], t_best) == f32::INFINITY {
             return None;
         }
-        let mut stack = [(0u32, 0.0f32); STACK];
+        let mut stack = [(0u32, 0.0f32); N];
         let mut sp = 0usize;
         let mut cur = 0usize;
         loop {

@@ -22,7 +22,7 @@ use crate::scene::{Scene, NO_LIGHT};
 
 use super::estimator::Estimator;
 use super::mis::{can_produce, strategy_densities, weight, Combination};
-use super::vertex::{continuation, cos_at, pdf_area, Kind, Vertex};
+use super::vertex::{continuation, cos_at, pdf_area, pdf_area_own, Kind, Vertex};
 
 /// Where contributions go. `splat` is the pixel of a light-side strategy
 /// (j ≤ 0); `None` means the sample's own pixel. `value` is the unweighted
@@ -168,6 +168,7 @@ pub fn sample_pixel(
             delta_prob: 0.0,
             pdf_fwd: ls.pdf_area,
             pdf_rev: 0.0,
+            cont: 0.0,
         });
         if plan.light_len > 1 {
             let (dir, pdf_dir) = scene
@@ -219,6 +220,7 @@ pub fn sample_pixel(
             delta_prob: 0.0,
             pdf_fwd: camera.lens_pdf_area(),
             pdf_rev: 0.0,
+            cont: 0.0,
         });
         if plan.eye_len > 1 {
             rays += walk(
@@ -298,6 +300,9 @@ fn walk(
         let prim = scene.prims[h.prim as usize];
         let bsdf = scene.materials[prim.material as usize].as_ref();
         let wo = (prev.p - sp.p).try_normalize().unwrap_or(-dir);
+        let frame = Frame::from_normal(sp.ns);
+        let wo_local = frame.to_local(wo);
+        let p_cont = continuation(bsdf, wo_local);
         path.push(Vertex {
             kind: Kind::Surface,
             p: sp.p,
@@ -309,8 +314,9 @@ fn walk(
             light: prim.light,
             delta: bsdf.is_delta(),
             delta_prob: 0.0,
-            pdf_fwd: pdf_area(scene, &prev, prev.wo, sp.p, sp.ng) as f32,
+            pdf_fwd: pdf_area_own(scene, &prev, sp.p, sp.ng) as f32,
             pdf_rev: 0.0,
+            cont: p_cont,
         });
         let k = path.len() - 1;
         if k >= 2 {
@@ -323,9 +329,6 @@ fn walk(
             break;
         }
         // Russian roulette with P_j, then the material's direction.
-        let frame = Frame::from_normal(sp.ns);
-        let wo_local = frame.to_local(wo);
-        let p_cont = continuation(bsdf, wo_local);
         if p_cont <= 0.0 || sampler.next_f32() >= p_cont {
             break;
         }
@@ -493,7 +496,7 @@ fn light_hits_lens(plan: &Plan, sc: &mut Scratch, hit: LensHit, sink: &mut impl 
         wo: Vec3::ZERO,
         ..prev
     };
-    sc.fwd[i] = pdf_area(scene, &prev, prev.wo, hit.p, camera.forward);
+    sc.fwd[i] = pdf_area_own(scene, &prev, hit.p, camera.forward);
     sc.rev[i] = camera.lens_pdf_area() as f64;
     sc.rev[i - 1] = pdf_area(scene, &lens, Vec3::ZERO, prev.p, prev.ng);
     if i >= 2 {
@@ -559,12 +562,12 @@ fn connect(plan: &Plan, sc: &mut Scratch, i: usize, j: usize, sink: &mut impl Si
     reset(sc, n);
     copy_subpaths(sc, Some(i), Some(j));
     // Densities around the new edge.
-    sc.rev[i] = pdf_area(scene, &y, y.wo, x.p, x.ng);
+    sc.rev[i] = pdf_area_own(scene, &y, x.p, x.ng);
     if i >= 1 {
         let xp = sc.light[i - 1];
         sc.rev[i - 1] = pdf_area(scene, &x, w, xp.p, xp.ng);
     }
-    sc.fwd[i + 1] = pdf_area(scene, &x, x.wo, y.p, y.ng);
+    sc.fwd[i + 1] = pdf_area_own(scene, &x, y.p, y.ng);
     if j >= 1 {
         let yp = sc.eye[j - 1];
         sc.fwd[i + 2] = pdf_area(scene, &y, -w, yp.p, yp.ng);

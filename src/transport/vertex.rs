@@ -49,6 +49,10 @@ pub struct Vertex {
     pub delta_prob: f32,
     pub pdf_fwd: f32,
     pub pdf_rev: f32,
+    /// Surface vertices: the continuation probability P_j for the arrival
+    /// direction `wo` (`continuation` of the material at the local `wo`),
+    /// computed once by the walk; unused (0) for Lens and Light vertices.
+    pub cont: f32,
 }
 
 /// The lecture's continuation probability P_j = min(1, max_c albedo_c(wo)).
@@ -71,6 +75,26 @@ pub fn cos_at(v_ng: Vec3, w: Vec3) -> f32 {
 /// |cos θ_target| / d². For a Light vertex the emission density, for the
 /// Lens the (whole-image) camera direction density; `arrival` is then unused.
 pub fn pdf_area(scene: &Scene, v: &Vertex, arrival: Vec3, target: Vec3, target_ng: Vec3) -> f64 {
+    pdf_area_with(scene, v, arrival, None, target, target_ng)
+}
+
+/// [`pdf_area`] for the walk's own arrival direction `v.wo`, with the
+/// continuation probability P_j taken from `v.cont` (the same number the
+/// walk computed from the same inputs, so the result is bit-identical).
+#[inline]
+pub fn pdf_area_own(scene: &Scene, v: &Vertex, target: Vec3, target_ng: Vec3) -> f64 {
+    pdf_area_with(scene, v, v.wo, Some(v.cont), target, target_ng)
+}
+
+#[inline(always)]
+fn pdf_area_with(
+    scene: &Scene,
+    v: &Vertex,
+    arrival: Vec3,
+    cont: Option<f32>,
+    target: Vec3,
+    target_ng: Vec3,
+) -> f64 {
     let d = target - v.p;
     let d2 = d.length_squared();
     if d2 <= 0.0 {
@@ -89,7 +113,8 @@ pub fn pdf_area(scene: &Scene, v: &Vertex, arrival: Vec3, target: Vec3, target_n
             } else {
                 bsdf.pdf(a, frame.to_local(w))
             };
-            pd as f64 * continuation(bsdf, a) as f64
+            let p_cont = cont.unwrap_or_else(|| continuation(bsdf, a));
+            pd as f64 * p_cont as f64
         }
     };
     pdf_dir * cos_at(target_ng, w) as f64 / d2 as f64
