@@ -241,10 +241,11 @@ fn ratio_lines(ms: &[Measurement], threads: &[usize]) -> Vec<String> {
         }
         if let Some(plain) = find(name, m.threads) {
             l.push(format!(
-                "pyramid  {:<18} {} threads: {:.3}x the wall time of {name}",
+                "pyramid  {:<18} {} threads: {:.3}x the wall time of {name} ({:.3}x the CPU time)",
                 m.estimator,
                 m.threads,
-                ratio(m.wall_s, plain.wall_s)
+                ratio(m.wall_s, plain.wall_s),
+                ratio(m.cpu_s, plain.cpu_s)
             ));
         }
     }
