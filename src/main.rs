@@ -20,6 +20,8 @@ enum Command {
     Render(cli::render::RenderArgs),
     /// List the built-in scenes and the estimator name forms.
     List,
+    /// Measure paths/s, rays/s and peak memory of renders (one child process per configuration).
+    Bench(cli::bench::BenchArgs),
     /// Run an experiment spec: R independent runs of every estimator, statistics, results store.
     Run(cli::experiment::RunArgs),
     /// Render (or find in the cache) the reference of an experiment alone.
@@ -41,6 +43,7 @@ fn main() -> std::process::ExitCode {
     let result = match Cli::parse().command {
         Command::Render(args) => cli::render::run(&args),
         Command::List => cli::list::run(),
+        Command::Bench(args) => cli::bench::run(&args),
         Command::Run(args) => cli::experiment::run_cmd(&args),
         Command::Reference(args) => cli::experiment::reference_cmd(&args),
         Command::Show { dir } => cli::experiment::show_cmd(&dir),

@@ -1,12 +1,14 @@
 //! Implementations of the `mislab` subcommands (binary-private).
 //!
 //! - `render`: one scene, one estimator → EXR + PNG preview (+ pyramid).
+//! - `bench`: throughput and peak memory of whole renders (issue 8).
 //! - `list`: built-in scenes and estimator name forms.
 //! - `experiment`: `run`, `reference` and `show` from experiment specs.
 //! - `compare`: two EXRs → image and block means, ratios.
 //! - `plot`: charts and report of a results folder.
 //! - `scene`: resolves `--scene` (built-in name or scene file).
 
+pub mod bench;
 pub mod compare;
 pub mod experiment;
 pub mod list;
