@@ -7,6 +7,7 @@
 //! `transport` (walks, strategies, MIS, render loop) → `image` (EXR/PNG).
 
 pub mod camera;
+pub mod check;
 pub mod experiment;
 pub mod geometry;
 pub mod image;

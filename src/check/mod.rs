@@ -1,0 +1,204 @@
+//! `check`: statistical unbiasedness checks of a results store (issue 5),
+//! the regression gate of the renderer. Four tests:
+//!
+//! 1. **Against the reference.** For every estimator that covers every
+//!    path, per colour channel, the run mean m against the reference mean
+//!    I* by Welch's two-sample t-test: t = (m − I*) / √(s²/R + V*), with
+//!    the Welch–Satterthwaite degrees of freedom (R − 1 for the runs,
+//!    B − 1 for the reference's batches), p from Student's t (statrs).
+//!    Done for the whole image (powerful against a small bias spread over
+//!    many pixels: a strategy scaled by 1.02) and for every k×k block
+//!    (localized biases). Blocks, not pixels, because the t-test needs the
+//!    central limit theorem in the far tail that a multiple-comparison
+//!    level reaches; k is chosen so that a block holds at least
+//!    `CheckConfig::min_block_samples` samples (R·spp·k²), or set
+//!    explicitly (k = 1 is per pixel).
+//! 2. **Strategies against each other, no reference.** For every path
+//!    length n, every strategy C[i,j] that produces paths of that length
+//!    (non-zero unweighted pyramid image), and the sum of the weighted
+//!    images of that length (which equals them iff the MIS weights of
+//!    every path sum to one), pairwise Welch tests per image and per block.
+//!    Skipped when the scene has delta materials (strategies then cover
+//!    different path sets) or when the store has no pyramid.
+//! 3. **Against the closed form.** On the built-in `furnace`, every
+//!    strategy and every per-length weighted sum against Le·a^(n−2), every
+//!    estimator and the reference against Σ_{n covered} Le·a^(n−2) (the
+//!    truncation of Le/(1−a) at max_vertices), the expectation known
+//!    exactly (zero variance).
+//! 4. **Variance sanity.** Per estimator, the largest fraction of a
+//!    pixel's R-run sum held by one run (from `max_sample.exr`): a warning
+//!    figure for heavy tails that a finite-looking variance hides, not a
+//!    failure. A NaN/Inf contribution dropped by the renderer fails.
+//!
+//! **What a mislab reference cannot reveal.** The reference of test 1 is
+//! rendered by mislab itself, so a bias that every estimator shares (a
+//! wrong BSDF, a wrong light pdf used everywhere, a wrong camera
+//! importance) is in the reference too and test 1 passes. Tests 2 and 3
+//! do not depend on a mislab reference: strategies with different
+//! sampling densities agree only if each is correct, and the furnace
+//! answer is analytic; an independent reference (Tungsten's images of the
+//! pbrt scenes) closes the rest of the gap.
+//!
+//! **Variances.** Block variances sum the per-pixel variances, i.e.
+//! assume pixels independent: exact for estimators whose contributions
+//! stay in their pixel and for single strategies (a light subpath splats
+//! one contribution per strategy; the fixed number of light subpaths
+//! makes pixel counts slightly negatively correlated, a conservative
+//! error); for combinations that splat several vertices of one light path
+//! into one block the covariance is second order for sparse splats. Sums
+//! of weighted strategy images use the Cauchy–Schwarz bound (Σ sd)². The
+//! false-positive rate of the whole machinery is measured in
+//! tests/check.rs.
+//!
+//! **Pass rule.** The p-values form groups: (test, scope) with scope
+//! "image" or "block". The level α (default 0.01) is split equally among
+//! the G non-empty groups (Bonferroni) and within a group of m p-values
+//! Šidák's level 1 − (1 − α/G)^(1/m) applies. `check` fails when any
+//! p-value falls below its group's level, or when an estimator dropped
+//! NaN/Inf contributions. The family-wise error rate over everything a
+//! check tests is then at most α (Šidák's inequality holds for two-sided
+//! tests of positively dependent normal statistics). Why this rule and
+//! not Mitsuba 3's "99.75 % of pixels pass": a tolerance for failing
+//! pixels would hide exactly the localized biases the block tests are
+//! for, and the image-level tests, which carry the power against small
+//! global biases, get a share of α of their own instead of being diluted
+//! by thousands of block tests. The reported p-value of a row is its
+//! smallest p adjusted for its family: min(1, G·(1 − (1 − p)^m)); the row
+//! fails iff that is below α.
+
+pub mod data;
+pub mod report;
+pub mod stats;
+pub mod suite;
+
+use serde::Serialize;
+
+pub use data::{CheckInput, EstimatorData, Furnace, StrategyData};
+pub use report::{Report, Row, Status};
+use stats::{Block, TTest};
+
+/// Default family-wise significance level.
+pub const DEFAULT_ALPHA: f64 = 0.01;
+
+/// Default minimum number of samples (R·spp·k²) per block.
+pub const DEFAULT_MIN_BLOCK_SAMPLES: u64 = 4096;
+
+/// Default CLT guard (≈ 100 effective non-zero samples).
+pub const DEFAULT_MAX_REL_SE: f64 = 0.03;
+
+/// How to check.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CheckConfig {
+    /// Family-wise significance level.
+    pub alpha: f64,
+    /// Block side k; None: the smallest k with R·spp·k² ≥
+    /// `min_block_samples` (at most half the shorter image side).
+    pub block: Option<u32>,
+    pub min_block_samples: u64,
+    /// CLT guard: a side with an estimated variance is compared only when
+    /// its relative standard error is at most this (suite::clt_ok).
+    pub max_rel_se: f64,
+}
+
+impl Default for CheckConfig {
+    fn default() -> Self {
+        CheckConfig {
+            alpha: DEFAULT_ALPHA,
+            block: None,
+            min_block_samples: DEFAULT_MIN_BLOCK_SAMPLES,
+            max_rel_se: DEFAULT_MAX_REL_SE,
+        }
+    }
+}
+
+impl CheckConfig {
+    /// The block side for an experiment of `runs` × `spp` samples per pixel.
+    pub fn block_side(&self, runs: u32, spp: u32, width: u32, height: u32) -> u32 {
+        if let Some(k) = self.block {
+            return k.max(1);
+        }
+        let per_pixel = (runs as u64 * spp as u64).max(1);
+        let mut k = 1u32;
+        while per_pixel * (k as u64 * k as u64) < self.min_block_samples {
+            k += 1;
+        }
+        k.min((width.min(height) / 2).max(1))
+    }
+}
+
+/// Which test.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize)]
+pub enum Test {
+    /// Test 1: estimator vs reference.
+    Reference,
+    /// Test 2: strategies of one length vs each other.
+    Agreement,
+    /// Test 3: furnace closed form.
+    Furnace,
+}
+
+impl Test {
+    pub fn label(&self) -> &'static str {
+        match self {
+            Test::Reference => "1 reference",
+            Test::Agreement => "2 strategies",
+            Test::Furnace => "3 furnace",
+        }
+    }
+}
+
+/// Whole image or one block.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize)]
+pub enum Scope {
+    Image,
+    Block,
+}
+
+/// One p-value: a channel of one block (or of the image) of one comparison.
+#[derive(Clone, Debug)]
+pub struct Unit {
+    pub test: Test,
+    pub scope: Scope,
+    /// The row it belongs to (estimator, strategy, or path length).
+    pub subject: String,
+    /// What exactly was compared, when the subject has several comparisons.
+    pub label: String,
+    pub block: Block,
+    pub channel: usize,
+    /// Mean of the second (reference, expected) side.
+    pub expected: f64,
+    pub result: TTest,
+}
+
+/// Runs the four tests on `input`.
+pub fn check(input: &CheckInput, config: &CheckConfig) -> Report {
+    let k = config.block_side(input.runs, input.spp, input.width, input.height);
+    let (tiles, whole) = suite::layout(input, k);
+    let mut units = Vec::new();
+    let mut untestable = 0usize;
+    let mut notes = input.notes.clone();
+    let mut sink = suite::Sink {
+        units: &mut units,
+        untestable: &mut untestable,
+        max_rel_se: config.max_rel_se,
+    };
+    let skipped = suite::against_reference(&mut sink, input, &tiles, &whole);
+    for (e, why) in skipped {
+        notes.push(format!("test 1 skips {e}: {why}"));
+    }
+    if input.reference.is_none() {
+        notes.push("no reference: test 1 skipped".into());
+    }
+    if let Some(w) = suite::strategies_agree(&mut sink, input, &tiles, &whole) {
+        notes.push(format!("test 2 skipped: {w}"));
+    }
+    suite::furnace(&mut sink, input, &tiles, &whole);
+    if untestable > 0 {
+        notes.push(format!(
+            "{untestable} comparisons left out by the CLT guard (relative standard error > {})",
+            config.max_rel_se
+        ));
+    }
+    let tails = suite::tails(input);
+    report::build(input, config, k, units, tails, notes)
+}

@@ -1,0 +1,348 @@
+//! The outcome of `check`: groups and their Šidák levels, one row per
+//! (subject, test, scope), the z-scores for the histogram and Q–Q plot,
+//! the table printed by `mislab check` and `check.json`.
+
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+
+use serde::Serialize;
+
+use super::data::CheckInput;
+use super::stats::{sidak_adjust, sidak_level};
+use super::suite::{TailFigure, DOMINATED_WARN, FRACTION_WARN};
+use super::{CheckConfig, Scope, Test, Unit};
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Status {
+    Pass,
+    Fail,
+    Warn,
+}
+
+impl Status {
+    pub fn label(&self) -> &'static str {
+        match self {
+            Status::Pass => "pass",
+            Status::Fail => "FAIL",
+            Status::Warn => "warn",
+        }
+    }
+}
+
+/// A family of p-values with its per-test level.
+#[derive(Clone, Debug, Serialize)]
+pub struct Group {
+    pub test: Test,
+    pub scope: Scope,
+    /// Number of p-values.
+    pub m: usize,
+    /// Šidák level 1 − (1 − α/G)^(1/m).
+    pub level: f64,
+}
+
+/// One line of the table.
+#[derive(Clone, Debug, Serialize)]
+pub struct Row {
+    /// Estimator, strategy, "length n=…" or "reference (…)".
+    pub subject: String,
+    pub test: String,
+    pub scope: String,
+    /// t of the worst unit (smallest p); for test 4 the largest one-run fraction.
+    pub statistic: f64,
+    /// Welch–Satterthwaite dof of the worst unit (null for test 4).
+    pub dof: Option<f64>,
+    /// Smallest raw p of the row.
+    pub p_raw: Option<f64>,
+    /// That p adjusted for its family: min(1, G·(1 − (1 − p)^m)); fail iff < α.
+    pub p_value: Option<f64>,
+    pub status: Status,
+    /// Where: the pixel (centre of the block), the channel, the pair.
+    pub worst: String,
+    /// Relative difference (x − y)/|y| of the worst unit (y the reference side).
+    pub rel_diff: Option<f64>,
+    /// p-values in the row.
+    pub units: usize,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct TailRow {
+    pub estimator: String,
+    pub max_fraction: f64,
+    pub worst_pixel: (u32, u32),
+    pub dominated_share: f64,
+    pub nonfinite: u64,
+}
+
+/// Everything `check` found.
+#[derive(Clone, Debug, Serialize)]
+pub struct Report {
+    pub experiment: String,
+    pub scene: String,
+    pub pass: bool,
+    pub alpha: f64,
+    /// Block side k of the block-scope tests.
+    pub block: u32,
+    pub groups: Vec<Group>,
+    pub rows: Vec<Row>,
+    pub tails: Vec<TailRow>,
+    pub notes: Vec<String>,
+    /// Test 1 block z-scores per estimator: Φ⁻¹ of the Welch p-value,
+    /// signed like m − I*, N(0,1) under the null.
+    pub z_scores: BTreeMap<String, Vec<f64>>,
+    pub z_layout: String,
+}
+
+const CHANNELS: [&str; 3] = ["R", "G", "B"];
+
+pub(super) fn build(
+    input: &CheckInput,
+    config: &CheckConfig,
+    k: u32,
+    units: Vec<Unit>,
+    tails: Vec<TailFigure>,
+    notes: Vec<String>,
+) -> Report {
+    let alpha = config.alpha;
+    let mut counts: BTreeMap<(Test, Scope), usize> = BTreeMap::new();
+    for u in &units {
+        *counts.entry((u.test, u.scope)).or_default() += 1;
+    }
+    let g = counts.len().max(1);
+    let groups: Vec<Group> = counts
+        .iter()
+        .map(|(&(test, scope), &m)| Group {
+            test,
+            scope,
+            m,
+            level: sidak_level(alpha / g as f64, m),
+        })
+        .collect();
+    // rows: (test, scope, subject) in first-appearance order of subjects
+    let mut order: Vec<(Test, Scope, String)> = Vec::new();
+    let mut worst: BTreeMap<(Test, Scope, String), (&Unit, usize)> = BTreeMap::new();
+    for u in &units {
+        let key = (u.test, u.scope, u.subject.clone());
+        match worst.get_mut(&key) {
+            Some((w, n)) => {
+                *n += 1;
+                if u.result.p < w.result.p {
+                    *w = u;
+                }
+            }
+            None => {
+                order.push(key.clone());
+                worst.insert(key, (u, 1));
+            }
+        }
+    }
+    order.sort_by(|a, b| {
+        (a.0, &a.2, a.1)
+            .cmp(&(b.0, &b.2, b.1))
+            .then(std::cmp::Ordering::Equal)
+    });
+    let mut rows = Vec::new();
+    let mut pass = true;
+    for key in &order {
+        let (u, n) = worst[key];
+        let m = counts[&(u.test, u.scope)];
+        let p_adj = (g as f64 * sidak_adjust(u.result.p, m)).min(1.0);
+        let ok = p_adj >= alpha;
+        pass &= ok;
+        let (x, y) = u.block.centre();
+        let mut where_ = match u.scope {
+            Scope::Image => format!("image, {}", CHANNELS[u.channel]),
+            Scope::Block => format!(
+                "({x},{y}) {}x{}, {}",
+                u.block.w, u.block.h, CHANNELS[u.channel]
+            ),
+        };
+        if !u.label.is_empty() {
+            where_ = format!("{}: {where_}", u.label);
+        }
+        rows.push(Row {
+            subject: key.2.clone(),
+            test: u.test.label().into(),
+            scope: match u.scope {
+                Scope::Image => "image".into(),
+                Scope::Block => format!("{k}x{k}"),
+            },
+            statistic: u.result.t,
+            dof: Some(u.result.dof),
+            p_raw: Some(u.result.p),
+            p_value: Some(p_adj),
+            status: if ok { Status::Pass } else { Status::Fail },
+            worst: where_,
+            rel_diff: (u.expected != 0.0).then(|| u.result.diff / u.expected.abs()),
+            units: n,
+        });
+    }
+    let mut tail_rows = Vec::new();
+    for t in &tails {
+        let heavy = t.dominated > DOMINATED_WARN;
+        let status = if t.nonfinite > 0 {
+            pass = false;
+            Status::Fail
+        } else if heavy {
+            Status::Warn
+        } else {
+            Status::Pass
+        };
+        let mut worst = format!(
+            "({},{}); {:.1}% of lit pixels > {FRACTION_WARN}",
+            t.worst.0,
+            t.worst.1,
+            100.0 * t.dominated
+        );
+        if t.nonfinite > 0 {
+            worst = format!("{} NaN/Inf contributions dropped; {worst}", t.nonfinite);
+        }
+        rows.push(Row {
+            subject: t.estimator.clone(),
+            test: "4 tails".into(),
+            scope: "pixel".into(),
+            statistic: t.max_fraction,
+            dof: None,
+            p_raw: None,
+            p_value: None,
+            status,
+            worst,
+            rel_diff: None,
+            units: 0,
+        });
+        tail_rows.push(TailRow {
+            estimator: t.estimator.clone(),
+            max_fraction: t.max_fraction,
+            worst_pixel: t.worst,
+            dominated_share: t.dominated,
+            nonfinite: t.nonfinite,
+        });
+    }
+    let mut z_scores: BTreeMap<String, Vec<f64>> = BTreeMap::new();
+    for u in units
+        .iter()
+        .filter(|u| u.test == Test::Reference && u.scope == Scope::Block)
+    {
+        z_scores
+            .entry(u.subject.clone())
+            .or_default()
+            .push(u.result.z);
+    }
+    Report {
+        experiment: input.experiment.clone(),
+        scene: input.scene.clone(),
+        pass,
+        alpha,
+        block: k,
+        groups,
+        rows,
+        tails: tail_rows,
+        notes,
+        z_scores,
+        z_layout: format!(
+            "test 1, {k}x{k} blocks in row-major order, channels R,G,B within a block; \
+             blocks with nothing to test (black, zero variance on both sides) are left out"
+        ),
+    }
+}
+
+fn fmt_p(p: Option<f64>) -> String {
+    match p {
+        None => "-".into(),
+        Some(p) if p == 0.0 => "0".into(),
+        Some(p) if p < 1e-3 => format!("{p:.1e}"),
+        Some(p) => format!("{p:.3}"),
+    }
+}
+
+impl Report {
+    /// Rows that failed.
+    pub fn failures(&self) -> Vec<&Row> {
+        self.rows
+            .iter()
+            .filter(|r| r.status == Status::Fail)
+            .collect()
+    }
+
+    /// The smallest family-adjusted p-value of the rows of `test` (e.g.
+    /// "1 reference"), scope "image" or any block scope.
+    pub fn min_p(&self, test: &str, image_scope: bool) -> Option<f64> {
+        self.rows
+            .iter()
+            .filter(|r| r.test == test && (r.scope == "image") == image_scope)
+            .filter_map(|r| r.p_value)
+            .min_by(|a, b| a.total_cmp(b))
+    }
+
+    /// The table printed by `mislab check`.
+    pub fn table(&self) -> String {
+        let head = [
+            "estimator / strategy".to_string(),
+            "test".into(),
+            "scope".into(),
+            "statistic".into(),
+            "p (adj.)".into(),
+            "result".into(),
+            "worst".into(),
+        ];
+        let mut lines: Vec<[String; 7]> = vec![head];
+        for r in &self.rows {
+            let stat = match r.dof {
+                Some(d) if d.is_finite() => format!("t={:.2} (ν={:.0})", r.statistic, d),
+                Some(_) => format!("t={:.2}", r.statistic),
+                None => format!("max frac {:.2}", r.statistic),
+            };
+            lines.push([
+                r.subject.clone(),
+                r.test.clone(),
+                r.scope.clone(),
+                stat,
+                fmt_p(r.p_value),
+                r.status.label().into(),
+                r.worst.clone(),
+            ]);
+        }
+        let mut width = [0usize; 7];
+        for l in &lines {
+            for (c, s) in l.iter().enumerate() {
+                width[c] = width[c].max(s.chars().count());
+            }
+        }
+        let mut out = String::new();
+        for l in &lines {
+            let mut line = String::new();
+            for (c, s) in l.iter().enumerate() {
+                let pad = width[c] - s.chars().count();
+                line.push_str(s);
+                if c + 1 < l.len() {
+                    line.push_str(&" ".repeat(pad + 2));
+                }
+            }
+            let _ = writeln!(out, "{}", line.trim_end());
+        }
+        for g in &self.groups {
+            let _ = writeln!(
+                out,
+                "group test {} / {:?}: {} p-values, Šidák level {:.2e}",
+                g.test.label(),
+                g.scope,
+                g.m,
+                g.level
+            );
+        }
+        for n in &self.notes {
+            let _ = writeln!(out, "note: {n}");
+        }
+        let _ = writeln!(
+            out,
+            "{}: {} of {} rows failed at family-wise α = {} ({}x{} blocks)",
+            if self.pass { "PASS" } else { "FAIL" },
+            self.failures().len(),
+            self.rows.len(),
+            self.alpha,
+            self.block,
+            self.block
+        );
+        out
+    }
+}

@@ -1,0 +1,333 @@
+//! The four tests of `check`, each producing test units (one p-value per
+//! channel of the whole image or of one block) or, for test 4, figures.
+
+use super::data::{covered_lengths, covers_everything, CheckInput};
+use super::stats::{block_moment, blocks, welch, Block, Estimate, Moment};
+use super::{Scope, Test, Unit};
+
+/// The guard of the central limit theorem: a side whose variance is
+/// estimated (dof > 0) is usable only when its relative standard error
+/// √V/|m| is at most `max_rel_se`. For a mean of N samples that are
+/// mostly zero with rare hits (a strategy that seldom finds the light),
+/// √V/m ≈ 1/√(expected hits), so 0.1 asks for ≈ 100 effective non-zero
+/// samples; below that the mean and the variance estimate are strongly
+/// correlated (few hits: low mean AND low variance) and t has far heavier
+/// tails than Student's. A side with m = 0 and V = 0 from runs (nothing
+/// seen) is not usable either: rare and absent cannot be told apart.
+fn clt_ok(m: &Moment, dof: f64, max_rel_se: f64) -> bool {
+    dof <= 0.0 || (m.mean != 0.0 && m.var.sqrt() <= max_rel_se * m.mean.abs())
+}
+
+/// Where comparisons go.
+pub struct Sink<'a> {
+    pub units: &'a mut Vec<Unit>,
+    /// Comparisons left out by the CLT guard.
+    pub untestable: &'a mut usize,
+    pub max_rel_se: f64,
+}
+
+/// Compares two estimates channel by channel over the whole image and
+/// over every block; pushes one unit per (scope, block, channel) that has
+/// something to test.
+#[allow(clippy::too_many_arguments)]
+fn compare(
+    sink: &mut Sink,
+    test: Test,
+    subject: &str,
+    label: &str,
+    x: &Estimate,
+    y: &Estimate,
+    tiles: &[Block],
+    whole: &Block,
+) {
+    let max_rel_se = sink.max_rel_se;
+    let (units, untestable) = (&mut *sink.units, &mut *sink.untestable);
+    for (scope, list) in [
+        (Scope::Image, std::slice::from_ref(whole)),
+        (Scope::Block, tiles),
+    ] {
+        for b in list {
+            for c in 0..3 {
+                let (mx, my): (Moment, Moment) = (block_moment(x, b, c), block_moment(y, b, c));
+                if !(clt_ok(&mx, x.dof, max_rel_se) && clt_ok(&my, y.dof, max_rel_se)) {
+                    if mx != my {
+                        *untestable += 1;
+                    }
+                    continue;
+                }
+                if let Some(r) = welch(&mx, &my) {
+                    units.push(Unit {
+                        test,
+                        scope,
+                        subject: subject.to_string(),
+                        label: label.to_string(),
+                        block: *b,
+                        channel: c,
+                        expected: my.mean,
+                        result: r,
+                    });
+                }
+            }
+        }
+    }
+}
+
+/// Test 1: every estimator that covers every path against the reference,
+/// by Welch's t per block and per image. Returns the units and the
+/// estimators skipped (with why).
+pub fn against_reference(
+    sink: &mut Sink,
+    input: &CheckInput,
+    tiles: &[Block],
+    whole: &Block,
+) -> Vec<(String, String)> {
+    let mut skipped = Vec::new();
+    let Some((_, reference)) = &input.reference else {
+        return skipped;
+    };
+    for e in &input.estimators {
+        let has_delta = input.has_delta.unwrap_or(true);
+        if !covers_everything(&e.name, input.pinhole, has_delta, input.max_vertices) {
+            skipped.push((
+                e.name.clone(),
+                "does not cover every path, so it does not estimate the reference image".into(),
+            ));
+            continue;
+        }
+        compare(
+            sink,
+            Test::Reference,
+            &e.name,
+            "",
+            &e.estimate,
+            reference,
+            tiles,
+            whole,
+        );
+    }
+    skipped
+}
+
+/// The members of test 2 for path length n: every strategy with a
+/// non-zero unweighted image, and the sum of the weighted images of that
+/// length (variance by the Cauchy–Schwarz bound), which equals the same
+/// image exactly when the MIS weights of every path sum to 1.
+fn length_members(input: &CheckInput, n: u32) -> Vec<(String, Estimate)> {
+    let mut members = Vec::new();
+    let mut weighted = Vec::new();
+    for s in input.pyramid.iter().filter(|s| s.n() == n) {
+        if let Some(w) = &s.weighted {
+            weighted.push(w);
+        }
+        if s.unweighted.is_zero() {
+            continue;
+        }
+        members.push((s.name(), s.unweighted.clone()));
+    }
+    if let Some(sum) = Estimate::sum_bound(&weighted) {
+        if !sum.is_zero() {
+            members.push((format!("Σw(n={n})"), sum));
+        }
+    }
+    members
+}
+
+/// Test 2: for each path length, all strategies agree (pairwise Welch
+/// tests per block and per image). Needs the pyramid and a scene without
+/// delta materials (otherwise strategies cover different paths).
+pub fn strategies_agree(
+    sink: &mut Sink,
+    input: &CheckInput,
+    tiles: &[Block],
+    whole: &Block,
+) -> Option<String> {
+    if input.pyramid.is_empty() {
+        return Some("no pyramid in the store".into());
+    }
+    match input.has_delta {
+        None => return Some("scene unknown".into()),
+        Some(true) => {
+            return Some("the scene has delta materials: strategies cover different paths".into())
+        }
+        Some(false) => {}
+    }
+    for n in 2..=input.max_vertices {
+        let members = length_members(input, n);
+        let subject = format!("length n={n}");
+        for a in 0..members.len() {
+            for b in a + 1..members.len() {
+                let label = format!("{} vs {}", members[a].0, members[b].0);
+                compare(
+                    sink,
+                    Test::Agreement,
+                    &subject,
+                    &label,
+                    &members[a].1,
+                    &members[b].1,
+                    tiles,
+                    whole,
+                );
+            }
+        }
+    }
+    None
+}
+
+/// Test 3: on the furnace, every strategy against Le·a^(n−2), the
+/// weighted sum of every length against the same, every estimator and the
+/// reference against Σ_{n covered} Le·a^(n−2) (the truncation at
+/// max_vertices of Le/(1−a)).
+pub fn furnace(sink: &mut Sink, input: &CheckInput, tiles: &[Block], whole: &Block) {
+    let Some(f) = input.furnace else {
+        return;
+    };
+    let (w, h) = (input.width, input.height);
+    for n in 2..=input.max_vertices {
+        let expected = Estimate::constant(w, h, f.per_length(n));
+        let mut weighted = Vec::new();
+        for s in input.pyramid.iter().filter(|s| s.n() == n) {
+            if let Some(wt) = &s.weighted {
+                weighted.push(wt);
+            }
+            if input.pinhole && s.j == -1 {
+                continue;
+            }
+            let name = s.name();
+            compare(
+                sink,
+                Test::Furnace,
+                &name,
+                "",
+                &s.unweighted,
+                &expected,
+                tiles,
+                whole,
+            );
+        }
+        if let Some(sum) = Estimate::sum_bound(&weighted) {
+            let name = format!("Σw(n={n})");
+            compare(
+                sink,
+                Test::Furnace,
+                &name,
+                "",
+                &sum,
+                &expected,
+                tiles,
+                whole,
+            );
+        }
+    }
+    let total = |name: &str| -> Option<f64> {
+        let ns = covered_lengths(name, input.pinhole, input.max_vertices)?;
+        Some(ns.iter().map(|&n| f.per_length(n)).sum())
+    };
+    for e in &input.estimators {
+        if let Some(t) = total(&e.name) {
+            let expected = Estimate::constant(w, h, t);
+            compare(
+                sink,
+                Test::Furnace,
+                &e.name,
+                "",
+                &e.estimate,
+                &expected,
+                tiles,
+                whole,
+            );
+        }
+    }
+    if let Some((name, r)) = &input.reference {
+        if let Some(t) = total(name) {
+            let expected = Estimate::constant(w, h, t);
+            let subject = format!("reference ({name})");
+            compare(
+                sink,
+                Test::Furnace,
+                &subject,
+                "",
+                r,
+                &expected,
+                tiles,
+                whole,
+            );
+        }
+    }
+}
+
+/// Test 4 figures of one estimator.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TailFigure {
+    pub estimator: String,
+    /// max over lit pixels and channels of f_p = max_r I_{p,r} / (R·m_p):
+    /// the fraction of a pixel's R-run sum held by its largest run
+    /// (1/R for a constant pixel, 1 when one run holds everything).
+    pub max_fraction: f64,
+    pub worst: (u32, u32),
+    /// Fraction of lit pixels with f_p > `FRACTION_WARN`.
+    pub dominated: f64,
+    pub nonfinite: u64,
+}
+
+/// A pixel is "dominated by one run" when that run holds more than half
+/// of the R-run sum.
+pub const FRACTION_WARN: f64 = 0.5;
+
+/// Warn when more than this share of the lit pixels is dominated.
+pub const DOMINATED_WARN: f64 = 0.01;
+
+/// Test 4: the heavy-tail figure of every estimator with a max_sample image.
+pub fn tails(input: &CheckInput) -> Vec<TailFigure> {
+    let r = input.runs.max(1) as f64;
+    let mut out = Vec::new();
+    for e in &input.estimators {
+        let Some(ms) = &e.max_sample else {
+            continue;
+        };
+        let mean = &e.estimate.mean;
+        let img_mean = mean.mean().iter().sum::<f64>() / 3.0;
+        let tiny = 1e-3 * img_mean.abs().max(1e-30);
+        let (mut worst, mut at, mut lit, mut dominated) = (0.0f64, (0, 0), 0usize, 0usize);
+        for (k, (m, x)) in mean.data.iter().zip(&ms.data).enumerate() {
+            let mut fp = 0.0f64;
+            let mut is_lit = false;
+            for c in 0..3 {
+                let m = m[c] as f64;
+                if m > tiny {
+                    is_lit = true;
+                    fp = fp.max(x[c] as f64 / (r * m));
+                }
+            }
+            if !is_lit {
+                continue;
+            }
+            lit += 1;
+            if fp > FRACTION_WARN {
+                dominated += 1;
+            }
+            if fp > worst {
+                worst = fp;
+                let w = input.width as usize;
+                at = ((k % w) as u32, (k / w) as u32);
+            }
+        }
+        out.push(TailFigure {
+            estimator: e.name.clone(),
+            max_fraction: worst,
+            worst: at,
+            dominated: if lit > 0 {
+                dominated as f64 / lit as f64
+            } else {
+                0.0
+            },
+            nonfinite: e.nonfinite,
+        });
+    }
+    out
+}
+
+/// The whole image as one block, and the k×k tiles.
+pub fn layout(input: &CheckInput, k: u32) -> (Vec<Block>, Block) {
+    let whole = blocks(input.width, input.height, 0)[0];
+    (blocks(input.width, input.height, k), whole)
+}
