@@ -24,6 +24,8 @@ enum Command {
     Run(cli::experiment::RunArgs),
     /// Render (or find in the cache) the reference of an experiment alone.
     Reference(cli::experiment::ReferenceArgs),
+    /// Statistical unbiasedness checks of a results folder or an experiment spec (run if missing).
+    Check(cli::check::CheckArgs),
     /// Print the summary table of a results folder.
     Show {
         /// A results folder (results/<name>).
@@ -39,6 +41,7 @@ fn main() -> std::process::ExitCode {
         Command::List => cli::list::run(),
         Command::Run(args) => cli::experiment::run_cmd(&args),
         Command::Reference(args) => cli::experiment::reference_cmd(&args),
+        Command::Check(args) => cli::check::run(&args),
         Command::Show { dir } => cli::experiment::show_cmd(&dir),
     };
     match result {

@@ -202,3 +202,36 @@ pub fn check(input: &CheckInput, config: &CheckConfig) -> Report {
     let tails = suite::tails(input);
     report::build(input, config, k, units, tails, notes)
 }
+
+/// The results folder of `spec`: `opts.out` or `results/<name>`, reused
+/// when it holds a summary and its `spec.json` equals `spec`, otherwise
+/// run by `experiment::run` ("runs what is missing"). Returns the folder
+/// and whether it was run now.
+pub fn results_for_spec(
+    spec: &crate::experiment::Spec,
+    spec_dir: Option<&std::path::Path>,
+    opts: &crate::experiment::RunOptions,
+) -> anyhow::Result<(std::path::PathBuf, bool)> {
+    let out = opts
+        .out
+        .clone()
+        .unwrap_or_else(|| std::path::PathBuf::from("results").join(&spec.name));
+    let stored = std::fs::read_to_string(out.join("spec.json"))
+        .ok()
+        .and_then(|t| crate::experiment::Spec::parse(&t, "stored spec.json").ok());
+    if stored.as_ref() == Some(spec) && out.join("summary.json").is_file() {
+        return Ok((out, false));
+    }
+    let mut o = opts.clone();
+    o.out = Some(out);
+    Ok((crate::experiment::run(spec, spec_dir, &o)?, true))
+}
+
+/// Loads a results folder, checks it and writes `<dir>/check.json`.
+pub fn check_dir(dir: &std::path::Path, config: &CheckConfig) -> anyhow::Result<Report> {
+    let results = crate::experiment::Results::load(dir)?;
+    let input = CheckInput::load(&results)?;
+    let report = check(&input, config);
+    report.write(&dir.join("check.json"))?;
+    Ok(report)
+}

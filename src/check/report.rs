@@ -346,3 +346,11 @@ impl Report {
         out
     }
 }
+
+impl Report {
+    /// Writes the report as JSON (atomically).
+    pub fn write(&self, path: &std::path::Path) -> anyhow::Result<()> {
+        let text = serde_json::to_string_pretty(self)?;
+        crate::image::write_bytes_atomically(path, text.as_bytes())
+    }
+}

@@ -150,14 +150,24 @@ mod tests {
                 let mut st = PixelStats::new(1);
                 for _ in 0..4 {
                     let x = rng.next_f32();
-                    st.add(&Image { width: 1, height: 1, data: vec![[x, x, x]] });
+                    st.add(&Image {
+                        width: 1,
+                        height: 1,
+                        data: vec![[x, x, x]],
+                    });
                 }
                 st.variance()[0]
             })
             .collect();
         let m = vals.iter().sum::<f64>() / groups as f64;
-        let se = (vals.iter().map(|v| (v - m).powi(2)).sum::<f64>() / (groups as f64 - 1.0) / groups as f64).sqrt();
-        assert!((m - 1.0 / 12.0).abs() < 4.0 * se, "mean s² {m} vs 1/12 (se {se})");
+        let se = (vals.iter().map(|v| (v - m).powi(2)).sum::<f64>()
+            / (groups as f64 - 1.0)
+            / groups as f64)
+            .sqrt();
+        assert!(
+            (m - 1.0 / 12.0).abs() < 4.0 * se,
+            "mean s² {m} vs 1/12 (se {se})"
+        );
         // negative control: the biased 1/R estimator is caught by the same rule
         let biased = m * 3.0 / 4.0;
         assert!((biased - 1.0 / 12.0).abs() > 4.0 * se);
