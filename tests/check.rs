@@ -1,29 +1,150 @@
-//! Calibration and power of `mislab::check` (issue 5).
+//! Calibration and power of `mislab check` (issue 5).
 //!
-//! Significance: every check runs at the family-wise level α = 0.01 (the
-//! default) unless a test says otherwise; the calibration test also runs
-//! at α = 0.1. All seeds are fixed.
+//! The power tests and the end-to-end tests run real small experiments
+//! through the harness (`experiment::run` into a temporary folder, then
+//! `check::CheckInput::load`, or the `mislab check` binary). The
+//! false-positive calibration needs 100 independent experiments, more
+//! than the harness's file writing allows in the CI budget, so it renders
+//! them in memory and forms exactly the store's quantities (run mean,
+//! one-run variance over R runs, reference mean with the variance of its
+//! mean over B batches, the pyramid from the runs of balance).
+//!
+//! Significance: every check runs at the default family-wise level
+//! α = 0.01 unless stated; the calibration also evaluates α = 0.1 on the
+//! same stores. All seeds are fixed. Negative controls: the injected
+//! defects (test-only `Defect`, through `RunOptions::defect`; they reach
+//! the runs and the pyramid, never the reference) must make check fail.
+
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::{Mutex, OnceLock};
 
 use mislab::check::stats::Estimate;
-use mislab::check::{check, CheckConfig, CheckInput, EstimatorData, StrategyData};
+use mislab::check::{
+    check, units, CheckConfig, CheckInput, EstimatorData, Report, Scope, StrategyData, Test,
+};
+use mislab::experiment::{run, Results, RunOptions, Spec};
 use mislab::image::Image;
-use mislab::scene::Scene;
 use mislab::transport::bdpt::Defect;
 use mislab::transport::render::pyramid_strategies;
 use mislab::transport::{render, Estimator, RenderSettings};
+use statrs::distribution::{Binomial, DiscreteCDF};
 
-/// A small experiment rendered in memory (the store's quantities).
-struct Exp {
-    scene_name: &'static str,
-    size: u32,
+static COUNTER: AtomicU64 = AtomicU64::new(0);
+
+/// Harness experiments run one at a time (each uses every core), sharing
+/// one reference cache.
+static HARNESS: Mutex<()> = Mutex::new(());
+
+fn references() -> &'static Path {
+    static DIR: OnceLock<PathBuf> = OnceLock::new();
+    DIR.get_or_init(|| tmp("references"))
+}
+
+/// A fresh folder under the system temp dir.
+fn tmp(tag: &str) -> PathBuf {
+    let k = COUNTER.fetch_add(1, Ordering::Relaxed);
+    let d = std::env::temp_dir().join(format!("mislab-check-{}-{tag}-{k}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// The size of an experiment.
+#[derive(Clone, Copy)]
+struct Size {
+    res: u32,
     max_vertices: u32,
     spp: u32,
     runs: u32,
     ref_spp: u32,
-    batches: u32,
-    estimators: Vec<&'static str>,
-    pyramid: bool,
-    seed: u64,
+}
+
+/// The "default size" of the power tests: that of experiments/quick.json
+/// (Cornell 64×64, 16 runs × 8 spp) with 5 instead of 6 vertices and a
+/// reference of 256 instead of 1024 spp (16 batches), for CI time.
+const DEFAULT: Size = Size {
+    res: 64,
+    max_vertices: 5,
+    spp: 8,
+    runs: 16,
+    ref_spp: 256,
+};
+
+/// The calibration size: Cornell 24×24, 4 vertices, 8 runs × 8 spp,
+/// reference 64 spp in 16 batches.
+const SMALL: Size = Size {
+    res: 24,
+    max_vertices: 4,
+    spp: 8,
+    runs: 8,
+    ref_spp: 64,
+};
+
+fn spec(name: &str, scene: &str, size: Size, estimators: &[&str], seed: u64, extra: &str) -> Spec {
+    let est: Vec<String> = estimators.iter().map(|e| format!("\"{e}\"")).collect();
+    let text = format!(
+        r#"{{"name":"{name}","scene":"{scene}","resolution":[{r},{r}],"max_vertices":{m},
+            "estimators":[{e}],"pyramid":true,"spp":{spp},"runs":{runs},
+            "reference":{{"estimator":"balance","spp":{rs},"batches":16}},"seed":{seed}{extra}}}"#,
+        r = size.res,
+        m = size.max_vertices,
+        e = est.join(","),
+        spp = size.spp,
+        runs = size.runs,
+        rs = size.ref_spp,
+    );
+    Spec::parse(&text, name).unwrap()
+}
+
+/// Runs `spec` with `defect` into a folder under `root` (references
+/// cached in one folder for all tests) and loads what check reads.
+fn run_store(spec: &Spec, defect: Defect, root: &Path) -> (PathBuf, CheckInput) {
+    let out = root.join(format!(
+        "{}-{:x}",
+        spec.name,
+        COUNTER.fetch_add(1, Ordering::Relaxed)
+    ));
+    let opts = RunOptions {
+        out: Some(out.clone()),
+        quiet: true,
+        references: Some(references().to_path_buf()),
+        defect,
+        ..Default::default()
+    };
+    let guard = HARNESS.lock().unwrap_or_else(|e| e.into_inner());
+    let dir = run(spec, None, &opts).unwrap();
+    drop(guard);
+    let input = CheckInput::load(&Results::load(&dir).unwrap()).unwrap();
+    (dir, input)
+}
+
+/// (lower, upper): the central interval of Binomial(n, p) holding at
+/// least 1 − 2·tail of its mass.
+fn binomial_interval(n: u64, p: f64, tail: f64) -> (u64, u64) {
+    let b = Binomial::new(p, n).unwrap();
+    let lo = (0..=n).find(|&k| b.cdf(k) > tail).unwrap();
+    let hi = (0..=n).find(|&k| 1.0 - b.cdf(k) < tail).unwrap();
+    (lo, hi)
+}
+
+fn describe_failures(r: &Report) -> String {
+    r.failures()
+        .iter()
+        .map(|f| {
+            format!(
+                "{} [{} {}] t={:.2} p={:.2e} rel={:+.4} at {}",
+                f.subject,
+                f.test,
+                f.scope,
+                f.statistic,
+                f.p_value.unwrap_or(f64::NAN),
+                f.rel_diff.unwrap_or(f64::NAN),
+                f.worst
+            )
+        })
+        .collect::<Vec<_>>()
+        .join("\n  ")
 }
 
 /// Per-pixel running sums over independent images.
@@ -33,7 +154,6 @@ struct Acc {
     n: u32,
     sum: Vec<[f64; 3]>,
     sq: Vec<[f64; 3]>,
-    max: Vec<[f32; 3]>,
 }
 
 impl Acc {
@@ -45,7 +165,6 @@ impl Acc {
             n: 0,
             sum: vec![[0.0; 3]; n],
             sq: vec![[0.0; 3]; n],
-            max: vec![[f32::MIN; 3]; n],
         }
     }
     fn add(&mut self, img: &Image) {
@@ -55,112 +174,92 @@ impl Acc {
                 let v = p[c] as f64;
                 self.sum[k][c] += v;
                 self.sq[k][c] += v * v;
-                self.max[k][c] = self.max[k][c].max(p[c]);
             }
         }
     }
-    fn image(&self, f: impl Fn(usize, usize) -> f64) -> Image {
-        let mut img = Image::new(self.w, self.h);
-        for (k, p) in img.data.iter_mut().enumerate() {
-            for (c, v) in p.iter_mut().enumerate() {
-                *v = f(k, c) as f32;
-            }
-        }
-        img
-    }
-    /// (mean, variance of one image) over the added images.
+    /// Run mean and the variance of the mean (one-image variance / n).
     fn estimate(&self) -> Estimate {
         let n = self.n as f64;
-        let mean = self.image(|k, c| self.sum[k][c] / n);
-        let var = self.image(|k, c| {
-            let m = self.sum[k][c] / n;
-            ((self.sq[k][c] - n * m * m) / (n - 1.0)).max(0.0)
-        });
+        let mut mean = Image::new(self.w, self.h);
+        let mut var = Image::new(self.w, self.h);
+        for k in 0..self.sum.len() {
+            for c in 0..3 {
+                let m = self.sum[k][c] / n;
+                mean.data[k][c] = m as f32;
+                var.data[k][c] = ((self.sq[k][c] - n * m * m) / (n - 1.0)).max(0.0) as f32;
+            }
+        }
         Estimate::from_runs(mean, &var, self.n)
     }
-    fn max_image(&self) -> Image {
-        self.image(|k, c| self.max[k][c] as f64)
+}
+
+/// An experiment of `size` on `scene` rendered in memory: every
+/// estimator R runs, the pyramid from the runs of balance, the balance
+/// reference in 16 batches.
+fn memory_input(scene_name: &str, size: Size, estimators: &[&str], seed: u64) -> CheckInput {
+    let mut scene = mislab::scene::load_scene(scene_name).unwrap();
+    scene.camera = scene.camera.with_resolution(size.res, size.res);
+    if scene_name == "furnace" {
+        scene.camera.lens_radius = 0.3;
     }
-}
-
-fn scene_of(name: &str, size: u32) -> Scene {
-    let mut s = mislab::scene::load_scene(name).unwrap();
-    s.camera = s.camera.with_resolution(size, size);
-    s
-}
-
-/// Renders the experiment; `defect` applies to the estimators and the
-/// pyramid, never to the reference.
-fn run(e: &Exp, defect: Defect) -> CheckInput {
-    let scene = scene_of(e.scene_name, e.size);
-    let (w, h) = (e.size, e.size);
-    let mut estimators = Vec::new();
-    let mut nonfinite = 0;
-    for (ei, name) in e.estimators.iter().enumerate() {
+    let (w, h, mv) = (size.res, size.res, size.max_vertices);
+    let strategies = pyramid_strategies(mv);
+    let mut pyramid = Vec::new();
+    let mut data = Vec::new();
+    for (e, name) in estimators.iter().enumerate() {
         let est = Estimator::parse(name).unwrap();
+        let with_pyramid = *name == "balance";
         let mut acc = Acc::new(w, h);
-        for r in 0..e.runs {
-            let seed = e.seed * 1_000_003 + 1000 * ei as u64 + r as u64;
-            let mut st = RenderSettings::new(e.spp, e.max_vertices, seed);
-            st.defect = defect;
+        let mut un: Vec<Acc> = strategies.iter().map(|_| Acc::new(w, h)).collect();
+        let mut wt: Vec<Acc> = strategies.iter().map(|_| Acc::new(w, h)).collect();
+        let mut nonfinite = 0;
+        for r in 0..size.runs {
+            let mut st = RenderSettings::new(size.spp, mv, seed * 7919 + 100 * e as u64 + r as u64);
+            st.pyramid = with_pyramid;
             let out = render(&scene, &est, &st, &|_| {});
             nonfinite += out.nonfinite;
             acc.add(&out.image);
-        }
-        estimators.push(EstimatorData {
-            name: name.to_string(),
-            estimate: acc.estimate(),
-            max_sample: Some(acc.max_image()),
-            nonfinite,
-        });
-    }
-    let balance = Estimator::parse("balance").unwrap();
-    let mut reference = Acc::new(w, h);
-    for b in 0..e.batches {
-        let seed = e.seed * 1_000_003 + 900_000 + b as u64;
-        let st = RenderSettings::new(e.ref_spp / e.batches, e.max_vertices, seed);
-        reference.add(&render(&scene, &balance, &st, &|_| {}).image);
-    }
-    let reference = reference.estimate();
-    // variance of the mean of B batches = s²_batch / B: from_runs did that
-    let mut pyramid = Vec::new();
-    if e.pyramid {
-        let strategies = pyramid_strategies(e.max_vertices);
-        let mut un: Vec<Acc> = strategies.iter().map(|_| Acc::new(w, h)).collect();
-        let mut wt: Vec<Acc> = strategies.iter().map(|_| Acc::new(w, h)).collect();
-        for r in 0..e.runs {
-            let seed = e.seed * 1_000_003 + 500_000 + r as u64;
-            let mut st = RenderSettings::new(e.spp, e.max_vertices, seed);
-            st.pyramid = true;
-            st.defect = defect;
-            let out = render(&scene, &balance, &st, &|_| {});
             for (k, (_, u, wi)) in out.pyramid.iter().enumerate() {
                 un[k].add(u);
                 wt[k].add(wi);
             }
         }
-        for (k, &(i, j)) in strategies.iter().enumerate() {
-            pyramid.push(StrategyData {
-                i,
-                j,
-                unweighted: un[k].estimate(),
-                weighted: Some(wt[k].estimate()),
-            });
+        if with_pyramid {
+            for (k, &(i, j)) in strategies.iter().enumerate() {
+                pyramid.push(StrategyData {
+                    i,
+                    j,
+                    unweighted: un[k].estimate(),
+                    weighted: Some(wt[k].estimate()),
+                });
+            }
         }
+        data.push(EstimatorData {
+            name: name.to_string(),
+            estimate: acc.estimate(),
+            max_sample: None,
+            nonfinite,
+        });
+    }
+    let balance = Estimator::parse("balance").unwrap();
+    let mut reference = Acc::new(w, h);
+    for b in 0..16 {
+        let st = RenderSettings::new(size.ref_spp / 16, mv, seed * 7919 + 50_000 + b);
+        reference.add(&render(&scene, &balance, &st, &|_| {}).image);
     }
     let mut notes = Vec::new();
-    let (has_delta, furnace) = mislab::check::data::scene_facts(e.scene_name, &mut notes);
+    let (has_delta, furnace) = mislab::check::data::scene_facts(scene_name, &mut notes);
     CheckInput {
-        experiment: "test".into(),
-        scene: e.scene_name.into(),
+        experiment: "memory".into(),
+        scene: scene_name.into(),
         width: w,
         height: h,
-        max_vertices: e.max_vertices,
-        runs: e.runs,
-        spp: e.spp,
+        max_vertices: mv,
+        runs: size.runs,
+        spp: size.spp,
         pinhole: scene.camera.is_pinhole(),
-        reference: Some(("balance".into(), reference)),
-        estimators,
+        reference: Some(("balance".into(), reference.estimate())),
+        estimators: data,
         pyramid,
         has_delta,
         furnace,
@@ -168,65 +267,275 @@ fn run(e: &Exp, defect: Defect) -> CheckInput {
     }
 }
 
-fn quick_cornell(seed: u64) -> Exp {
-    Exp {
-        scene_name: "cornell",
-        size: 32,
+/// Calibration on a correct renderer: 100 independent small Cornell
+/// experiments (balance with the pyramid, nee) and 50 furnace experiments
+/// (balance with the pyramid, pt; tests 1–3).
+///
+/// - Family-wise: the number of experiments that check fails at α = 0.01
+///   and at α = 0.1 must not exceed the upper end of the central 99.9 %
+///   interval of Binomial(n, α) (the rule controls the family-wise rate
+///   at most at α; it is conservative because channels, blocks and pairs
+///   are positively dependent, so there is no lower bound here).
+/// - Single p-values, where the dependence is gone: per experiment the
+///   green channel of every image-level comparison of test 1 and test 3
+///   and of the first pair of each length of test 2, and of every block
+///   of test 1. The share below 0.1 and below 0.01 must lie in the
+///   central 99.9 % binomial interval (two-sided: too conservative fails
+///   too, which the family-wise count cannot show).
+#[test]
+fn false_positive_rate_is_consistent_with_alpha() {
+    let furnace = Size {
+        res: 16,
         max_vertices: 5,
-        spp: 8,
-        runs: 8,
-        ref_spp: 256,
-        batches: 16,
-        estimators: vec!["nee", "balance"],
-        pyramid: true,
-        seed,
-    }
-}
-
-#[test]
-#[ignore]
-fn probe() {
-    let t = std::time::Instant::now();
-    let input = run(&quick_cornell(1), Defect::None);
-    println!("render {:?}", t.elapsed());
-    let t = std::time::Instant::now();
-    let r = check(&input, &CheckConfig::default());
-    println!("check {:?}", t.elapsed());
-    println!("{}", r.table());
-}
-
-#[test]
-#[ignore]
-fn probe_block() {
-    use mislab::check::stats::{block_moment, Block};
-    let mut e = quick_cornell(1);
-    e.runs = 32;
-    let input = run(&e, Defect::None);
-    for bx in [
-        Block {
-            x: 16,
-            y: 24,
-            w: 8,
-            h: 8,
-        },
-        Block {
-            x: 8,
-            y: 8,
-            w: 8,
-            h: 8,
-        },
-    ] {
-        for s in input.pyramid.iter().filter(|s| s.n() == 3 || s.n() == 5) {
-            let m = block_moment(&s.unweighted, &bx, 0);
-            println!(
-                "{:?} {} mean {:.5} se {:.5}",
-                (bx.x, bx.y),
-                s.name(),
-                m.mean,
-                m.var.sqrt()
-            );
+        ..SMALL
+    };
+    let cases: Vec<(&str, Size, [&str; 2], u64)> = (0..100)
+        .map(|s| ("cornell", SMALL, ["balance", "nee"], 7000 + s))
+        .chain((0..50).map(|s| ("furnace", furnace, ["balance", "pt"], 8000 + s)))
+        .collect();
+    let n = cases.len() as u64;
+    let (mut fail01, mut fail10) = (0u64, 0u64);
+    let mut examples = Vec::new();
+    let (mut t1_image, mut t1_block, mut t2_image, mut t3_image) =
+        (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    for (scene, size, est, seed) in &cases {
+        let input = memory_input(scene, *size, est, *seed);
+        let r01 = check(&input, &CheckConfig::default());
+        let cfg10 = CheckConfig {
+            alpha: 0.1,
+            ..Default::default()
+        };
+        let r10 = check(&input, &cfg10);
+        if !r01.pass {
+            fail01 += 1;
+            examples.push(format!("{scene} seed {seed}: {}", describe_failures(&r01)));
+        }
+        if !r10.pass {
+            fail10 += 1;
+        }
+        let (units, _, _) = units(&input, &CheckConfig::default());
+        // Σw (the Cauchy–Schwarz variance bound) is conservative by design: left out
+        let mut seen = std::collections::HashSet::new();
+        for u in units
+            .iter()
+            .filter(|u| u.channel == 1 && !u.subject.contains('Σ') && !u.label.contains('Σ'))
+        {
+            let list = match (u.test, u.scope) {
+                (Test::Reference, Scope::Image) => &mut t1_image,
+                (Test::Reference, Scope::Block) => &mut t1_block,
+                (Test::Agreement, Scope::Image) if seen.insert(u.subject.clone()) => &mut t2_image,
+                (Test::Furnace, Scope::Image) => &mut t3_image,
+                _ => continue,
+            };
+            list.push(u.result.p);
         }
     }
-    let r = check(&input, &CheckConfig::default());
-    println!("{}", r.table());
+    let (_, hi01) = binomial_interval(n, 0.01, 5e-4);
+    let (_, hi10) = binomial_interval(n, 0.1, 5e-4);
+    println!(
+        "family-wise false-positive rate over {n} experiments: {fail01}/{n} at α = 0.01 (at most {hi01}), \
+         {fail10}/{n} at α = 0.1 (at most {hi10})"
+    );
+    for e in &examples {
+        println!("  {e}");
+    }
+    let mut bad = Vec::new();
+    for (what, ps) in [
+        ("test 1 image", &t1_image),
+        ("test 1 block", &t1_block),
+        ("test 2 image", &t2_image),
+        ("test 3 image", &t3_image),
+    ] {
+        let m = ps.len() as u64;
+        for level in [0.1, 0.01] {
+            let k = ps.iter().filter(|&&p| p < level).count() as u64;
+            let (lo, hi) = binomial_interval(m, level, 5e-4);
+            println!(
+                "{what} p-values: {k}/{m} below {level} (rate {:.4}, 99.9% interval [{lo}, {hi}])",
+                k as f64 / m as f64
+            );
+            if !(lo..=hi).contains(&k) {
+                bad.push(format!("{what} at {level}: {k}/{m}"));
+            }
+        }
+    }
+    assert!(
+        fail01 <= hi01,
+        "too many false positives at α = 0.01: {fail01}/{n}"
+    );
+    assert!(
+        fail10 <= hi10,
+        "too many false positives at α = 0.1: {fail10}/{n}"
+    );
+    assert!(bad.is_empty(), "single p-values not calibrated: {bad:?}");
+}
+
+/// Smallest family-adjusted p of a test ("1 reference", …) over image or block rows.
+fn min_p(r: &Report, test: &str, image: bool) -> f64 {
+    r.min_p(test, image).unwrap_or(1.0)
+}
+
+fn summary_line(r: &Report) -> String {
+    let mut parts = Vec::new();
+    for t in ["1 reference", "2 strategies", "3 furnace"] {
+        for (image, scope) in [(true, "image"), (false, "block")] {
+            if let Some(p) = r.min_p(t, image) {
+                parts.push(format!("t{} {scope} p={p:.1e}", &t[..1]));
+            }
+        }
+    }
+    parts.join(", ")
+}
+
+/// Power at the default size: each injected defect must make check fail.
+/// Cornell (DEFAULT size, nee and balance with the pyramid) and the
+/// furnace with a thin lens (tests 1–3).
+#[test]
+fn injected_defects_make_check_fail() {
+    let root = tmp("power");
+    let cornell = spec("power", "cornell", DEFAULT, &["nee", "balance"], 11, "");
+    // experiments/furnace.json's size (32×32, 16 runs × 16 spp), 5 vertices, reference 256 spp
+    let fsize = Size {
+        res: 32,
+        max_vertices: 5,
+        spp: 16,
+        runs: 16,
+        ref_spp: 256,
+    };
+    let extra = r#","camera":{"aperture":0.3,"focus_distance":0.5}"#;
+    let furnace = spec("fpower", "furnace", fsize, &["pt", "balance"], 12, extra);
+    // the negative of the negative controls: no defect, no failure
+    for s in [&cornell, &furnace] {
+        let (_, input) = run_store(s, Defect::None, &root);
+        let r = check(&input, &CheckConfig::default());
+        println!("{} without defect: {}", s.scene, summary_line(&r));
+        assert!(r.pass, "{}: {}", s.scene, describe_failures(&r));
+    }
+    let cases = [
+        (
+            "(a) C[0,1] x 1.02",
+            &cornell,
+            Defect::ScaleStrategy {
+                i: 0,
+                j: 1,
+                factor: 1.02,
+            },
+        ),
+        (
+            "(b) no cosine in C[1,1]",
+            &cornell,
+            Defect::DropConnectionCosine { i: 1, j: 1 },
+        ),
+        (
+            "(c) weights of n=4 sum to 0.98",
+            &cornell,
+            Defect::ScaleWeights { n: 4, factor: 0.98 },
+        ),
+        (
+            "(d) no Russian-roulette factor",
+            &cornell,
+            Defect::DropRussianRoulette,
+        ),
+        (
+            "(b) furnace: no cosine in C[1,1]",
+            &furnace,
+            Defect::DropConnectionCosine { i: 1, j: 1 },
+        ),
+        (
+            "(c) furnace: weights of n=4 x 0.98",
+            &furnace,
+            Defect::ScaleWeights { n: 4, factor: 0.98 },
+        ),
+        (
+            "(d) furnace: no Russian roulette",
+            &furnace,
+            Defect::DropRussianRoulette,
+        ),
+    ];
+    let mut missed = Vec::new();
+    for (what, s, defect) in cases {
+        let (_, input) = run_store(s, defect, &root);
+        let r = check(&input, &CheckConfig::default());
+        println!(
+            "{what}: {} -> {}",
+            summary_line(&r),
+            if r.pass { "PASS" } else { "FAIL" }
+        );
+        println!("  {}", describe_failures(&r));
+        if r.pass {
+            missed.push(what);
+        }
+    }
+    assert!(missed.is_empty(), "not detected: {missed:?}");
+    std::fs::remove_dir_all(&root).ok();
+}
+
+/// The smallest bias each test detects at the default size: one strategy
+/// scaled by f (C[0,1], direct light by NEE) and the MIS weights of one
+/// length (n = 4) scaled by f, |f − 1| ∈ {0.005, 0.01, 0.02, 0.05}. For
+/// each defect the factors are tried from small to large and the first
+/// one each test (and scope) rejects is printed with the relative bias it
+/// caused in the image of balance. Asserted: every defect is detected by
+/// some test at |f − 1| ≤ 0.02 (f = 1 passes: injected_defects_make_check_fail).
+#[test]
+fn smallest_detected_bias() {
+    let root = tmp("sweep");
+    let cornell = spec("sweep", "cornell", DEFAULT, &["balance"], 11, "");
+    let steps = [0.005, 0.01, 0.02, 0.05];
+    type MakeDefect = fn(f64) -> Defect;
+    let defects: [(&str, MakeDefect); 2] = [
+        ("C[0,1] x f", |f| Defect::ScaleStrategy {
+            i: 0,
+            j: 1,
+            factor: f as f32,
+        }),
+        ("weights n=4 x f", |f| Defect::ScaleWeights {
+            n: 4,
+            factor: f,
+        }),
+    ];
+    for (what, make) in defects {
+        let mut first: Vec<(String, f64, f64)> = Vec::new();
+        for d in steps {
+            let f = if what.starts_with("weights") {
+                1.0 - d
+            } else {
+                1.0 + d
+            };
+            let (_, input) = run_store(&cornell, make(f), &root);
+            let r = check(&input, &CheckConfig::default());
+            for t in ["1 reference", "2 strategies"] {
+                for image in [true, false] {
+                    let key = format!("test {t} {}", if image { "image" } else { "block" });
+                    if min_p(&r, t, image) < r.alpha && !first.iter().any(|x| x.0 == key) {
+                        // relative bias of balance's image against the reference
+                        let rel = r
+                            .rows
+                            .iter()
+                            .find(|x| x.subject == "balance" && x.scope == "image")
+                            .and_then(|x| x.rel_diff)
+                            .unwrap_or(f64::NAN);
+                        first.push((key, f, rel));
+                    }
+                }
+            }
+            let images = first.iter().filter(|x| x.0.ends_with("image")).count();
+            if images == 2 {
+                break;
+            }
+        }
+        for (key, f, rel) in &first {
+            println!("{what}: {key} first rejects f = {f} (balance image bias {rel:+.4})");
+        }
+        let detected = first
+            .iter()
+            .map(|x| (x.1 - 1.0).abs())
+            .fold(f64::INFINITY, f64::min);
+        println!("{what}: smallest detected |f - 1| = {detected}");
+        assert!(
+            detected <= 0.02 + 1e-12,
+            "{what} not detected at |f - 1| = 0.02"
+        );
+    }
+    std::fs::remove_dir_all(&root).ok();
 }

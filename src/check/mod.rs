@@ -170,8 +170,9 @@ pub struct Unit {
     pub result: TTest,
 }
 
-/// Runs the four tests on `input`.
-pub fn check(input: &CheckInput, config: &CheckConfig) -> Report {
+/// The p-values of tests 1–3 (for calibration studies), the block side,
+/// and notes on what was skipped.
+pub fn units(input: &CheckInput, config: &CheckConfig) -> (Vec<Unit>, u32, Vec<String>) {
     let k = config.block_side(input.runs, input.spp, input.width, input.height);
     let (tiles, whole) = suite::layout(input, k);
     let mut units = Vec::new();
@@ -199,6 +200,12 @@ pub fn check(input: &CheckInput, config: &CheckConfig) -> Report {
             config.max_rel_se
         ));
     }
+    (units, k, notes)
+}
+
+/// Runs the four tests on `input`.
+pub fn check(input: &CheckInput, config: &CheckConfig) -> Report {
+    let (units, k, notes) = units(input, config);
     let tails = suite::tails(input);
     report::build(input, config, k, units, tails, notes)
 }
