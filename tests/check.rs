@@ -170,8 +170,8 @@ impl Acc {
     fn add(&mut self, img: &Image) {
         self.n += 1;
         for (k, p) in img.data.iter().enumerate() {
-            for c in 0..3 {
-                let v = p[c] as f64;
+            for (c, &v) in p.iter().enumerate() {
+                let v = v as f64;
                 self.sum[k][c] += v;
                 self.sq[k][c] += v * v;
             }
@@ -536,6 +536,51 @@ fn smallest_detected_bias() {
             detected <= 0.02 + 1e-12,
             "{what} not detected at |f - 1| = 0.02"
         );
+    }
+    std::fs::remove_dir_all(&root).ok();
+}
+
+/// `mislab check <results folder>`: exit status 0 and a check.json with
+/// per-block z-scores on a correct store; non-zero on a store with a
+/// dropped Russian-roulette factor (α = 0.01).
+#[test]
+fn command_exit_status_and_check_json() {
+    let root = tmp("cli");
+    let size = Size {
+        res: 16,
+        max_vertices: 4,
+        spp: 8,
+        runs: 4,
+        ref_spp: 64,
+    };
+    let s = spec("cli", "cornell", size, &["balance"], 21, "");
+    let bin = env!("CARGO_BIN_EXE_mislab");
+    for (defect, ok) in [(Defect::None, true), (Defect::DropRussianRoulette, false)] {
+        let (dir, _) = run_store(&s, defect, &root);
+        let out = std::process::Command::new(bin)
+            .arg("check")
+            .arg(&dir)
+            .output()
+            .unwrap();
+        let stdout = String::from_utf8_lossy(&out.stdout);
+        assert_eq!(
+            out.status.success(),
+            ok,
+            "{defect:?}:\n{stdout}\n{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        assert!(
+            stdout.contains("estimator / strategy") && stdout.contains("p (adj.)"),
+            "{stdout}"
+        );
+        let json: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.join("check.json")).unwrap())
+                .unwrap();
+        assert_eq!(json["pass"].as_bool(), Some(ok));
+        let z = json["z_scores"]["balance"]
+            .as_array()
+            .expect("z-scores of balance");
+        assert!(!z.is_empty() && z.iter().all(|v| v.as_f64().is_some_and(f64::is_finite)));
     }
     std::fs::remove_dir_all(&root).ok();
 }

@@ -223,7 +223,7 @@ pub fn welch(x: &Moment, y: &Moment) -> Option<TTest> {
     }
     let floor = REL_SE_FLOOR * scale;
     let se = (var + floor * floor).sqrt();
-    if !(se > 0.0) || !se.is_finite() || !diff.is_finite() {
+    if se.is_nan() || se <= 0.0 || !se.is_finite() || !diff.is_finite() {
         // se = 0 with a difference, or a non-finite input: a certain failure
         return Some(TTest {
             t: f64::INFINITY,
