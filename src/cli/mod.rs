@@ -6,9 +6,11 @@
 //! - `experiment`: `run`, `reference` and `show` from experiment specs.
 //! - `compare`: two EXRs → image and block means, ratios.
 //! - `plot`: charts and report of a results folder.
+//! - `check`: statistical unbiasedness checks of a results folder.
 //! - `scene`: resolves `--scene` (built-in name or scene file).
 
 pub mod bench;
+pub mod check;
 pub mod compare;
 pub mod experiment;
 pub mod list;
