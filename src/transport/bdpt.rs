@@ -283,7 +283,16 @@ fn walk(
     let mut rays = 0;
     while path.len() < max_len {
         let prev = *path.last().expect("walk starts from an endpoint");
-        let ray = Ray::new(offset_ray_origin(prev.p, prev.ng, dir), dir);
+        // The lens is no surface: an offset there would move the eye
+        // (7.8e-4 forward in the Cornell box, enough to shift the light's
+        // edge by 0.006 px against the connections to y_0; found by
+        // `mislab check`). Surfaces leave along their normal.
+        let origin = if prev.kind == Kind::Lens {
+            prev.p
+        } else {
+            offset_ray_origin(prev.p, prev.ng, dir)
+        };
+        let ray = Ray::new(origin, dir);
         rays += 1;
         let hit = scene.intersect(&ray);
         if let Some(hits) = lens_hits.as_deref_mut() {
