@@ -218,6 +218,7 @@ fn synthetic(dir: &Path, check: bool) -> Summary {
     }
     let summary = Summary {
         mislab_version: "0.1.0".into(),
+        transport_version: mislab::transport::TRANSPORT_VERSION.into(),
         experiment: dir.file_name().unwrap().to_string_lossy().into_owned(),
         scene: "cornell".into(),
         width: W,

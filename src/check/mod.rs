@@ -211,7 +211,8 @@ pub fn check(input: &CheckInput, config: &CheckConfig) -> Report {
 }
 
 /// The results folder of `spec`: `opts.out` or `results/<name>`, reused
-/// when it holds a summary and its `spec.json` equals `spec`, otherwise
+/// when it holds a summary written by this transport version and its
+/// `spec.json` equals `spec`, otherwise
 /// run by `experiment::run` ("runs what is missing"). Returns the folder
 /// and whether it was run now.
 pub fn results_for_spec(
@@ -226,7 +227,10 @@ pub fn results_for_spec(
     let stored = std::fs::read_to_string(out.join("spec.json"))
         .ok()
         .and_then(|t| crate::experiment::Spec::parse(&t, "stored spec.json").ok());
-    if stored.as_ref() == Some(spec) && out.join("summary.json").is_file() {
+    let current = crate::experiment::Results::load(&out)
+        .map(|r| r.summary.transport_version == crate::transport::TRANSPORT_VERSION)
+        .unwrap_or(false);
+    if stored.as_ref() == Some(spec) && current {
         return Ok((out, false));
     }
     let mut o = opts.clone();

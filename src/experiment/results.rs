@@ -108,6 +108,10 @@ pub struct PyramidSummary {
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 pub struct Summary {
     pub mislab_version: String,
+    /// `transport::TRANSPORT_VERSION` of the renderer that wrote it (stored
+    /// results of another version are stale).
+    #[serde(default)]
+    pub transport_version: String,
     pub experiment: String,
     pub scene: String,
     pub width: u32,

@@ -210,6 +210,7 @@ pub(crate) fn write_store(
     };
     Ok(Summary {
         mislab_version: env!("CARGO_PKG_VERSION").into(),
+        transport_version: crate::transport::TRANSPORT_VERSION.into(),
         experiment: spec.name.clone(),
         scene: scene.name.clone(),
         width: w,
