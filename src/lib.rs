@@ -6,6 +6,9 @@
 //! `material`, `light`, `camera` → `scene` (built-ins, pbrt-v4 loader) →
 //! `transport` (walks, strategies, MIS, render loop) → `image` (EXR/PNG).
 
+// `!(x > 0.0)` is used on purpose throughout: it is also true for NaN.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 pub mod camera;
 pub mod check;
 pub mod experiment;
