@@ -55,7 +55,9 @@ pub struct RunOptions {
 impl RunOptions {
     /// The reference cache folder (default `results/references`).
     pub fn reference_cache(&self) -> PathBuf {
-        self.references.clone().unwrap_or_else(reference::default_cache)
+        self.references
+            .clone()
+            .unwrap_or_else(reference::default_cache)
     }
 }
 

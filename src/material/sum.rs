@@ -63,17 +63,25 @@ impl Bsdf for Sum {
         self.lobes.iter().map(|l| l.eval(wo, wi, mode)).sum()
     }
 
-    /// Mixture density Σ_k q_k p_k(wi).
+    /// Mixture density Σ_k q_k p_k(wi), as (Σ_k a_k p_k(wi)) / Σ_k a_k with
+    /// the selection weights a_k = max_channel(albedo_k(wo)) evaluated once
+    /// (uniform Σ_k p_k(wi) / K when every a_k is zero).
     fn pdf(&self, wo: Vec3, wi: Vec3) -> f32 {
-        let total = self.total_weight(wo);
-        let mut pdf = 0.0;
-        for (k, lobe) in self.lobes.iter().enumerate() {
-            let qk = self.prob(k, wo, total);
-            if qk > 0.0 {
-                pdf += qk * lobe.pdf(wo, wi);
+        let mut total = 0.0f32;
+        let mut weighted = 0.0f32;
+        for k in 0..self.lobes.len() {
+            let a = self.weight(k, wo);
+            if a > 0.0 {
+                total += a;
+                weighted += a * self.lobes[k].pdf(wo, wi);
             }
         }
-        pdf
+        if total > 0.0 {
+            weighted / total
+        } else {
+            let n = self.lobes.len().max(1) as f32;
+            self.lobes.iter().map(|l| l.pdf(wo, wi)).sum::<f32>() / n
+        }
     }
 
     fn sample(&self, wo: Vec3, uc: f32, u: Vec2, mode: Mode) -> Option<BsdfSample> {

@@ -21,8 +21,8 @@ use crate::rng::Sampler;
 use crate::scene::{Scene, NO_LIGHT};
 
 use super::estimator::Estimator;
-use super::mis::{can_produce, strategy_densities, weight, Combination};
-use super::vertex::{continuation, cos_at, pdf_area, pdf_area_own, Kind, Vertex};
+use super::mis::{can_produce, strategy_densities, weight, weight_ratio, Combination};
+use super::vertex::{continuation, cos_at, pdf_area, pdf_area_framed, pdf_area_own, Kind, Vertex};
 
 /// Where contributions go. `splat` is the pixel of a light-side strategy
 /// (j ≤ 0); `None` means the sample's own pixel. `value` is the unweighted
@@ -125,6 +125,13 @@ pub struct Scratch {
     light: Vec<Vertex>,
     eye: Vec<Vertex>,
     lens_hits: Vec<LensHit>,
+    mis: Densities,
+}
+
+/// The per-vertex densities of the path of one contribution, z_0..z_{n−1}
+/// (`fwd` = p→, `rev` = p←), and buffers for the generic weight rules.
+#[derive(Default)]
+struct Densities {
     fwd: Vec<f64>,
     rev: Vec<f64>,
     delta: Vec<bool>,
@@ -281,8 +288,11 @@ fn walk(
     drop_rr: bool,
 ) -> u64 {
     let mut rays = 0;
+    // Shading frame and local wo of the previous vertex when it is a
+    // surface vertex (to reuse in its densities).
+    let mut prev_local: Option<(Frame, Vec3)> = None;
     while path.len() < max_len {
-        let prev = *path.last().expect("walk starts from an endpoint");
+        let prev = path.last().expect("walk starts from an endpoint");
         let ray = Ray::new(offset_ray_origin(prev.p, prev.ng, dir), dir);
         rays += 1;
         let hit = scene.intersect(&ray);
@@ -303,6 +313,10 @@ fn walk(
         let frame = Frame::from_normal(sp.ns);
         let wo_local = frame.to_local(wo);
         let p_cont = continuation(bsdf, wo_local);
+        let pdf_fwd = match &prev_local {
+            Some((f, wo)) => pdf_area_framed(scene, prev, f, *wo, Some(prev.cont), sp.p, sp.ng),
+            None => pdf_area_own(scene, prev, sp.p, sp.ng),
+        } as f32;
         path.push(Vertex {
             kind: Kind::Surface,
             p: sp.p,
@@ -314,7 +328,7 @@ fn walk(
             light: prim.light,
             delta: bsdf.is_delta(),
             delta_prob: 0.0,
-            pdf_fwd: pdf_area_own(scene, &prev, sp.p, sp.ng) as f32,
+            pdf_fwd,
             pdf_rev: 0.0,
             cont: p_cont,
         });
@@ -322,8 +336,12 @@ fn walk(
         if k >= 2 {
             // The density with which a walk coming the other way (from
             // this vertex, through path[k-1]) samples path[k-2].
-            let (a, b) = (path[k - 2], path[k - 1]);
-            path[k - 2].pdf_rev = pdf_area(scene, &b, -wo, a.p, a.ng) as f32;
+            let (a, b) = (&path[k - 2], &path[k - 1]);
+            let rev = match &prev_local {
+                Some((f, _)) => pdf_area_framed(scene, b, f, f.to_local(-wo), None, a.p, a.ng),
+                None => pdf_area(scene, b, -wo, a.p, a.ng),
+            } as f32;
+            path[k - 2].pdf_rev = rev;
         }
         if path.len() >= max_len {
             break;
@@ -350,6 +368,7 @@ fn walk(
             path[k].delta_prob = bs.pdf;
         }
         dir = wi;
+        prev_local = Some((frame, wo_local));
         if !(beta.max_element() > 0.0) || !beta.is_finite() {
             break;
         }
@@ -369,9 +388,11 @@ fn shading_correction(ng: Vec3, ns: Vec3, wo: Vec3, wi: Vec3) -> f32 {
     }
 }
 
-/// Weight of strategy s for the path whose densities are in `sc`.
-fn weigh(plan: &Plan, sc: &mut Scratch, s: usize) -> f64 {
-    let n = sc.fwd.len();
+/// Weight of strategy s for the path whose densities are in `d`: the
+/// one-pass ratio form (`mis::weight_ratio`) for uniform, balance and
+/// power, else the strategy densities p_s and `mis::weight`.
+fn weigh(plan: &Plan, d: &mut Densities, s: usize) -> f64 {
+    let n = d.fwd.len();
     if plan.rule == Combination::Single {
         return if plan.estimator.chosen(n) == Some(s) {
             1.0
@@ -379,19 +400,25 @@ fn weigh(plan: &Plan, sc: &mut Scratch, s: usize) -> f64 {
             0.0
         };
     }
-    sc.p.resize(n + 1, 0.0);
-    sc.ok.resize(n + 1, false);
-    strategy_densities(&sc.fwd, &sc.rev, &mut sc.p);
-    can_produce(&sc.p, &sc.delta, plan.lens_hittable, &mut sc.ok);
-    weight(plan.rule, s, &sc.p, &sc.ok)
+    if let Some(w) = weight_ratio(plan.rule, s, &d.fwd, &d.rev, &d.delta, plan.lens_hittable) {
+        return w;
+    }
+    d.p.resize(n + 1, 0.0);
+    d.ok.resize(n + 1, false);
+    strategy_densities(&d.fwd, &d.rev, &mut d.p);
+    can_produce(&d.p, &d.delta, plan.lens_hittable, &mut d.ok);
+    weight(plan.rule, s, &d.p, &d.ok)
 }
 
-/// Hands one contribution of C_{i,j} (strategy s, densities in `sc`) to
-/// the sink: weight, injected defects (tests), audit (tests).
+/// Hands one contribution of C_{i,j} (strategy s, densities in `d`, the
+/// subpaths in `light` and `eye`) to the sink: weight, injected defects
+/// (tests), audit (tests).
 #[allow(clippy::too_many_arguments)]
 fn emit(
     plan: &Plan,
-    sc: &mut Scratch,
+    d: &mut Densities,
+    light: &[Vertex],
+    eye: &[Vertex],
     i: i32,
     j: i32,
     splat: Option<u32>,
@@ -400,8 +427,8 @@ fn emit(
     sink: &mut impl Sink,
 ) {
     let s = (i + 1) as usize;
-    let n = sc.fwd.len();
-    let mut w = weigh(plan, sc, s);
+    let n = d.fwd.len();
+    let mut w = weigh(plan, d, s);
     match plan.defect {
         Defect::ScaleStrategy {
             i: di,
@@ -415,40 +442,43 @@ fn emit(
         let mut z: Vec<Vertex> = Vec::with_capacity(n);
         // a lens hit is x_i itself: the light vertices are x_0..x_{i-1}
         let light_count = if lens.is_some() { i } else { i + 1 };
-        z.extend_from_slice(&sc.light[..light_count.max(0) as usize]);
+        z.extend_from_slice(&light[..light_count.max(0) as usize]);
         z.extend(lens);
         if j >= 0 {
-            z.extend(sc.eye[..=j as usize].iter().rev());
+            z.extend(eye[..=j as usize].iter().rev());
         }
-        sink.audit(&z, &sc.fwd, &sc.rev, &sc.delta, s);
+        sink.audit(&z, &d.fwd, &d.rev, &d.delta, s);
     }
     sink.add(i, j, splat, value, w);
 }
 
-fn reset(sc: &mut Scratch, n: usize) {
-    sc.fwd.clear();
-    sc.fwd.resize(n, 0.0);
-    sc.rev.clear();
-    sc.rev.resize(n, 0.0);
-    sc.delta.clear();
-    sc.delta.resize(n, false);
+/// Sizes the density buffers for a path of n vertices. The entries keep
+/// stale values: every caller writes all n of them.
+fn reset(d: &mut Densities, n: usize) {
+    d.fwd.resize(n, 0.0);
+    d.rev.resize(n, 0.0);
+    d.delta.resize(n, false);
 }
 
 /// Copies the light vertices x_0..x_i to z_0..z_i and the eye vertices
 /// y_0..y_j to z_{n−1}..z_{n−1−j}.
-fn copy_subpaths(sc: &mut Scratch, i: Option<usize>, j: Option<usize>) {
-    let n = sc.fwd.len();
+fn copy_subpaths(
+    d: &mut Densities,
+    light: &[Vertex],
+    eye: &[Vertex],
+    i: Option<usize>,
+    j: Option<usize>,
+) {
+    let n = d.fwd.len();
     if let Some(i) = i {
-        for k in 0..=i {
-            let v = &sc.light[k];
-            (sc.fwd[k], sc.rev[k], sc.delta[k]) = (v.pdf_fwd as f64, v.pdf_rev as f64, v.delta);
+        for (k, v) in light[..=i].iter().enumerate() {
+            (d.fwd[k], d.rev[k], d.delta[k]) = (v.pdf_fwd as f64, v.pdf_rev as f64, v.delta);
         }
     }
     if let Some(j) = j {
-        for m in 0..=j {
-            let v = &sc.eye[m];
+        for (m, v) in eye[..=j].iter().enumerate() {
             let z = n - 1 - m;
-            (sc.fwd[z], sc.rev[z], sc.delta[z]) = (v.pdf_rev as f64, v.pdf_fwd as f64, v.delta);
+            (d.fwd[z], d.rev[z], d.delta[z]) = (v.pdf_rev as f64, v.pdf_fwd as f64, v.delta);
         }
     }
 }
@@ -456,22 +486,25 @@ fn copy_subpaths(sc: &mut Scratch, i: Option<usize>, j: Option<usize>) {
 /// C_{−1,j}: y_j lies on an emitter; the path is z_k = y_{j−k}, n = j + 1.
 fn eye_hits_light(plan: &Plan, sc: &mut Scratch, j: usize, sink: &mut impl Sink) {
     let scene = plan.scene;
-    let y = sc.eye[j];
+    let y = &sc.eye[j];
     let value = y.beta * scene.lights.radiance(y.light, y.ng, y.wo);
     if !(value.max_element() > 0.0) {
         return;
     }
     let n = j + 1;
-    reset(sc, n);
-    copy_subpaths(sc, None, Some(j));
+    let d = &mut sc.mis;
+    reset(d, n);
+    copy_subpaths(d, &sc.light, &sc.eye, None, Some(j));
     // y_j as the light endpoint: p(y) and the emission density towards y_{j−1}.
-    let prev = sc.eye[j - 1];
-    sc.fwd[0] = scene.lights.pdf_point(y.light) as f64;
-    sc.delta[0] = false;
+    let prev = &sc.eye[j - 1];
+    d.fwd[0] = scene.lights.pdf_point(y.light) as f64;
+    d.delta[0] = false;
     let d2 = (prev.p - y.p).length_squared() as f64;
-    sc.fwd[1] =
+    d.fwd[1] =
         scene.lights.pdf_direction(y.light, y.ng, y.wo) as f64 * cos_at(prev.ng, y.wo) as f64 / d2;
-    emit(plan, sc, -1, j as i32, None, value, None, sink);
+    emit(
+        plan, d, &sc.light, &sc.eye, -1, j as i32, None, value, None, sink,
+    );
 }
 
 /// C_{i,−1}: the light walk crossed the lens at x_i = `hit.p`, n = i + 1.
@@ -486,8 +519,9 @@ fn light_hits_lens(plan: &Plan, sc: &mut Scratch, hit: LensHit, sink: &mut impl 
     };
     let value = hit.beta * camera.importance(to_prev.dot(camera.forward));
     let n = i + 1;
-    reset(sc, n);
-    copy_subpaths(sc, Some(i - 1), None);
+    let d = &mut sc.mis;
+    reset(d, n);
+    copy_subpaths(d, &sc.light, &sc.eye, Some(i - 1), None);
     let lens = Vertex {
         kind: Kind::Lens,
         p: hit.p,
@@ -496,22 +530,34 @@ fn light_hits_lens(plan: &Plan, sc: &mut Scratch, hit: LensHit, sink: &mut impl 
         wo: Vec3::ZERO,
         ..prev
     };
-    sc.fwd[i] = pdf_area_own(scene, &prev, hit.p, camera.forward);
-    sc.rev[i] = camera.lens_pdf_area() as f64;
-    sc.rev[i - 1] = pdf_area(scene, &lens, Vec3::ZERO, prev.p, prev.ng);
+    d.fwd[i] = pdf_area_own(scene, &prev, hit.p, camera.forward);
+    d.rev[i] = camera.lens_pdf_area() as f64;
+    d.delta[i] = false;
+    d.rev[i - 1] = pdf_area(scene, &lens, Vec3::ZERO, prev.p, prev.ng);
     if i >= 2 {
-        let pp = sc.light[i - 2];
-        sc.rev[i - 2] = pdf_area(scene, &prev, -to_prev, pp.p, pp.ng);
+        let pp = &sc.light[i - 2];
+        d.rev[i - 2] = pdf_area(scene, &prev, -to_prev, pp.p, pp.ng);
     }
     let px = Some(camera.pixel_index(raster) as u32);
-    emit(plan, sc, i as i32, -1, px, value, Some(lens), sink);
+    emit(
+        plan,
+        d,
+        &sc.light,
+        &sc.eye,
+        i as i32,
+        -1,
+        px,
+        value,
+        Some(lens),
+        sink,
+    );
 }
 
 /// C_{i,j}, i, j ≥ 0: connect x_i and y_j with one deterministic edge.
 fn connect(plan: &Plan, sc: &mut Scratch, i: usize, j: usize, sink: &mut impl Sink) -> u64 {
     let scene = plan.scene;
     let camera = &scene.camera;
-    let (x, y) = (sc.light[i], sc.eye[j]);
+    let (x, y) = (&sc.light[i], &sc.eye[j]);
     if (x.kind == Kind::Surface && x.delta) || (y.kind == Kind::Surface && y.delta) {
         return 0;
     }
@@ -521,8 +567,10 @@ fn connect(plan: &Plan, sc: &mut Scratch, i: usize, j: usize, sink: &mut impl Si
         return 0;
     }
     let w = d / d2.sqrt(); // from x_i towards y_j
-                           // The eye end: W_e at the lens (j = 0, splatted) or f at y_j.
-    let (fy, cos_y, splat) = if j == 0 {
+
+    // The eye end: W_e at the lens (j = 0, splatted) or f at y_j. `ly`, `lx`:
+    // a surface end's shading frame and local wo, wi (reused below).
+    let (fy, cos_y, splat, ly) = if j == 0 {
         let Some(r) = camera.raster_of(y.p, -w) else {
             return 0;
         };
@@ -531,21 +579,30 @@ fn connect(plan: &Plan, sc: &mut Scratch, i: usize, j: usize, sink: &mut impl Si
             Rgb::splat(camera.importance(c)),
             c,
             Some(camera.pixel_index(r) as u32),
+            None,
         )
     } else {
         let frame = Frame::from_normal(y.ns);
-        let wi = frame.to_local(-w);
-        let f = scene.materials[y.id as usize].eval(frame.to_local(y.wo), wi, Mode::Radiance);
-        (f, wi.z.abs(), None)
+        let (wo, wi) = (frame.to_local(y.wo), frame.to_local(-w));
+        let f = scene.materials[y.id as usize].eval(wo, wi, Mode::Radiance);
+        (f, wi.z.abs(), None, Some((frame, wo, wi)))
     };
     // The light end: L_e at x_0 or f at x_i (with the adjoint correction).
-    let (fx, cos_x) = if i == 0 {
-        (scene.lights.radiance(x.id, x.ng, w), x.ng.dot(w).abs())
+    let (fx, cos_x, lx) = if i == 0 {
+        (
+            scene.lights.radiance(x.id, x.ng, w),
+            x.ng.dot(w).abs(),
+            None,
+        )
     } else {
         let frame = Frame::from_normal(x.ns);
-        let wi = frame.to_local(w);
-        let f = scene.materials[x.id as usize].eval(frame.to_local(x.wo), wi, Mode::Importance);
-        (f * shading_correction(x.ng, x.ns, x.wo, w), wi.z.abs())
+        let (wo, wi) = (frame.to_local(x.wo), frame.to_local(w));
+        let f = scene.materials[x.id as usize].eval(wo, wi, Mode::Importance);
+        (
+            f * shading_correction(x.ng, x.ns, x.wo, w),
+            wi.z.abs(),
+            Some((frame, wo, wi)),
+        )
     };
     let cos_y = match plan.defect {
         Defect::DropConnectionCosine { i: di, j: dj } if (di, dj) == (i as i32, j as i32) => 1.0,
@@ -559,19 +616,31 @@ fn connect(plan: &Plan, sc: &mut Scratch, i: usize, j: usize, sink: &mut impl Si
         return 1;
     }
     let n = i + j + 2;
-    reset(sc, n);
-    copy_subpaths(sc, Some(i), Some(j));
-    // Densities around the new edge.
-    sc.rev[i] = pdf_area_own(scene, &y, x.p, x.ng);
-    if i >= 1 {
-        let xp = sc.light[i - 1];
-        sc.rev[i - 1] = pdf_area(scene, &x, w, xp.p, xp.ng);
+    let d = &mut sc.mis;
+    reset(d, n);
+    copy_subpaths(d, &sc.light, &sc.eye, Some(i), Some(j));
+    // Densities around the new edge (`pdf_area` / `pdf_area_own` with the
+    // frames at hand).
+    match &ly {
+        Some((frame, wo, _)) => {
+            d.rev[i] = pdf_area_framed(scene, y, frame, *wo, Some(y.cont), x.p, x.ng)
+        }
+        None => d.rev[i] = pdf_area_own(scene, y, x.p, x.ng),
     }
-    sc.fwd[i + 1] = pdf_area_own(scene, &x, y.p, y.ng);
-    if j >= 1 {
-        let yp = sc.eye[j - 1];
-        sc.fwd[i + 2] = pdf_area(scene, &y, -w, yp.p, yp.ng);
+    match &lx {
+        Some((frame, wo, wi)) => {
+            let xp = &sc.light[i - 1];
+            d.rev[i - 1] = pdf_area_framed(scene, x, frame, *wi, None, xp.p, xp.ng);
+            d.fwd[i + 1] = pdf_area_framed(scene, x, frame, *wo, Some(x.cont), y.p, y.ng);
+        }
+        None => d.fwd[i + 1] = pdf_area_own(scene, x, y.p, y.ng),
     }
-    emit(plan, sc, i as i32, j as i32, splat, value, None, sink);
+    if let Some((frame, _, wi)) = &ly {
+        let yp = &sc.eye[j - 1];
+        d.fwd[i + 2] = pdf_area_framed(scene, y, frame, *wi, None, yp.p, yp.ng);
+    }
+    emit(
+        plan, d, &sc.light, &sc.eye, i as i32, j as i32, splat, value, None, sink,
+    );
     1
 }

@@ -148,6 +148,82 @@ pub fn weight(rule: Combination, s: usize, p: &[f64], ok: &[bool]) -> f64 {
     }
 }
 
+/// Weight of strategy `t` under `Uniform`, `Balance` or `Power(β)` straight
+/// from the per-vertex densities, in one pass and without the products
+/// p_s: with the ratios r_s = p_s / p_t, r_t = 1 and (from the product
+/// form in the module doc)
+///   r_{s+1} = r_s · p→(z_s) / p←(z_s),   r_{s−1} = r_s · p←(z_{s−1}) / p→(z_{s−1}),
+/// balance is w_t = 1 / Σ_m r_m and power w_t = 1 / Σ_m r_m^β over the
+/// strategies m that can produce the path (structurally valid and
+/// 0 < r_m < ∞, i.e. p_m > 0); uniform counts them. Equal to [`weight`]
+/// up to rounding. `None` for the other rules.
+pub fn weight_ratio(
+    rule: Combination,
+    t: usize,
+    fwd: &[f64],
+    rev: &[f64],
+    delta: &[bool],
+    lens_hittable: bool,
+) -> Option<f64> {
+    match rule {
+        Combination::Uniform => Some(ratio_sum(t, fwd, rev, delta, lens_hittable, |_| 1.0)),
+        Combination::Balance => Some(ratio_sum(t, fwd, rev, delta, lens_hittable, |r| r)),
+        Combination::Power(b) if b == 2.0 => {
+            Some(ratio_sum(t, fwd, rev, delta, lens_hittable, |r| r * r))
+        }
+        Combination::Power(b) => Some(ratio_sum(t, fwd, rev, delta, lens_hittable, |r| r.powf(b))),
+        _ => None,
+    }
+}
+
+/// 1 / Σ_m term(r_m) of [`weight_ratio`]; 0 when p_t = Π_{k<t} p→(z_k) ·
+/// Π_{k≥t} p←(z_k) is not positive and finite. Otherwise each of those
+/// factors, which are exactly the divisors of the two passes, is.
+#[inline(always)]
+fn ratio_sum(
+    t: usize,
+    fwd: &[f64],
+    rev: &[f64],
+    delta: &[bool],
+    lens_hittable: bool,
+    term: impl Fn(f64) -> f64,
+) -> f64 {
+    let n = fwd.len();
+    assert!(rev.len() == n && delta.len() == n && t <= n);
+    // 0 < x < ∞ (false for NaN).
+    let usable = |x: f64| x > 0.0 && x < f64::INFINITY;
+    // Strategy s is structurally valid iff s = 0, or s = n and the lens is
+    // hittable, or z_{s−1}, z_s are both non-delta.
+    let pt = fwd[..t].iter().product::<f64>() * rev[t..].iter().product::<f64>();
+    if !usable(pt) || !structurally_valid(t, delta, lens_hittable) {
+        return 0.0;
+    }
+    let mut sum = term(1.0);
+    // Upwards: s = k + 1 for k = t..n−1.
+    let mut r = 1.0;
+    for k in t..n {
+        r *= fwd[k] / rev[k];
+        let valid = if k + 1 == n {
+            lens_hittable
+        } else {
+            !(delta[k] | delta[k + 1])
+        };
+        if valid && usable(r) {
+            sum += term(r);
+        }
+    }
+    // Downwards: s = k for k = t−1..0.
+    r = 1.0;
+    for k in (0..t).rev() {
+        r *= rev[k] / fwd[k];
+        let valid = k == 0 || !(delta[k - 1] | delta[k]);
+        if valid && usable(r) {
+            sum += term(r);
+        }
+    }
+    1.0 / sum
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -178,5 +254,62 @@ mod tests {
             .collect();
         assert_eq!(v, vec![true, false, false, true, false]);
         assert!(structurally_valid(4, &delta, true));
+    }
+
+    #[test]
+    fn ratio_weights_match_product_weights() {
+        // Deterministic pseudo-random densities with zeros and delta flags.
+        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let rules = [
+            Combination::Uniform,
+            Combination::Balance,
+            Combination::Power(2.0),
+            Combination::Power(1.5),
+        ];
+        let mut checked = 0;
+        for _ in 0..2000 {
+            let n = 2 + (next() * 8.0) as usize;
+            let mut dens = || {
+                let u = next();
+                if u < 0.05 {
+                    0.0
+                } else {
+                    (20.0 * u - 10.0).exp()
+                }
+            };
+            let fwd: Vec<f64> = (0..n).map(|_| dens()).collect();
+            let rev: Vec<f64> = (0..n).map(|_| dens()).collect();
+            let delta: Vec<bool> = (0..n).map(|k| k > 0 && next() < 0.15).collect();
+            let lens = next() < 0.5;
+            let mut p = vec![0.0; n + 1];
+            let mut ok = vec![false; n + 1];
+            strategy_densities(&fwd, &rev, &mut p);
+            can_produce(&p, &delta, lens, &mut ok);
+            for rule in rules {
+                for t in 0..=n {
+                    let a = weight(rule, t, &p, &ok);
+                    let b = weight_ratio(rule, t, &fwd, &rev, &delta, lens).unwrap();
+                    assert!(
+                        (a - b).abs() <= 1e-9 * a.abs().max(1e-300),
+                        "{rule:?} t={t}: {a} vs {b} (fwd {fwd:?}, rev {rev:?}, delta {delta:?})"
+                    );
+                    checked += (a > 0.0) as usize;
+                }
+            }
+        }
+        assert!(
+            checked > 1000,
+            "too few positive weights compared: {checked}"
+        );
+        assert_eq!(
+            weight_ratio(Combination::Maximum, 0, &[1.0], &[1.0], &[false], false),
+            None
+        );
     }
 }

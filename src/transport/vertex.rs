@@ -75,7 +75,17 @@ pub fn cos_at(v_ng: Vec3, w: Vec3) -> f32 {
 /// |cos θ_target| / d². For a Light vertex the emission density, for the
 /// Lens the (whole-image) camera direction density; `arrival` is then unused.
 pub fn pdf_area(scene: &Scene, v: &Vertex, arrival: Vec3, target: Vec3, target_ng: Vec3) -> f64 {
-    pdf_area_with(scene, v, arrival, None, target, target_ng)
+    pdf_area_with(
+        scene,
+        v,
+        || {
+            let frame = Frame::from_normal(v.ns);
+            (frame, frame.to_local(arrival))
+        },
+        None,
+        target,
+        target_ng,
+    )
 }
 
 /// [`pdf_area`] for the walk's own arrival direction `v.wo`, with the
@@ -83,14 +93,49 @@ pub fn pdf_area(scene: &Scene, v: &Vertex, arrival: Vec3, target: Vec3, target_n
 /// walk computed from the same inputs, so the result is bit-identical).
 #[inline]
 pub fn pdf_area_own(scene: &Scene, v: &Vertex, target: Vec3, target_ng: Vec3) -> f64 {
-    pdf_area_with(scene, v, v.wo, Some(v.cont), target, target_ng)
+    pdf_area_with(
+        scene,
+        v,
+        || {
+            let frame = Frame::from_normal(v.ns);
+            (frame, frame.to_local(v.wo))
+        },
+        Some(v.cont),
+        target,
+        target_ng,
+    )
+}
+
+/// [`pdf_area`] (`cont` = None) or [`pdf_area_own`] (`cont` = `Some(v.cont)`)
+/// with the shading frame `frame` = `Frame::from_normal(v.ns)` and the
+/// local arrival direction `arrival_local` = `frame.to_local(arrival)`
+/// already at hand (bit-identical results; both unused unless `v` is a
+/// Surface vertex).
+#[inline]
+pub fn pdf_area_framed(
+    scene: &Scene,
+    v: &Vertex,
+    frame: &Frame,
+    arrival_local: Vec3,
+    cont: Option<f32>,
+    target: Vec3,
+    target_ng: Vec3,
+) -> f64 {
+    pdf_area_with(
+        scene,
+        v,
+        || (*frame, arrival_local),
+        cont,
+        target,
+        target_ng,
+    )
 }
 
 #[inline(always)]
 fn pdf_area_with(
     scene: &Scene,
     v: &Vertex,
-    arrival: Vec3,
+    local: impl FnOnce() -> (Frame, Vec3),
     cont: Option<f32>,
     target: Vec3,
     target_ng: Vec3,
@@ -106,8 +151,7 @@ fn pdf_area_with(
         Kind::Light => scene.lights.pdf_direction(v.id, v.ng, w) as f64,
         Kind::Surface => {
             let bsdf = scene.materials[v.id as usize].as_ref();
-            let frame = Frame::from_normal(v.ns);
-            let a = frame.to_local(arrival);
+            let (frame, a) = local();
             let pd = if v.delta {
                 v.delta_prob
             } else {
