@@ -230,7 +230,14 @@ impl Bvh {
         if self.nodes.is_empty() || !(ray.t_max > 0.0) {
             return None;
         }
-        let tri = TriRay::new(ray)?;
+        // A zero or non-finite direction or origin cannot hit anything
+        // (exactly when `TriRay::new` fails); the triangle constants are
+        // built at the first triangle reached (shadow rays often reach none).
+        let d = ray.dir;
+        if !d.is_finite() || !ray.origin.is_finite() || d.abs().max_element() == 0.0 {
+            return None;
+        }
+        let mut tri: Option<TriRay> = None;
         let q = SlabRay::new(ray);
         let mut t_best = ray.t_max;
         let mut best: Option<(usize, f32, f32)> = None;
@@ -268,7 +275,11 @@ impl Bvh {
                     let id = self.prim_ids[i];
                     let v = &self.prims[i].v;
                     if id & SPHERE_BIT == 0 {
-                        if let Some((t, b1, b2)) = intersect_triangle(&tri, v, t_best) {
+                        if tri.is_none() {
+                            tri = TriRay::new(ray);
+                        }
+                        let hit = tri.as_ref().and_then(|r| intersect_triangle(r, v, t_best));
+                        if let Some((t, b1, b2)) = hit {
                             t_best = t;
                             best = Some((i, b1, b2));
                             if ANY {
