@@ -15,4 +15,4 @@ pub use render::{render, RenderOutput, RenderSettings};
 
 /// Version of what the transport code estimates. Bump it whenever a change
 /// can alter rendered values: cached references are keyed by it.
-pub const TRANSPORT_VERSION: &str = "2";
+pub const TRANSPORT_VERSION: &str = "3";
