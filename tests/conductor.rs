@@ -20,6 +20,8 @@
 //! Jacobian |det M| / |M w|³ of that map. They are also covered by the
 //! deterministic sample/eval/pdf identities and the albedo test.
 
+mod common;
+
 use glam::DVec3;
 use mislab::material::conductor::fresnel_conductor;
 use mislab::material::{Bsdf, Conductor, Microfacet, MicrofacetKind, Mode};
@@ -100,32 +102,12 @@ fn stretched_gof(
     )
 }
 
-fn report(name: &str, r: &GofResult) {
-    println!(
-        "{name}: X2 = {:.1}, dof = {}, p = {:.4}, ∫pdf = {:.5}",
-        r.statistic, r.dof, r.p_value, r.integral
-    );
-}
-
 fn accept(name: &str, r: &GofResult) {
-    report(name, r);
-    assert_eq!(r.invalid_samples, 0, "{name}");
-    assert!(
-        r.passes(level()),
-        "{name}: rejected at {:.2e}: {r:?}",
-        level()
-    );
+    common::gof_accept(name, r, level());
 }
 
 fn reject(name: &str, r: &GofResult) {
-    println!(
-        "negative control {name}: X2 = {:.1}, dof = {}, p = {:.3e}",
-        r.statistic, r.dof, r.p_value
-    );
-    assert!(
-        !r.passes(level()),
-        "negative control {name} not rejected: {r:?}"
-    );
+    common::gof_reject(name, r, level());
 }
 
 /// 18 plain chi-square tests: both kinds, α ∈ {0.1, 0.3, 0.6}, three wo

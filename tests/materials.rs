@@ -9,6 +9,8 @@
 //! 4.5σ tolerance (two-sided p ≈ 7e-6 each). Fixed seeds throughout.
 //! Run with `--nocapture` to see the p-values.
 
+mod common;
+
 use glam::DVec3;
 use mislab::material::dielectric::fresnel_dielectric;
 use mislab::material::phong::phong_albedo;
@@ -52,27 +54,11 @@ fn gof(m: &dyn Bsdf, wo: Vec3, seed: u64, pdf: &dyn Fn(Vec3) -> f64) -> GofResul
 }
 
 fn accept(name: &str, r: &GofResult) {
-    println!(
-        "{name}: X2 = {:.1}, dof = {}, p = {:.4}, ∫pdf = {:.5}",
-        r.statistic, r.dof, r.p_value, r.integral
-    );
-    assert_eq!(r.invalid_samples, 0, "{name}");
-    assert!(
-        r.passes(level()),
-        "{name}: rejected at {:.2e}: {r:?}",
-        level()
-    );
+    common::gof_accept(name, r, level());
 }
 
 fn reject(name: &str, r: &GofResult) {
-    println!(
-        "negative control {name}: X2 = {:.1}, dof = {}, p = {:.3e}",
-        r.statistic, r.dof, r.p_value
-    );
-    assert!(
-        !r.passes(level()),
-        "negative control {name} not rejected: {r:?}"
-    );
+    common::gof_reject(name, r, level());
 }
 
 fn check_material_gof(name: &str, m: &dyn Bsdf, wo: Vec3, seed: u64) {

@@ -6,6 +6,8 @@
 //! p below that same per-test level. Fixed seeds throughout.
 //! Run with `--nocapture` to see the p-values.
 
+mod common;
+
 use mislab::math::{Vec2, Vec3, PI};
 use mislab::sampling::*;
 use mislab::stats::chi2::{direction_gof, sidak, square_gof, GofResult};
@@ -24,27 +26,11 @@ fn level() -> f64 {
 }
 
 fn accept(name: &str, r: &GofResult) {
-    println!(
-        "{name}: X2 = {:.1}, dof = {}, p = {:.4}, pooled = {}, integral = {:.5}",
-        r.statistic, r.dof, r.p_value, r.pooled_cells, r.integral
-    );
-    assert_eq!(r.invalid_samples, 0, "{name}: invalid samples");
-    assert!(
-        r.passes(level()),
-        "{name}: rejected at per-test level {:.2e}: {r:?}",
-        level()
-    );
+    common::gof_accept(name, r, level());
 }
 
 fn reject(name: &str, r: &GofResult) {
-    println!(
-        "negative control {name}: X2 = {:.1}, dof = {}, p = {:.3e}",
-        r.statistic, r.dof, r.p_value
-    );
-    assert!(
-        !r.passes(level()),
-        "negative control {name} was not rejected: {r:?}"
-    );
+    common::gof_reject(name, r, level());
 }
 
 fn dir_gof(seed: u64, sample: impl Fn(Vec2) -> Vec3, pdf: impl Fn(Vec3) -> f64) -> GofResult {

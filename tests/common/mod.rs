@@ -35,3 +35,29 @@ pub fn image_mean(img: &mislab::image::Image) -> f64 {
     let m = img.mean();
     (m[0] + m[1] + m[2]) / 3.0
 }
+
+/// Asserts that a goodness-of-fit test accepts at `level` (and that every
+/// sample was valid), printing its figures.
+pub fn gof_accept(name: &str, r: &mislab::stats::chi2::GofResult, level: f64) {
+    println!(
+        "{name}: X2 = {:.1}, dof = {}, p = {:.4}, pooled = {}, integral = {:.5}",
+        r.statistic, r.dof, r.p_value, r.pooled_cells, r.integral
+    );
+    assert_eq!(r.invalid_samples, 0, "{name}: invalid samples");
+    assert!(
+        r.passes(level),
+        "{name}: rejected at per-test level {level:.2e}: {r:?}"
+    );
+}
+
+/// Asserts that a negative control is rejected at `level`.
+pub fn gof_reject(name: &str, r: &mislab::stats::chi2::GofResult, level: f64) {
+    println!(
+        "negative control {name}: X2 = {:.1}, dof = {}, p = {:.3e}",
+        r.statistic, r.dof, r.p_value
+    );
+    assert!(
+        !r.passes(level),
+        "negative control {name} was not rejected: {r:?}"
+    );
+}
