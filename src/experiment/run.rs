@@ -103,11 +103,12 @@ fn levels(spp: u32) -> Vec<u32> {
     v
 }
 
-/// Which estimator carries the pyramid: the first combination in the
-/// list, else the first estimator.
+/// Which estimator carries the pyramid: `balance` when listed, else the
+/// first combination in the list, else the first estimator.
 fn pyramid_owner(ests: &[Estimator]) -> usize {
     ests.iter()
-        .position(|e| e.rule() != Combination::Single)
+        .position(|e| e.rule() == Combination::Balance)
+        .or_else(|| ests.iter().position(|e| e.rule() != Combination::Single))
         .unwrap_or(0)
 }
 
@@ -468,4 +469,24 @@ pub fn reference_only(
         cache.join(&r.info.key)
     };
     Ok((path, r.info))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_pyramid_rides_on_balance_when_listed() {
+        let ests = |names: &[&str]| {
+            names
+                .iter()
+                .map(|n| Estimator::parse(n).unwrap())
+                .collect::<Vec<_>>()
+        };
+        assert_eq!(pyramid_owner(&ests(&["pt", "uniform", "balance"])), 2);
+        assert_eq!(pyramid_owner(&ests(&["pt", "uniform", "power"])), 1);
+        assert_eq!(pyramid_owner(&ests(&["pt", "nee"])), 0);
+        assert_eq!(levels(16), vec![1, 2, 4, 8, 16]);
+        assert_eq!(levels(6), vec![1, 2, 4, 6]);
+    }
 }
