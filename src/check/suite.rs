@@ -39,6 +39,7 @@ fn compare(
     y: &Estimate,
     tiles: &[Block],
     whole: &Block,
+    guards: &[&Estimate],
 ) {
     let max_rel_se = sink.max_rel_se;
     let (units, untestable) = (&mut *sink.units, &mut *sink.untestable);
@@ -49,7 +50,16 @@ fn compare(
         for b in list {
             for c in 0..3 {
                 let (mx, my): (Moment, Moment) = (block_moment(x, b, c), block_moment(y, b, c));
-                if !(clt_ok(&mx, x.dof, max_rel_se) && clt_ok(&my, y.dof, max_rel_se)) {
+                // A sum of weighted images hides a component that saw
+                // nothing here (a rare event no run caught: mean and
+                // variance both 0, so the sum's variance is too small):
+                // every strategy that contributes somewhere in the image
+                // must have been observed in this block too.
+                let parts_ok = guards.iter().all(|g| {
+                    let m = block_moment(g, b, c);
+                    m.mean != 0.0 || m.var != 0.0
+                });
+                if !(parts_ok && clt_ok(&mx, x.dof, max_rel_se) && clt_ok(&my, y.dof, max_rel_se)) {
                     if mx != my {
                         *untestable += 1;
                     }
@@ -103,6 +113,7 @@ pub fn against_reference(
             reference,
             tiles,
             whole,
+            &[],
         );
     }
     skipped
@@ -112,9 +123,10 @@ pub fn against_reference(
 /// non-zero unweighted image, and the sum of the weighted images of that
 /// length (variance by the Cauchy–Schwarz bound), which equals the same
 /// image exactly when the MIS weights of every path sum to 1.
-fn length_members(input: &CheckInput, n: u32) -> Vec<(String, Estimate)> {
+fn length_members(input: &CheckInput, n: u32) -> (Vec<(String, Estimate)>, Vec<Estimate>) {
     let mut members = Vec::new();
     let mut weighted = Vec::new();
+    let mut parts = Vec::new();
     for s in input.pyramid.iter().filter(|s| s.n() == n) {
         if let Some(w) = &s.weighted {
             weighted.push(w);
@@ -123,13 +135,14 @@ fn length_members(input: &CheckInput, n: u32) -> Vec<(String, Estimate)> {
             continue;
         }
         members.push((s.name(), s.unweighted.clone()));
+        parts.push(s.unweighted.clone());
     }
     if let Some(sum) = Estimate::sum_bound(&weighted) {
         if !sum.is_zero() {
             members.push((format!("Σw(n={n})"), sum));
         }
     }
-    members
+    (members, parts)
 }
 
 /// Test 2: for each path length, all strategies agree (pairwise Welch
@@ -152,7 +165,8 @@ pub fn strategies_agree(
         Some(false) => {}
     }
     for n in 2..=input.max_vertices {
-        let members = length_members(input, n);
+        let (members, parts) = length_members(input, n);
+        let part_refs: Vec<&Estimate> = parts.iter().collect();
         let subject = format!("length n={n}");
         for a in 0..members.len() {
             for b in a + 1..members.len() {
@@ -166,6 +180,11 @@ pub fn strategies_agree(
                     &members[b].1,
                     tiles,
                     whole,
+                    if members[b].0.starts_with('Σ') {
+                        &part_refs
+                    } else {
+                        &[]
+                    },
                 );
             }
         }
@@ -185,12 +204,16 @@ pub fn furnace(sink: &mut Sink, input: &CheckInput, tiles: &[Block], whole: &Blo
     for n in 2..=input.max_vertices {
         let expected = Estimate::constant(w, h, f.per_length(n));
         let mut weighted = Vec::new();
+        let mut parts = Vec::new();
         for s in input.pyramid.iter().filter(|s| s.n() == n) {
             if let Some(wt) = &s.weighted {
                 weighted.push(wt);
             }
             if input.pinhole && s.j == -1 {
                 continue;
+            }
+            if !s.unweighted.is_zero() {
+                parts.push(&s.unweighted);
             }
             let name = s.name();
             compare(
@@ -202,6 +225,7 @@ pub fn furnace(sink: &mut Sink, input: &CheckInput, tiles: &[Block], whole: &Blo
                 &expected,
                 tiles,
                 whole,
+                &[],
             );
         }
         if let Some(sum) = Estimate::sum_bound(&weighted) {
@@ -215,6 +239,7 @@ pub fn furnace(sink: &mut Sink, input: &CheckInput, tiles: &[Block], whole: &Blo
                 &expected,
                 tiles,
                 whole,
+                &parts,
             );
         }
     }
@@ -234,6 +259,7 @@ pub fn furnace(sink: &mut Sink, input: &CheckInput, tiles: &[Block], whole: &Blo
                 &expected,
                 tiles,
                 whole,
+                &[],
             );
         }
     }
@@ -250,6 +276,7 @@ pub fn furnace(sink: &mut Sink, input: &CheckInput, tiles: &[Block], whole: &Blo
                 &expected,
                 tiles,
                 whole,
+                &[],
             );
         }
     }
@@ -330,4 +357,82 @@ pub fn tails(input: &CheckInput) -> Vec<TailFigure> {
 pub fn layout(input: &CheckInput, k: u32) -> (Vec<Block>, Block) {
     let whole = blocks(input.width, input.height, 0)[0];
     (blocks(input.width, input.height, k), whole)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::image::Image;
+
+    fn est(w: u32, h: u32, f: impl Fn(u32) -> f32, var: f32) -> Estimate {
+        let mean = Image {
+            width: w,
+            height: h,
+            data: (0..w * h).map(|k| [f(k % w); 3]).collect(),
+        };
+        let v = Image {
+            width: w,
+            height: h,
+            data: (0..w * h)
+                .map(|k| if f(k % w) != 0.0 { [var; 3] } else { [0.0; 3] })
+                .collect(),
+        };
+        Estimate::from_runs(mean, &v, 16)
+    }
+
+    /// The rare-event false positive of test 2: strategy B saw nothing in
+    /// the right half (mean and variance 0), so the weighted sum there is
+    /// half of A with a variance far too small. Guarded by the parts, those
+    /// blocks are left out; unguarded (the negative control) they are
+    /// compared and fail.
+    #[test]
+    fn sums_with_an_unobserved_part_are_left_out() {
+        let (w, h) = (8, 4);
+        let a = est(w, h, |_| 1.0, 1e-4);
+        let b = est(w, h, |x| if x < 4 { 1.0 } else { 0.0 }, 1e-4);
+        let (aw, bw) = (
+            est(w, h, |_| 0.5, 2.5e-5),
+            est(w, h, |x| if x < 4 { 0.5 } else { 0.0 }, 2.5e-5),
+        );
+        let sum = Estimate::sum_bound(&[&aw, &bw]).unwrap();
+        let tiles = blocks(w, h, 4);
+        let whole = Block { x: 0, y: 0, w, h };
+        let right = |u: &Unit| u.scope == Scope::Block && u.block.x >= 4;
+        let run = |guards: &[&Estimate]| {
+            let (mut units, mut untestable) = (Vec::new(), 0);
+            let mut sink = Sink {
+                units: &mut units,
+                untestable: &mut untestable,
+                max_rel_se: 0.03,
+            };
+            compare(
+                &mut sink,
+                Test::Agreement,
+                "n",
+                "A vs Σw",
+                &a,
+                &sum,
+                &tiles,
+                &whole,
+                guards,
+            );
+            units
+        };
+        let guarded = run(&[&a, &b]);
+        assert!(
+            guarded.iter().all(|u| !right(u)),
+            "right-half blocks were compared"
+        );
+        assert!(
+            guarded
+                .iter()
+                .any(|u| u.scope == Scope::Block && u.block.x < 4),
+            "left half should still be tested"
+        );
+        let unguarded = run(&[]);
+        assert!(
+            unguarded.iter().any(|u| right(u) && u.result.p < 1e-6),
+            "negative control: without the guard the sum fails"
+        );
+    }
 }
