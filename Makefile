@@ -1,5 +1,5 @@
 # mislab: the commands a newcomer needs (see README.md).
-# Later issues add: experiments, check.
+# Targets: run, experiments, plots, check, test, bench, build, fmt, clippy.
 
 CARGO ?= cargo
 MISLAB := target/release/mislab
