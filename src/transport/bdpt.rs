@@ -8,8 +8,10 @@
 //! and samples a direction with the material's density p_j; the weight
 //! f·|cos|/(p_j·P_j) is carried in `beta` (it is exactly albedo/P_j for a
 //! Lambertian). Emission starts with throughput 1/p(y) and a
-//! cosine-weighted direction; the eye subpath starts with 1/p(y_0) = A_pe at the lens
-//! (pixel importance sampling, see `camera`). The lens is a transparent
+//! cosine-weighted direction; the eye subpath starts with 1/p(y_0) = A_pe
+//! at the lens, so that with pixel importance sampling (see `camera`) its
+//! throughput at y_1 is exactly 1. Rays leave the lens from y_0 itself (it
+//! is no surface) and surfaces along their offset normal. The lens is a transparent
 //! sensor: a light-walk ray that crosses it from the front records
 //! C_{i,−1} and goes on, so that eye-side and light-side strategies see
 //! the same scene.
