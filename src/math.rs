@@ -32,12 +32,6 @@ pub fn max_channel(c: Rgb) -> f32 {
     c.x.max(c.y).max(c.z)
 }
 
-/// True when every component is finite.
-#[inline]
-pub fn is_finite(c: Rgb) -> bool {
-    c.is_finite()
-}
-
 /// An orthonormal frame (s, t, n): `n` is the normal, local z.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Frame {

@@ -20,12 +20,6 @@
 /// as tied.
 const TIE: f64 = 1e-4;
 
-/// Strategy s of a path with n vertices as the lecture's (i, j).
-#[inline]
-pub fn strategy_ij(s: usize, n: usize) -> (i32, i32) {
-    (s as i32 - 1, n as i32 - 1 - s as i32)
-}
-
 /// The strategy index s of C_{i,j}.
 #[inline]
 pub fn strategy_s(i: i32) -> usize {
