@@ -59,6 +59,29 @@ impl RunOptions {
             .clone()
             .unwrap_or_else(reference::default_cache)
     }
+
+    /// The reference of `spec` from this run's cache (`reference::obtain`).
+    fn reference(
+        &self,
+        spec: &Spec,
+        spec_dir: Option<&Path>,
+        scene_id: &str,
+        scene: &Scene,
+        max_vertices: u32,
+        force: bool,
+    ) -> Result<Reference> {
+        let cache = self.reference_cache();
+        reference::obtain(
+            spec,
+            spec_dir,
+            scene_id,
+            scene,
+            max_vertices,
+            &cache,
+            self.quiet,
+            force,
+        )
+    }
 }
 
 /// The scene of a spec with its overrides applied, and its identity for
@@ -301,17 +324,7 @@ pub fn run(spec: &Spec, spec_dir: Option<&Path>, opts: &RunOptions) -> Result<Pa
     std::fs::create_dir_all(&state_dir)
         .with_context(|| format!("cannot create {}", state_dir.display()))?;
 
-    let cache = opts.reference_cache();
-    let reference = reference::obtain(
-        spec,
-        spec_dir,
-        &scene_id,
-        &scene,
-        max_vertices,
-        &cache,
-        opts.quiet,
-        false,
-    )?;
+    let reference = opts.reference(spec, spec_dir, &scene_id, &scene, max_vertices, false)?;
     let lv = levels(spec.spp);
     let total = ests.len() as u64 * spec.runs as u64;
     let bar = if opts.quiet {
@@ -453,16 +466,7 @@ pub fn reference_only(
     spec.validate()?;
     let (scene, scene_id, max_vertices) = prepare_scene(spec, spec_dir)?;
     let cache = opts.reference_cache();
-    let r = reference::obtain(
-        spec,
-        spec_dir,
-        &scene_id,
-        &scene,
-        max_vertices,
-        &cache,
-        opts.quiet,
-        force,
-    )?;
+    let r = opts.reference(spec, spec_dir, &scene_id, &scene, max_vertices, force)?;
     let path = if r.info.key.is_empty() {
         PathBuf::from(r.info.source.trim_start_matches("file:"))
     } else {

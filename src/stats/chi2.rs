@@ -137,6 +137,31 @@ fn adaptive_2d(
 /// Probability mass of one histogram cell, to an accuracy (in counts) of
 /// about 2 % of the cell's Poisson standard deviation, so that integration
 /// error adds well under 0.01 per cell to Pearson's statistic.
+/// Expected counts of a `rows × cols` grid of equal cells over
+/// [0, row_extent] × [0, col_extent] (row-major), from the probability
+/// `mass(r0, r1, c0, c1)` of each cell, and the total probability.
+fn expected_counts(
+    rows: usize,
+    cols: usize,
+    row_extent: f64,
+    col_extent: f64,
+    n: usize,
+    mass: &dyn Fn(f64, f64, f64, f64) -> f64,
+) -> (Vec<f64>, f64) {
+    let (dr, dc) = (row_extent / rows as f64, col_extent / cols as f64);
+    let mut expected = vec![0.0f64; rows * cols];
+    let mut integral = 0.0;
+    for r in 0..rows {
+        for c in 0..cols {
+            let (r0, c0) = (dr * r as f64, dc * c as f64);
+            let m = mass(r0, r0 + dr, c0, c0 + dc);
+            integral += m;
+            expected[r * cols + c] = m * n as f64;
+        }
+    }
+    (expected, integral)
+}
+
 fn cell_mass(x0: f64, x1: f64, y0: f64, y1: f64, n: usize, g: &dyn Fn(f64, f64) -> f64) -> f64 {
     let coarse = gauss_2d(x0, x1, y0, y1, g);
     let count = (coarse * n as f64).max(1.0);
@@ -271,19 +296,11 @@ where
             0.0
         }
     };
-    let dt = PI / theta_bins as f64;
-    let dp = 2.0 * PI / phi_bins as f64;
-    let mut expected = vec![0.0f64; theta_bins * phi_bins];
-    let mut integral = 0.0;
-    for ti in 0..theta_bins {
-        for pj in 0..phi_bins {
-            let t0 = dt * ti as f64;
-            let p0 = dp * pj as f64;
-            let m = cell_mass(t0, t0 + dt, p0, p0 + dp, n, &g);
-            integral += m;
-            expected[ti * phi_bins + pj] = m * n as f64;
-        }
-    }
+    // rows: θ over [0, π], columns: φ over [0, 2π); g takes (θ, φ)
+    let (expected, integral) =
+        expected_counts(theta_bins, phi_bins, PI, 2.0 * PI, n, &|r0, r1, c0, c1| {
+            cell_mass(r0, r1, c0, c1, n, &g)
+        });
     let missing_exp = n as f64 * (1.0 - integral).max(0.0);
     pearson(
         &observed,
@@ -335,19 +352,10 @@ where
             0.0
         }
     };
-    let dx = 1.0 / bins_x as f64;
-    let dy = 1.0 / bins_y as f64;
-    let mut expected = vec![0.0f64; bins_x * bins_y];
-    let mut integral = 0.0;
-    for j in 0..bins_y {
-        for i in 0..bins_x {
-            let x0 = dx * i as f64;
-            let y0 = dy * j as f64;
-            let m = cell_mass(x0, x0 + dx, y0, y0 + dy, n, &g);
-            integral += m;
-            expected[j * bins_x + i] = m * n as f64;
-        }
-    }
+    // rows: y, columns: x, both over [0, 1); g takes (x, y)
+    let (expected, integral) = expected_counts(bins_y, bins_x, 1.0, 1.0, n, &|r0, r1, c0, c1| {
+        cell_mass(c0, c1, r0, r1, n, &g)
+    });
     let missing_exp = n as f64 * (1.0 - integral).max(0.0);
     pearson(
         &observed,
