@@ -241,6 +241,7 @@ fn synthetic(dir: &Path, check: bool) -> Summary {
         pyramid: Some(PyramidSummary {
             estimator: "balance".into(),
             strategies: strat,
+            oracle: false,
         }),
         timings_note: "synthetic".into(),
     };

@@ -203,6 +203,7 @@ fn synthetic_output() -> RenderOutput {
             ("C[-1,1]".into(), synthetic(6, 4, 2.0), synthetic(6, 4, 0.5)),
             ("C[0,0]".into(), synthetic(6, 4, 3.0), synthetic(6, 4, 0.25)),
         ],
+        oracle: Vec::new(),
         nonfinite: 3,
         notes: vec!["C[0,-1] cannot produce paths through a pinhole".into()],
         rays: 1_000_000,

@@ -6,9 +6,13 @@
 //! reference/{mean,variance}.exr          I*_p and the variance of that mean
 //! estimators/<slug>/{mean,variance,mse,relmse,bias,max_sample}.exr
 //! pyramid/<C[i,j]>/{unweighted,weighted}/{mean,variance}.exr, pyramid/<C[i,j]>/weight.exr
+//! pyramid/<C[i,j]>/unweighted/second_moment.exr
 //! ```
 //! `variance` is the variance of ONE run's estimate, s²_p = Σ_r (I_{p,r} −
 //! m_p)² / (R − 1); the reference's `variance` is that of its mean.
+//! `second_moment` is the variance oracle of `check`: the balance-mixture
+//! estimate M_p of E[X²] for one pass's pixel estimate X of C[i,j] alone
+//! (`bdpt::oracle_terms`), averaged over the passes of all runs.
 
 use std::path::{Path, PathBuf};
 
@@ -103,6 +107,10 @@ pub struct PyramidSummary {
     /// The estimator whose weights the weighted images carry.
     pub estimator: String,
     pub strategies: Vec<StrategySummary>,
+    /// Whether `unweighted/second_moment.exr` (the variance oracle of
+    /// `check`) was written for every strategy.
+    #[serde(default)]
+    pub oracle: bool,
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]

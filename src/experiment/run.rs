@@ -155,6 +155,9 @@ pub(crate) struct Accum {
     pub err: ErrorStats,
     /// Unweighted and weighted stats per pyramid strategy.
     pub pyramid: Vec<(PixelStats, PixelStats)>,
+    /// Per pyramid strategy, the runs' variance-oracle second moments
+    /// (`RenderOutput::oracle`; only the mean is used).
+    pub oracle: Vec<PixelStats>,
 }
 
 impl Accum {
@@ -176,6 +179,7 @@ impl Accum {
             pyramid: (0..strategies)
                 .map(|_| (PixelStats::new(pixels), PixelStats::new(pixels)))
                 .collect(),
+            oracle: (0..strategies).map(|_| PixelStats::new(pixels)).collect(),
         }
     }
 
@@ -188,6 +192,9 @@ impl Accum {
         ];
         for (u, w) in &self.pyramid {
             v.extend([&u.mean, &u.m2, &w.mean, &w.m2]);
+        }
+        for o in &self.oracle {
+            v.extend([&o.mean, &o.m2]);
         }
         v
     }
@@ -212,7 +219,7 @@ impl Accum {
             .with_context(|| format!("corrupt checkpoint {}", path.display()))?;
         let values = from_bytes(&bytes[nl + 1..]);
         let len = fresh.stats.mean.len();
-        if values.len() != len * (4 + 4 * fresh.pyramid.len()) {
+        if values.len() != len * (4 + 4 * fresh.pyramid.len() + 2 * fresh.oracle.len()) {
             bail!(
                 "checkpoint {} does not match the experiment's size",
                 path.display()
@@ -243,6 +250,13 @@ impl Accum {
                 m2: next(),
             };
         }
+        for o in fresh.oracle.iter_mut() {
+            *o = PixelStats {
+                n,
+                mean: next(),
+                m2: next(),
+            };
+        }
         fresh.header = header;
         Ok(fresh)
     }
@@ -253,8 +267,9 @@ pub fn memory_estimate(pixels: usize, estimators: usize, strategies: usize) -> u
     let px = pixels as u64;
     // per estimator: mean, M2, squared error, max (3 × f64 each)
     let est = px * 4 * 24 * estimators as u64;
-    // per strategy: two PixelStats, plus the render's two f64 films
-    let pyr = px * (4 * 24 + 2 * 24) * strategies as u64;
+    // per strategy: three PixelStats (unweighted, weighted, oracle), plus
+    // the render's three f64 films
+    let pyr = px * (6 * 24 + 3 * 24) * strategies as u64;
     est + pyr + px * 2 * 24
 }
 
@@ -367,6 +382,7 @@ pub fn run(spec: &Spec, spec_dir: Option<&Path>, opts: &RunOptions) -> Result<Pa
             let seed = hash_key(&[spec.seed, hash_str(&name), r as u64]);
             let mut st = RenderSettings::new(spec.spp, max_vertices, seed);
             st.pyramid = nstrat > 0;
+            st.oracle = nstrat > 0;
             st.snapshots = lv.clone();
             st.defect = opts.defect;
             let t0 = Instant::now();
@@ -429,6 +445,9 @@ fn update(
     for (k, (_, u, w)) in out.pyramid.iter().enumerate() {
         acc.pyramid[k].0.add(u);
         acc.pyramid[k].1.add(w);
+    }
+    for (k, m2) in out.oracle.iter().enumerate() {
+        acc.oracle[k].add(m2);
     }
     let h = &mut acc.header;
     for (l, (_, img, t)) in out.snapshots.iter().enumerate() {

@@ -182,6 +182,9 @@ pub(crate) fn write_store(
                     .map(|(a, b)| if *a != 0.0 { b / a } else { 0.0 })
                     .collect();
                 write_exr(&base.join("weight.exr"), &img(&weight))?;
+                if let Some(o) = acc.oracle.get(m) {
+                    write_exr(&base.join("unweighted/second_moment.exr"), &img(&o.mean))?;
+                }
                 list.push(StrategySummary {
                     name,
                     i,
@@ -198,6 +201,7 @@ pub(crate) fn write_store(
             Some(PyramidSummary {
                 estimator: ests[k].name(),
                 strategies: list,
+                oracle: acc.oracle.len() == strategies.len(),
             })
         }
     };

@@ -36,6 +36,12 @@ pub trait Sink {
     /// z_0..z_{n−1} of a contribution of strategy `s`, with the per-vertex
     /// densities the strategies computed incrementally.
     fn audit(&mut self, _z: &[Vertex], _fwd: &[f64], _rev: &[f64], _delta: &[bool], _s: usize) {}
+
+    /// Called only when `Plan::oracle` is set: one term of the
+    /// balance-mixture estimate of E[X²] of strategy C_{i,j} alone, from a
+    /// sample of another (or the same) strategy landing in pixel `splat`
+    /// (None: the sample's own pixel). See [`oracle_terms`].
+    fn second_moment(&mut self, _i: i32, _j: i32, _splat: Option<u32>, _m2: [f64; 3]) {}
 }
 
 /// Deliberate defects for the negative controls of the statistical tests.
@@ -53,6 +59,8 @@ pub enum Defect {
     ScaleWeights { n: usize, factor: f64 },
     /// Forget to divide by the Russian-roulette probability P_j.
     DropRussianRoulette,
+    /// Variance oracle without the density ratio p_t/p_m (`oracle_terms`).
+    OracleWithoutRatio,
 }
 
 /// What one render needs to know about the estimator, precomputed.
@@ -68,6 +76,9 @@ pub struct Plan<'a> {
     pub lens_hittable: bool,
     /// Report every path to `Sink::audit` (tests only).
     pub audit: bool,
+    /// Report the balance-mixture second-moment terms of every strategy
+    /// to `Sink::second_moment` (`RenderSettings::oracle`).
+    pub oracle: bool,
     pub defect: Defect,
 }
 
@@ -88,6 +99,7 @@ impl<'a> Plan<'a> {
             eye_len: 0,
             lens_hittable: !scene.camera.is_pinhole(),
             audit: false,
+            oracle: false,
             defect: Defect::None,
         };
         for n in 2..=p.max_vertices as i32 {
@@ -460,7 +472,62 @@ fn emit(
         }
         sink.audit(&z, &d.fwd, &d.rev, &d.delta, s);
     }
+    if plan.oracle {
+        oracle_terms(plan, d, s, splat, value, sink);
+    }
     sink.add(i, j, splat, value, w);
+}
+
+/// The variance oracle of `check` (src/check/mod.rs): the sample x_t of
+/// strategy t with unweighted contribution F_t = f/p_t gives, for every
+/// strategy m able to produce the same path, the term
+///   f² / (p_m · Σ_u p_u) = F_t² · (p_t / Σ_u p_u) · (p_t / p_m).
+/// Summed over the samples of all strategies (one per strategy per pixel
+/// sample, as BDPT draws them) this is the balance heuristic's estimate of
+/// ∫ f²/p_m, the second moment of C_m used alone, and it is reliable where
+/// C_m itself is not: in the paths that C_m samples rarely and that other
+/// strategies sample well. Densities from `strategy_densities` (the
+/// pyramid's strategies, Russian roulette included), whatever the
+/// estimator's own rule.
+fn oracle_terms(
+    plan: &Plan,
+    d: &mut Densities,
+    t: usize,
+    splat: Option<u32>,
+    value: Rgb,
+    sink: &mut impl Sink,
+) {
+    let n = d.fwd.len();
+    d.p.resize(n + 1, 0.0);
+    d.ok.resize(n + 1, false);
+    strategy_densities(&d.fwd, &d.rev, &mut d.p);
+    can_produce(&d.p, &d.delta, plan.lens_hittable, &mut d.ok);
+    if !d.ok[t] {
+        return;
+    }
+    let f2 = [
+        (value.x as f64).powi(2),
+        (value.y as f64).powi(2),
+        (value.z as f64).powi(2),
+    ];
+    if f2 == [0.0; 3] {
+        return;
+    }
+    let sum: f64 = (0..=n).filter(|&m| d.ok[m]).map(|m| d.p[m]).sum();
+    let share = d.p[t] / sum;
+    for m in (0..=n).filter(|&m| d.ok[m]) {
+        let k = if plan.defect == Defect::OracleWithoutRatio {
+            share
+        } else {
+            share * (d.p[t] / d.p[m])
+        };
+        if !k.is_finite() {
+            continue;
+        }
+        let i = m as i32 - 1;
+        let j = n as i32 - 2 - i;
+        sink.second_moment(i, j, splat, [f2[0] * k, f2[1] * k, f2[2] * k]);
+    }
 }
 
 /// Sizes the density buffers for a path of n vertices. The entries keep

@@ -38,6 +38,11 @@ pub struct RenderSettings {
     pub seed: u64,
     /// Also accumulate every strategy C[i,j] separately.
     pub pyramid: bool,
+    /// With `pyramid`: also accumulate, for every strategy, the
+    /// balance-mixture estimate of the second moment E[X²] of one pass's
+    /// pixel estimate X of that strategy alone (`bdpt::oracle_terms`), the
+    /// variance oracle of `check`.
+    pub oracle: bool,
     /// Pass counts after which the image so far is kept (for convergence
     /// curves: the image after k passes is an independent-run estimate
     /// with k spp). Counts above `spp` are ignored.
@@ -55,6 +60,7 @@ impl RenderSettings {
             max_vertices,
             seed,
             pyramid: false,
+            oracle: false,
             snapshots: Vec::new(),
             defect: Defect::None,
         }
@@ -65,6 +71,9 @@ pub struct RenderOutput {
     pub image: Image,
     /// (strategy name like "C[0,1]", unweighted image, weighted image).
     pub pyramid: Vec<(String, Image, Image)>,
+    /// With `RenderSettings::oracle`: per pyramid strategy (same order),
+    /// the mean over passes of the second-moment estimate E[X²]; else empty.
+    pub oracle: Vec<Image>,
     /// Contributions that were NaN/Inf and were dropped.
     pub nonfinite: u64,
     /// Human-readable lines about what the estimator cannot produce.
@@ -103,6 +112,8 @@ struct TileOut {
     /// unweighted, weighted). The tile's own pixels are accumulated in
     /// place (`TileSink::pyramid`).
     pyramid_splats: Vec<(u16, u32, Rgb, Rgb)>,
+    /// Oracle terms splatted to other pixels: (slot, pixel, E[X²] term).
+    oracle_splats: Vec<(u16, u32, [f64; 3])>,
     nonfinite: u64,
     rays: u64,
 }
@@ -110,13 +121,15 @@ struct TileOut {
 /// Where the pyramid of one render is accumulated. Strategies the plan
 /// never evaluates (C[i,−1] with a pinhole camera) get no slot and come
 /// out as zero images. Each tile owns the sums of its own pixels,
-/// pixel-major: `[(pixel_in_tile · slots + slot) · 2 + {0: unweighted,
-/// 1: weighted}]`, so that a worker adds its eye-side contributions in
+/// pixel-major: `[(pixel_in_tile · slots + slot) · stride + {0:
+/// unweighted, 1: weighted, 2: oracle second moment}]` (stride 2, or 3
+/// with the oracle), so that a worker adds its eye-side contributions in
 /// place and one pixel's strategies share cache lines.
 struct PyramidFilm {
     /// Slot of each strategy of `pyramid_strategies`, `NO_SLOT` if none.
     slot_of: Vec<u16>,
     slots: usize,
+    stride: usize,
     tiles: Vec<Vec<[f64; 3]>>,
 }
 
@@ -124,7 +137,8 @@ const NO_SLOT: u16 = u16::MAX;
 
 impl PyramidFilm {
     /// Sums for the tiles of `TILE_ROWS` rows of a `w` × `h` image.
-    fn new(plan: &Plan, strategies: &[(i32, i32)], w: u32, h: u32) -> Self {
+    fn new(plan: &Plan, strategies: &[(i32, i32)], w: u32, h: u32, oracle: bool) -> Self {
+        let stride = if oracle { 3 } else { 2 };
         let mut slots = 0;
         let slot_of = strategies
             .iter()
@@ -143,7 +157,7 @@ impl PyramidFilm {
                 let len = if strategies.is_empty() {
                     0
                 } else {
-                    (rows * w) as usize * slots * 2
+                    (rows * w) as usize * slots * stride
                 };
                 vec![[0.0; 3]; len]
             })
@@ -151,23 +165,32 @@ impl PyramidFilm {
         PyramidFilm {
             slot_of,
             slots,
+            stride,
             tiles,
         }
     }
 
-    /// Converts to (name, unweighted, weighted) images, freeing each
-    /// tile's sums once copied (the peak memory stays that of the sums).
+    /// Converts to (name, unweighted, weighted) images and the oracle
+    /// images (empty without the oracle), freeing each tile's sums once
+    /// copied (the peak memory stays that of the sums).
     fn into_images(
         self,
         strategies: &[(i32, i32)],
         w: u32,
         h: u32,
         scale: f64,
-    ) -> Vec<(String, Image, Image)> {
+    ) -> (Vec<(String, Image, Image)>, Vec<Image>) {
         let mut imgs: Vec<(String, Image, Image)> = strategies
             .iter()
             .map(|&(i, j)| (format!("C[{i},{j}]"), Image::new(w, h), Image::new(w, h)))
             .collect();
+        let oracle = self.stride == 3;
+        let mut m2: Vec<Image> = if oracle {
+            strategies.iter().map(|_| Image::new(w, h)).collect()
+        } else {
+            Vec::new()
+        };
+        let st = self.stride;
         let tile_pixels = (TILE_ROWS * w) as usize;
         let used: Vec<(usize, usize)> = (self.slot_of.iter().enumerate())
             .filter(|&(_, &slot)| slot != NO_SLOT)
@@ -176,15 +199,18 @@ impl PyramidFilm {
         for (t, sums) in self.tiles.into_iter().enumerate() {
             let base = t * tile_pixels;
             // Pixel-major reads follow the layout (sequential memory).
-            for (q, px) in sums.chunks_exact(2 * self.slots.max(1)).enumerate() {
+            for (q, px) in sums.chunks_exact(st * self.slots.max(1)).enumerate() {
                 for &(k, slot) in &used {
                     let (_, u, wt) = &mut imgs[k];
-                    u.data[base + q] = scaled(px[2 * slot], scale);
-                    wt.data[base + q] = scaled(px[2 * slot + 1], scale);
+                    u.data[base + q] = scaled(px[st * slot], scale);
+                    wt.data[base + q] = scaled(px[st * slot + 1], scale);
+                    if oracle {
+                        m2[k].data[base + q] = scaled(px[st * slot + 2], scale);
+                    }
                 }
             }
         }
-        imgs
+        (imgs, m2)
     }
 }
 
@@ -203,9 +229,28 @@ struct TileSink<'a> {
     pyramid: &'a mut [[f64; 3]],
     slot_of: &'a [u16],
     slots: usize,
+    stride: usize,
 }
 
 impl Sink for TileSink<'_> {
+    fn second_moment(&mut self, i: i32, j: i32, splat: Option<u32>, m2: [f64; 3]) {
+        if !m2.iter().all(|x| x.is_finite()) {
+            self.out.nonfinite += 1;
+            return;
+        }
+        let slot = self.slot_of[pyramid_index(i, j)];
+        if slot == NO_SLOT {
+            return;
+        }
+        match splat {
+            Some(p) => self.out.oracle_splats.push((slot, p, m2)),
+            None => {
+                let idx = (self.own_index * self.slots + slot as usize) * self.stride + 2;
+                add64(&mut self.pyramid[idx], m2);
+            }
+        }
+    }
+
     fn add(&mut self, i: i32, j: i32, splat: Option<u32>, value: Rgb, weight: f64) {
         let weighted = value * weight as f32;
         if !value.is_finite() || !weighted.is_finite() {
@@ -217,7 +262,7 @@ impl Sink for TileSink<'_> {
             match splat {
                 Some(p) => self.out.pyramid_splats.push((slot, p, value, weighted)),
                 None => {
-                    let idx = (self.own_index * self.slots + slot as usize) * 2;
+                    let idx = (self.own_index * self.slots + slot as usize) * self.stride;
                     add(&mut self.pyramid[idx], value);
                     add(&mut self.pyramid[idx + 1], weighted);
                 }
@@ -231,6 +276,12 @@ impl Sink for TileSink<'_> {
             None => add(&mut self.out.own[self.own_index], weighted),
         }
     }
+}
+
+fn add64(acc: &mut [f64; 3], v: [f64; 3]) {
+    acc[0] += v[0];
+    acc[1] += v[1];
+    acc[2] += v[2];
 }
 
 fn add(acc: &mut [f64; 3], v: Rgb) {
@@ -259,6 +310,7 @@ pub fn render(
     let npix = cam.pixel_count();
     let mut plan = Plan::new(scene, estimator, settings.max_vertices, settings.pyramid);
     plan.defect = settings.defect;
+    plan.oracle = settings.pyramid && settings.oracle;
     let strategies = if settings.pyramid {
         pyramid_strategies(settings.max_vertices)
     } else {
@@ -270,8 +322,8 @@ pub fn render(
     let start = std::time::Instant::now();
     let tiles: Vec<u32> = (0..h.div_ceil(TILE_ROWS)).collect();
     let tile_pixels = (TILE_ROWS * w) as usize;
-    let mut pyr = PyramidFilm::new(&plan, &strategies, w, h);
-    let (slot_of, slots) = (pyr.slot_of.clone(), pyr.slots);
+    let mut pyr = PyramidFilm::new(&plan, &strategies, w, h, plan.oracle);
+    let (slot_of, slots, stride) = (pyr.slot_of.clone(), pyr.slots, pyr.stride);
 
     for pass in 0..settings.spp {
         let outs: Vec<TileOut> = tiles
@@ -283,6 +335,7 @@ pub fn render(
                     own: vec![[0.0; 3]; ((y1 - y0) * w) as usize],
                     splats: Vec::new(),
                     pyramid_splats: Vec::new(),
+                    oracle_splats: Vec::new(),
                     nonfinite: 0,
                     rays: 0,
                 };
@@ -298,6 +351,7 @@ pub fn render(
                             pyramid: &mut pyramid[..],
                             slot_of: &slot_of,
                             slots,
+                            stride,
                         };
                         let r = sample_pixel(&plan, &mut sampler, px, py, &mut scratch, &mut sink);
                         out.rays += r;
@@ -319,9 +373,16 @@ pub fn render(
             }
             for (slot, p, u, wt) in out.pyramid_splats {
                 let (pt, q) = (p as usize / tile_pixels, p as usize % tile_pixels);
-                let idx = (q * slots + slot as usize) * 2;
+                let idx = (q * slots + slot as usize) * stride;
                 add(&mut pyr.tiles[pt][idx], u);
                 add(&mut pyr.tiles[pt][idx + 1], wt);
+            }
+            for (slot, p, m2) in out.oracle_splats {
+                let (pt, q) = (p as usize / tile_pixels, p as usize % tile_pixels);
+                add64(
+                    &mut pyr.tiles[pt][(q * slots + slot as usize) * stride + 2],
+                    m2,
+                );
             }
             nonfinite += out.nonfinite;
             rays += out.rays;
@@ -338,7 +399,7 @@ pub fn render(
     }
 
     let scale = 1.0 / settings.spp.max(1) as f64;
-    let pyramid = pyr.into_images(&strategies, w, h, scale);
+    let (pyramid, oracle) = pyr.into_images(&strategies, w, h, scale);
     let mut notes = estimator.coverage_notes(
         cam.is_pinhole(),
         scene.has_delta_material(),
@@ -352,6 +413,7 @@ pub fn render(
     RenderOutput {
         image: to_image(w, h, &film, scale),
         pyramid,
+        oracle,
         nonfinite,
         notes,
         rays,
