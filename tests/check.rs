@@ -212,16 +212,21 @@ fn memory_input(scene_name: &str, size: Size, estimators: &[&str], seed: u64) ->
         let mut acc = Acc::new(w, h);
         let mut un: Vec<Acc> = strategies.iter().map(|_| Acc::new(w, h)).collect();
         let mut wt: Vec<Acc> = strategies.iter().map(|_| Acc::new(w, h)).collect();
+        let mut m2: Vec<Acc> = strategies.iter().map(|_| Acc::new(w, h)).collect();
         let mut nonfinite = 0;
         for r in 0..size.runs {
             let mut st = RenderSettings::new(size.spp, mv, seed * 7919 + 100 * e as u64 + r as u64);
             st.pyramid = with_pyramid;
+            st.oracle = with_pyramid;
             let out = render(&scene, &est, &st, &|_| {});
             nonfinite += out.nonfinite;
             acc.add(&out.image);
             for (k, (_, u, wi)) in out.pyramid.iter().enumerate() {
                 un[k].add(u);
                 wt[k].add(wi);
+            }
+            for (k, o) in out.oracle.iter().enumerate() {
+                m2[k].add(o);
             }
         }
         if with_pyramid {
@@ -231,6 +236,7 @@ fn memory_input(scene_name: &str, size: Size, estimators: &[&str], seed: u64) ->
                     j,
                     unweighted: un[k].estimate(),
                     weighted: Some(wt[k].estimate()),
+                    second_moment: Some(m2[k].estimate().mean),
                 });
             }
         }
@@ -249,7 +255,7 @@ fn memory_input(scene_name: &str, size: Size, estimators: &[&str], seed: u64) ->
     }
     let mut notes = Vec::new();
     let (has_delta, furnace) = mislab::check::data::scene_facts(scene_name, &mut notes);
-    CheckInput {
+    let mut input = CheckInput {
         experiment: "memory".into(),
         scene: scene_name.into(),
         width: w,
@@ -264,7 +270,9 @@ fn memory_input(scene_name: &str, size: Size, estimators: &[&str], seed: u64) ->
         has_delta,
         furnace,
         notes,
-    }
+    };
+    input.apply_oracle();
+    input
 }
 
 /// Calibration on a correct renderer: 100 independent small Cornell
@@ -281,7 +289,12 @@ fn memory_input(scene_name: &str, size: Size, estimators: &[&str], seed: u64) ->
 ///   and of the first pair of each length of test 2, and of every block
 ///   of test 1. The share below 0.1 and below 0.01 must lie in the
 ///   central 99.9 % binomial interval (two-sided: too conservative fails
-///   too, which the family-wise count cannot show).
+///   too, which the family-wise count cannot show) for tests 1 and 3. For
+///   test 2 only the upper end applies: two strategies of one pass share
+///   subpaths (C[-1,2] and C[0,1] share y_0, y_1), so their estimates are
+///   positively correlated and Welch's test of their difference, which
+///   assumes independence, is conservative by construction (measured:
+///   ≈ 5–8 % below 0.1 depending on which pairs the CLT guard admits).
 #[test]
 fn false_positive_rate_is_consistent_with_alpha() {
     let furnace = Size {
@@ -354,6 +367,7 @@ fn false_positive_rate_is_consistent_with_alpha() {
                 "{what} p-values: {k}/{m} below {level} (rate {:.4}, 99.9% interval [{lo}, {hi}])",
                 k as f64 / m as f64
             );
+            let lo = if what.starts_with("test 2") { 0 } else { lo };
             if !(lo..=hi).contains(&k) {
                 bad.push(format!("{what} at {level}: {k}/{m}"));
             }

@@ -27,6 +27,8 @@ pub struct StrategyData {
     pub unweighted: Estimate,
     /// Weighted by the pyramid's estimator, if stored.
     pub weighted: Option<Estimate>,
+    /// The variance oracle M_p (`unweighted/second_moment.exr`), if stored.
+    pub second_moment: Option<Image>,
 }
 
 impl StrategyData {
@@ -132,6 +134,7 @@ impl CheckInput {
                     mean,
                     var_mean: var,
                     dof,
+                    oracle_var: None,
                 },
             )
         };
@@ -159,16 +162,20 @@ impl CheckInput {
                     (Ok(m), Ok(v)) => Some(Estimate::from_runs(m, &v, s.runs)),
                     _ => None,
                 };
+                let second_moment = results
+                    .pyramid_image(&st.name, "unweighted", "second_moment")
+                    .ok();
                 pyramid.push(StrategyData {
                     i: st.i,
                     j: st.j,
                     unweighted: Estimate::from_runs(mean, &var, s.runs),
                     weighted,
+                    second_moment,
                 });
             }
         }
         let (has_delta, furnace) = scene_facts(&s.scene, &mut notes);
-        Ok(CheckInput {
+        let mut input = CheckInput {
             experiment: s.experiment.clone(),
             scene: s.scene.clone(),
             width: s.width,
@@ -183,7 +190,116 @@ impl CheckInput {
             has_delta,
             furnace,
             notes,
-        })
+        };
+        input.apply_oracle();
+        Ok(input)
+    }
+
+    /// The variance oracle (module doc of `check`): sets
+    /// `Estimate::oracle_var` of every single strategy of the pyramid to
+    /// the variance of its mean that its balance-mixture second moment
+    /// implies, and that of every single-technique estimator to the sum of
+    /// its strategies'. The CLT guard judges a comparison by the larger of
+    /// that and the runs' variance. Per
+    /// pixel and channel, one pass of C[i,j] has variance M − I² (M − I²/(W·H)
+    /// for the light-side strategies j ≤ 0, whose W·H light subpaths per
+    /// pass are independent), and the mean of R runs of spp passes that
+    /// over R·spp. A single-technique estimator adds the variances of its
+    /// strategy of each length (the covariance between lengths, which the
+    /// runs' variance includes, is left out). Adds a note saying how often
+    /// the oracle exceeds the runs' variance more than twofold.
+    ///
+    /// Why only the guard and not the t-statistic: where the runs have seen
+    /// the tail, the self-normalized t (the runs' own variance) is the
+    /// better-calibrated statistic, also for the infinite-variance
+    /// connections near the Cornell box's edges, where a t with the true
+    /// (huge) variance is far too conservative (tests/check.rs measures
+    /// the calibration); where the runs missed a rare mode, the oracle
+    /// shows a relative standard error that the guard refuses.
+    pub fn apply_oracle(&mut self) {
+        if self.pyramid.is_empty() {
+            let single = self.estimators.iter().any(|e| {
+                Estimator::parse(&e.name)
+                    .is_ok_and(|x| x.rule() == crate::transport::mis::Combination::Single)
+            });
+            if single {
+                self.notes.push(
+                    "no variance oracle (the experiment has no pyramid): the CLT guard judges single-technique estimators by their runs' variance alone, which misses rare paths no run found".into(),
+                );
+            }
+            return;
+        }
+        if self.pyramid.iter().any(|s| s.second_moment.is_none()) {
+            self.notes.push(
+                "no variance oracle in the store (written by an older mislab): single strategies are tested with the variance of their runs alone".into(),
+            );
+            return;
+        }
+        let passes = (self.runs.max(1) as f64) * (self.spp.max(1) as f64);
+        let lights = (self.width as f64 * self.height as f64).max(1.0);
+        // The oracle's variance of the mean, per strategy.
+        let oracle: Vec<Vec<[f64; 3]>> = self
+            .pyramid
+            .iter()
+            .map(|s| {
+                let m2 = s.second_moment.as_ref().expect("checked above");
+                let c = if s.j >= 1 { 1.0 } else { 1.0 / lights };
+                (m2.data.iter().zip(&s.unweighted.mean.data))
+                    .map(|(m, i)| {
+                        std::array::from_fn(|k| {
+                            let i = i[k] as f64;
+                            (m[k] as f64 - c * i * i).max(0.0) / passes
+                        })
+                    })
+                    .collect()
+            })
+            .collect();
+        let (mut raised, mut total) = (0usize, 0usize);
+        let (w, h) = (self.width, self.height);
+        let mut raise = |e: &mut Estimate, v: &[[f64; 3]]| {
+            let mut img = Image::new(w, h);
+            for ((o, px), run) in img.data.iter_mut().zip(v).zip(&e.var_mean.data) {
+                for k in 0..3 {
+                    o[k] = px[k] as f32;
+                    total += 1;
+                    if o[k] > 2.0 * run[k] {
+                        raised += 1;
+                    }
+                }
+            }
+            e.oracle_var = Some(img);
+        };
+        for (s, v) in self.pyramid.iter_mut().zip(&oracle) {
+            raise(&mut s.unweighted, v);
+        }
+        let index = |i: i32, j: i32| self.pyramid.iter().position(|s| (s.i, s.j) == (i, j));
+        for e in self.estimators.iter_mut() {
+            let Ok(est) = Estimator::parse(&e.name) else {
+                continue;
+            };
+            if est.rule() != crate::transport::mis::Combination::Single {
+                continue;
+            }
+            let mut sum = vec![[0.0f64; 3]; e.estimate.var_mean.data.len()];
+            for n in 2..=self.max_vertices {
+                let Some(s) = est.chosen(n as usize) else {
+                    continue;
+                };
+                let i = s as i32 - 1;
+                if let Some(k) = index(i, n as i32 - 2 - i) {
+                    for (a, b) in sum.iter_mut().zip(&oracle[k]) {
+                        for c in 0..3 {
+                            a[c] += b[c];
+                        }
+                    }
+                }
+            }
+            raise(&mut e.estimate, &sum);
+        }
+        self.notes.push(format!(
+            "variance oracle: more than twice the runs' variance in {:.2}% of the pixel-channels of single strategies and single-technique estimators",
+            100.0 * raised as f64 / total.max(1) as f64
+        ));
     }
 }
 

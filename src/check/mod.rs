@@ -50,6 +50,29 @@
 //! false-positive rate of the whole machinery is measured in
 //! tests/check.rs.
 //!
+//! **CLT guard and variance oracle.** A comparison is made only where
+//! each side's relative standard error is at most `max_rel_se` (the
+//! t-test needs the central limit theorem far in its tail); the others
+//! are counted and reported as left out. A strategy that rarely finds the
+//! paths carrying a block's value (light sampling on Veach's sharpest
+//! plate reflecting the largest light: about one hit in 6 000 samples)
+//! has, in most runs, seen none of them: a low mean with a low variance,
+//! so the runs' own standard error looks small and Welch's t calls the
+//! strategy biased (t = −90 for `nee` on `veach-mis` before the oracle).
+//! The pyramid pass therefore also accumulates, for every strategy C_m,
+//! the balance heuristic's estimate of its second moment ∫ f²/p_m from
+//! the samples of all strategies (`bdpt::oracle_terms`;
+//! `pyramid/<C>/unweighted/second_moment.exr`), which sees those paths
+//! through the strategies that sample them well; tests/oracle.rs checks
+//! that it equals each strategy's own second moment where all sample
+//! well. The guard judges the larger of the runs' variance and the
+//! oracle's (for a single-technique estimator, the sum over its
+//! strategies of each length). The t-statistic itself keeps the runs'
+//! variance (self-normalized, better calibrated where the runs have seen
+//! the tail). So a heavy-tailed estimator is not declared unbiased
+//! either: where its variance is too large for this many samples, it is
+//! not tested, and the note says how much was left out.
+//!
 //! **Pass rule.** The p-values form groups: (test, scope) with scope
 //! "image" or "block". The level α (default 0.01) is split equally among
 //! the G non-empty groups (Bonferroni) and within a group of m p-values
@@ -228,7 +251,10 @@ pub fn results_for_spec(
         .ok()
         .and_then(|t| crate::experiment::Spec::parse(&t, "stored spec.json").ok());
     let current = crate::experiment::Results::load(&out)
-        .map(|r| r.summary.transport_version == crate::transport::TRANSPORT_VERSION)
+        .map(|r| {
+            r.summary.transport_version == crate::transport::TRANSPORT_VERSION
+                && r.summary.pyramid.as_ref().is_none_or(|p| p.oracle)
+        })
         .unwrap_or(false);
     if stored.as_ref() == Some(spec) && current {
         return Ok((out, false));

@@ -27,6 +27,9 @@ pub struct Estimate {
     pub mean: Image,
     pub var_mean: Image,
     pub dof: f64,
+    /// The variance oracle's variance of the mean (`CheckInput::apply_oracle`),
+    /// which only the CLT guard uses; None where there is none.
+    pub oracle_var: Option<Image>,
 }
 
 impl Estimate {
@@ -46,6 +49,7 @@ impl Estimate {
             mean,
             var_mean,
             dof: runs.saturating_sub(1) as f64,
+            oracle_var: None,
         }
     }
 
@@ -60,6 +64,7 @@ impl Estimate {
             },
             var_mean: Image::new(width, height),
             dof: 0.0,
+            oracle_var: None,
         }
     }
 
@@ -100,6 +105,7 @@ impl Estimate {
             mean,
             var_mean,
             dof,
+            oracle_var: None,
         })
     }
 
@@ -192,6 +198,19 @@ pub fn block_moment(e: &Estimate, b: &Block, c: usize) -> Moment {
         var: v,
         var2_over_dof: v2,
     }
+}
+
+/// Block variance of the mean of channel `c` of a per-pixel variance
+/// image (as in [`block_moment`]).
+pub fn block_var(var: &Image, b: &Block, c: usize) -> f64 {
+    let n = (b.w * b.h) as f64;
+    let mut v = 0.0;
+    for y in b.y..b.y + b.h {
+        for x in b.x..b.x + b.w {
+            v += var.data[(y * var.width + x) as usize][c].max(0.0) as f64;
+        }
+    }
+    v / (n * n)
 }
 
 /// The outcome of one two-sample comparison.

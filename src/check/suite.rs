@@ -2,7 +2,7 @@
 //! channel of the whole image or of one block) or, for test 4, figures.
 
 use super::data::{covered_lengths, covers_everything, CheckInput};
-use super::stats::{block_moment, blocks, welch, Block, Estimate, Moment};
+use super::stats::{block_moment, block_var, blocks, welch, Block, Estimate, Moment};
 use super::{Scope, Test, Unit};
 
 /// The guard of the central limit theorem: a side whose variance is
@@ -14,8 +14,13 @@ use super::{Scope, Test, Unit};
 /// correlated (few hits: low mean AND low variance) and t has far heavier
 /// tails than Student's. A side with m = 0 and V = 0 from runs (nothing
 /// seen) is not usable either: rare and absent cannot be told apart.
-fn clt_ok(m: &Moment, dof: f64, max_rel_se: f64) -> bool {
-    dof <= 0.0 || (m.mean != 0.0 && m.var.sqrt() <= max_rel_se * m.mean.abs())
+/// Where the store has a variance oracle (`oracle`, the block variance of
+/// the mean it implies), the larger of the two variances is judged: the
+/// runs of a strategy that missed a rare mode show a small variance, the
+/// oracle, estimated from every strategy's samples, does not.
+fn clt_ok(m: &Moment, oracle: Option<f64>, dof: f64, max_rel_se: f64) -> bool {
+    let var = m.var.max(oracle.unwrap_or(0.0));
+    dof <= 0.0 || (m.mean != 0.0 && var.sqrt() <= max_rel_se * m.mean.abs())
 }
 
 /// Where comparisons go.
@@ -59,7 +64,14 @@ fn compare(
                     let m = block_moment(g, b, c);
                     m.mean != 0.0 || m.var != 0.0
                 });
-                if !(parts_ok && clt_ok(&mx, x.dof, max_rel_se) && clt_ok(&my, y.dof, max_rel_se)) {
+                let (ox, oy) = (
+                    x.oracle_var.as_ref().map(|v| block_var(v, b, c)),
+                    y.oracle_var.as_ref().map(|v| block_var(v, b, c)),
+                );
+                if !(parts_ok
+                    && clt_ok(&mx, ox, x.dof, max_rel_se)
+                    && clt_ok(&my, oy, y.dof, max_rel_se))
+                {
                     if mx != my {
                         *untestable += 1;
                     }
@@ -434,5 +446,58 @@ mod tests {
             unguarded.iter().any(|u| right(u) && u.result.p < 1e-6),
             "negative control: without the guard the sum fails"
         );
+    }
+
+    /// The rare-mode false positive of test 1: a strategy whose runs saw
+    /// only the common 40 % of a block's value (mean 0.4, tiny variance)
+    /// against a reference of 1.0. Its variance oracle (what the other
+    /// strategies' samples imply: the rare 60 %, seldom sampled, gives a
+    /// relative standard error of 0.5) keeps the guard from comparing;
+    /// without the oracle (the negative control) Welch's t fails it.
+    #[test]
+    fn the_variance_oracle_keeps_rare_modes_out_of_the_t_test() {
+        let (w, h) = (8, 8);
+        let mut x = est(w, h, |_| 0.4, 1e-4);
+        let y = est(w, h, |_| 1.0, 1e-6);
+        let tiles = blocks(w, h, 4);
+        let whole = Block { x: 0, y: 0, w, h };
+        let run = |x: &Estimate| {
+            let (mut units, mut untestable) = (Vec::new(), 0);
+            let mut sink = Sink {
+                units: &mut units,
+                untestable: &mut untestable,
+                max_rel_se: 0.03,
+            };
+            compare(
+                &mut sink,
+                Test::Reference,
+                "e",
+                "",
+                x,
+                &y,
+                &tiles,
+                &whole,
+                &[],
+            );
+            (units, untestable)
+        };
+        let (units, _) = run(&x);
+        assert!(
+            units.iter().any(|u| u.result.p < 1e-6),
+            "negative control: without the oracle the block fails"
+        );
+        // Per-pixel variance of the mean 0.25 → block (16 px) 0.0156, sd 0.125 ≫ 0.03·0.4.
+        x.oracle_var = Some(Image {
+            width: w,
+            height: h,
+            data: vec![[0.25; 3]; (w * h) as usize],
+        });
+        let (units, untestable) = run(&x);
+        assert!(
+            units.is_empty(),
+            "compared despite the oracle: {}",
+            units.len()
+        );
+        assert_eq!(untestable, 3 * (1 + 4));
     }
 }
