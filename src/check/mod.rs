@@ -199,7 +199,7 @@ pub fn units(input: &CheckInput, config: &CheckConfig) -> (Vec<Unit>, u32, Vec<S
     let k = config.block_side(input.runs, input.spp, input.width, input.height);
     let (tiles, whole) = suite::layout(input, k);
     let mut units = Vec::new();
-    let mut untestable = 0usize;
+    let mut untestable = Vec::new();
     let mut notes = input.notes.clone();
     let mut sink = suite::Sink {
         units: &mut units,
@@ -217,10 +217,30 @@ pub fn units(input: &CheckInput, config: &CheckConfig) -> (Vec<Unit>, u32, Vec<S
         notes.push(format!("test 2 skipped: {w}"));
     }
     suite::furnace(&mut sink, input, &tiles, &whole);
-    if untestable > 0 {
+    if !untestable.is_empty() {
+        let mut groups: std::collections::BTreeMap<(Test, Scope), (usize, usize)> =
+            Default::default();
+        for key in &untestable {
+            groups.entry(*key).or_default().0 += 1;
+        }
+        for u in &units {
+            groups.entry((u.test, u.scope)).or_default().1 += 1;
+        }
+        let parts: Vec<String> = groups
+            .iter()
+            .map(|((t, s), (out, tested))| {
+                let scope = if *s == Scope::Image {
+                    "image"
+                } else {
+                    "blocks"
+                };
+                format!("test {} {scope} {out} of {}", t.label(), out + tested)
+            })
+            .collect();
         notes.push(format!(
-            "{untestable} comparisons left out by the CLT guard (relative standard error > {})",
-            config.max_rel_se
+            "comparisons (pixel-channel units) left out by the CLT guard (relative standard error > {}): {}",
+            config.max_rel_se,
+            parts.join(", ")
         ));
     }
     (units, k, notes)

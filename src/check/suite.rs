@@ -27,7 +27,8 @@ fn clt_ok(m: &Moment, oracle: Option<f64>, dof: f64, max_rel_se: f64) -> bool {
 pub struct Sink<'a> {
     pub units: &'a mut Vec<Unit>,
     /// Comparisons left out by the CLT guard.
-    pub untestable: &'a mut usize,
+    /// Comparisons left out by the CLT guard, by test and scope.
+    pub untestable: &'a mut Vec<(Test, Scope)>,
     pub max_rel_se: f64,
 }
 
@@ -73,7 +74,7 @@ fn compare(
                     && clt_ok(&my, oy, y.dof, max_rel_se))
                 {
                     if mx != my {
-                        *untestable += 1;
+                        untestable.push((test, scope));
                     }
                     continue;
                 }
@@ -411,7 +412,7 @@ mod tests {
         let whole = Block { x: 0, y: 0, w, h };
         let right = |u: &Unit| u.scope == Scope::Block && u.block.x >= 4;
         let run = |guards: &[&Estimate]| {
-            let (mut units, mut untestable) = (Vec::new(), 0);
+            let (mut units, mut untestable) = (Vec::new(), Vec::new());
             let mut sink = Sink {
                 units: &mut units,
                 untestable: &mut untestable,
@@ -462,7 +463,7 @@ mod tests {
         let tiles = blocks(w, h, 4);
         let whole = Block { x: 0, y: 0, w, h };
         let run = |x: &Estimate| {
-            let (mut units, mut untestable) = (Vec::new(), 0);
+            let (mut units, mut untestable) = (Vec::new(), Vec::new());
             let mut sink = Sink {
                 units: &mut units,
                 untestable: &mut untestable,
@@ -479,7 +480,7 @@ mod tests {
                 &whole,
                 &[],
             );
-            (units, untestable)
+            (units, untestable.len())
         };
         let (units, _) = run(&x);
         assert!(
