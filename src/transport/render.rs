@@ -15,8 +15,10 @@
 //!
 //! Determinism: every random stream is `Sampler::new(&[seed, pass,
 //! pixel])`, the image is cut into row tiles rendered in parallel, and
-//! each tile's splats are merged into the film in tile order after the
-//! pass: the result is bit-identical at any thread count.
+//! after the pass every tile gathers, in parallel with the others, the
+//! sums and splats the pass sent it, visiting the source tiles in tile
+//! order: every pixel receives its additions in the same order at any
+//! thread count, so the result is bit-identical.
 
 use rayon::prelude::*;
 
@@ -94,25 +96,64 @@ fn pyramid_index(i: i32, j: i32) -> usize {
     (n - 2) * (n + 3) / 2 + (i + 1) as usize
 }
 
-/// What one tile of one pass produced.
-struct TileOut {
+/// Values accumulated per pyramid slot: 0 unweighted, 1 weighted. A
+/// further accumulator only needs a larger stride and its value in
+/// `TileSink::add`.
+const PYR_STRIDE: usize = 2;
+
+/// A pyramid contribution to a pixel of another tile (or of the same one,
+/// for light-side strategies): slot, pixel within the destination tile,
+/// one value per accumulator.
+struct PyrSplat {
+    slot: u16,
+    pixel: u32,
+    v: [Rgb; PYR_STRIDE],
+}
+
+/// What one tile of one pass produced. The buffers live across passes
+/// (cleared, capacity kept), so that a pass allocates nothing once the
+/// first passes have grown them.
+#[derive(Default)]
+struct TileAcc {
     /// Eye-side sums of the tile's own pixels, weighted.
     own: Vec<[f64; 3]>,
-    splats: Vec<(u32, Rgb)>,
-    /// Pyramid contributions splatted to other pixels: (slot, pixel,
-    /// unweighted, weighted). The tile's own pixels are accumulated in
-    /// place (`TileSink::pyramid`).
-    pyramid_splats: Vec<(u16, u32, Rgb, Rgb)>,
+    /// Splats by destination tile: (pixel within that tile, weighted).
+    splats: Vec<Vec<(u32, Rgb)>>,
+    /// Pyramid splats by destination tile. The tile's own pixels' eye-side
+    /// strategies are accumulated in place (`TileSink::pyramid`).
+    pyramid_splats: Vec<Vec<PyrSplat>>,
     nonfinite: u64,
     rays: u64,
+}
+
+/// One tile's accumulators and path buffers, kept across passes.
+#[derive(Default)]
+struct TileWork {
+    acc: TileAcc,
+    scratch: Scratch,
+}
+
+impl TileAcc {
+    /// Empties the buffers for a new pass of a tile of `pixels` pixels in
+    /// an image of `tiles` tiles.
+    fn clear(&mut self, pixels: usize, tiles: usize) {
+        self.own.clear();
+        self.own.resize(pixels, [0.0; 3]);
+        self.splats.resize_with(tiles, Vec::new);
+        self.splats.iter_mut().for_each(Vec::clear);
+        self.pyramid_splats.resize_with(tiles, Vec::new);
+        self.pyramid_splats.iter_mut().for_each(Vec::clear);
+        self.nonfinite = 0;
+        self.rays = 0;
+    }
 }
 
 /// Where the pyramid of one render is accumulated. Strategies the plan
 /// never evaluates (C[i,−1] with a pinhole camera) get no slot and come
 /// out as zero images. Each tile owns the sums of its own pixels,
-/// pixel-major: `[(pixel_in_tile · slots + slot) · 2 + {0: unweighted,
-/// 1: weighted}]`, so that a worker adds its eye-side contributions in
-/// place and one pixel's strategies share cache lines.
+/// pixel-major: `[(pixel_in_tile · slots + slot) · PYR_STRIDE + k]` (k: 0
+/// unweighted, 1 weighted), so that a worker adds its eye-side
+/// contributions in place and one pixel's strategies share cache lines.
 struct PyramidFilm {
     /// Slot of each strategy of `pyramid_strategies`, `NO_SLOT` if none.
     slot_of: Vec<u16>,
@@ -143,7 +184,7 @@ impl PyramidFilm {
                 let len = if strategies.is_empty() {
                     0
                 } else {
-                    (rows * w) as usize * slots * 2
+                    (rows * w) as usize * slots * PYR_STRIDE
                 };
                 vec![[0.0; 3]; len]
             })
@@ -155,8 +196,9 @@ impl PyramidFilm {
         }
     }
 
-    /// Converts to (name, unweighted, weighted) images, freeing each
-    /// tile's sums once copied (the peak memory stays that of the sums).
+    /// Converts to (name, unweighted, weighted) images, tiles in parallel,
+    /// freeing each tile's sums once copied (the peak memory stays that of
+    /// the sums and the images).
     fn into_images(
         self,
         strategies: &[(i32, i32)],
@@ -173,17 +215,34 @@ impl PyramidFilm {
             .filter(|&(_, &slot)| slot != NO_SLOT)
             .map(|(k, &slot)| (k, slot as usize))
             .collect();
-        for (t, sums) in self.tiles.into_iter().enumerate() {
-            let base = t * tile_pixels;
-            // Pixel-major reads follow the layout (sequential memory).
-            for (q, px) in sums.chunks_exact(2 * self.slots.max(1)).enumerate() {
-                for &(k, slot) in &used {
-                    let (_, u, wt) = &mut imgs[k];
-                    u.data[base + q] = scaled(px[2 * slot], scale);
-                    wt.data[base + q] = scaled(px[2 * slot + 1], scale);
-                }
+        // For each tile, its rows of every used image: [u, weighted] per
+        // entry of `used`.
+        let mut rows: Vec<Vec<[&mut [[f32; 3]]; 2]>> =
+            (0..self.tiles.len()).map(|_| Vec::new()).collect();
+        for (k, (_, u, wt)) in imgs.iter_mut().enumerate() {
+            if self.slot_of[k] == NO_SLOT {
+                continue;
+            }
+            let chunks = u
+                .data
+                .chunks_mut(tile_pixels)
+                .zip(wt.data.chunks_mut(tile_pixels));
+            for (t, (cu, cw)) in chunks.enumerate() {
+                rows[t].push([cu, cw]);
             }
         }
+        let slots = self.slots.max(1);
+        rows.into_par_iter()
+            .zip(self.tiles.into_par_iter())
+            .for_each(|(mut out, sums)| {
+                // Pixel-major reads follow the layout (sequential memory).
+                for (q, px) in sums.chunks_exact(PYR_STRIDE * slots).enumerate() {
+                    for (o, &(_, slot)) in out.iter_mut().zip(&used) {
+                        o[0][q] = scaled(px[PYR_STRIDE * slot], scale);
+                        o[1][q] = scaled(px[PYR_STRIDE * slot + 1], scale);
+                    }
+                }
+            });
         imgs
     }
 }
@@ -197,8 +256,11 @@ fn scaled(s: [f64; 3], scale: f64) -> [f32; 3] {
 }
 
 struct TileSink<'a> {
-    out: &'a mut TileOut,
+    acc: &'a mut TileAcc,
     own_index: usize,
+    /// Pixels per (full) tile: a splat to pixel p goes to tile
+    /// p / tile_pixels.
+    tile_pixels: usize,
     /// The tile's pyramid sums (empty without the pyramid) and the slots.
     pyramid: &'a mut [[f64; 3]],
     slot_of: &'a [u16],
@@ -206,29 +268,40 @@ struct TileSink<'a> {
 }
 
 impl Sink for TileSink<'_> {
+    /// Exact zeros are not stored: adding ±0 to a sum that starts at +0
+    /// and only receives finite values never changes its bits.
     fn add(&mut self, i: i32, j: i32, splat: Option<u32>, value: Rgb, weight: f64) {
         let weighted = value * weight as f32;
         if !value.is_finite() || !weighted.is_finite() {
-            self.out.nonfinite += 1;
+            self.acc.nonfinite += 1;
             return;
         }
+        if value == Rgb::ZERO {
+            return;
+        }
+        let dest = splat.map(|p| {
+            let p = p as usize;
+            (p / self.tile_pixels, (p % self.tile_pixels) as u32)
+        });
         if !self.pyramid.is_empty() {
             let slot = self.slot_of[pyramid_index(i, j)];
-            match splat {
-                Some(p) => self.out.pyramid_splats.push((slot, p, value, weighted)),
+            let v = [value, weighted];
+            match dest {
+                Some((t, pixel)) => self.acc.pyramid_splats[t].push(PyrSplat { slot, pixel, v }),
                 None => {
-                    let idx = (self.own_index * self.slots + slot as usize) * 2;
-                    add(&mut self.pyramid[idx], value);
-                    add(&mut self.pyramid[idx + 1], weighted);
+                    let idx = (self.own_index * self.slots + slot as usize) * PYR_STRIDE;
+                    for (acc, v) in self.pyramid[idx..idx + PYR_STRIDE].iter_mut().zip(v) {
+                        add(acc, v);
+                    }
                 }
             }
         }
-        if weight == 0.0 {
+        if weight == 0.0 || weighted == Rgb::ZERO {
             return;
         }
-        match splat {
-            Some(p) => self.out.splats.push((p, weighted)),
-            None => add(&mut self.out.own[self.own_index], weighted),
+        match dest {
+            Some((t, pixel)) => self.acc.splats[t].push((pixel, weighted)),
+            None => add(&mut self.acc.own[self.own_index], weighted),
         }
     }
 }
@@ -247,7 +320,43 @@ fn to_image(w: u32, h: u32, sums: &[[f64; 3]], scale: f64) -> Image {
     }
 }
 
+/// Adds one pass to destination tile `d` (its film rows `film`, its
+/// pyramid sums `pyramid`): the sources in tile order, each with its own
+/// pixels (if it is `d`) before its splats, which is the order of a serial
+/// merge of whole tiles, so the sums do not depend on the thread count.
+fn merge_into(
+    d: usize,
+    film: &mut [[f64; 3]],
+    pyramid: &mut [[f64; 3]],
+    works: &[TileWork],
+    slots: usize,
+) {
+    for (t, work) in works.iter().enumerate() {
+        let acc = &work.acc;
+        if t == d {
+            for (f, v) in film.iter_mut().zip(&acc.own) {
+                for c in 0..3 {
+                    f[c] += v[c];
+                }
+            }
+        }
+        for &(q, v) in &acc.splats[d] {
+            add(&mut film[q as usize], v);
+        }
+        for s in &acc.pyramid_splats[d] {
+            let idx = (s.pixel as usize * slots + s.slot as usize) * PYR_STRIDE;
+            for (acc, &v) in pyramid[idx..idx + PYR_STRIDE].iter_mut().zip(&s.v) {
+                add(acc, v);
+            }
+        }
+    }
+}
+
 /// Renders; `progress(k)` is called after each pass (k = passes done).
+///
+/// A pass has two parallel phases: the tiles render (eye-side sums into
+/// their own buffers, splats bucketed by destination tile), then every
+/// destination tile gathers what the pass sent it (`merge_into`).
 pub fn render(
     scene: &Scene,
     estimator: &Estimator,
@@ -268,63 +377,46 @@ pub fn render(
     let (mut nonfinite, mut rays) = (0u64, 0u64);
     let mut snapshots = Vec::new();
     let start = std::time::Instant::now();
-    let tiles: Vec<u32> = (0..h.div_ceil(TILE_ROWS)).collect();
+    let ntiles = h.div_ceil(TILE_ROWS) as usize;
     let tile_pixels = (TILE_ROWS * w) as usize;
     let mut pyr = PyramidFilm::new(&plan, &strategies, w, h);
     let (slot_of, slots) = (pyr.slot_of.clone(), pyr.slots);
+    let mut works: Vec<TileWork> = (0..ntiles).map(|_| TileWork::default()).collect();
 
     for pass in 0..settings.spp {
-        let outs: Vec<TileOut> = tiles
-            .par_iter()
+        works
+            .par_iter_mut()
             .zip(pyr.tiles.par_iter_mut())
-            .map(|(&t, pyramid)| {
+            .enumerate()
+            .for_each(|(t, (work, pyramid))| {
+                let t = t as u32;
                 let (y0, y1) = (t * TILE_ROWS, ((t + 1) * TILE_ROWS).min(h));
-                let mut out = TileOut {
-                    own: vec![[0.0; 3]; ((y1 - y0) * w) as usize],
-                    splats: Vec::new(),
-                    pyramid_splats: Vec::new(),
-                    nonfinite: 0,
-                    rays: 0,
-                };
-                let mut scratch = Scratch::default();
+                let TileWork { acc, scratch } = work;
+                acc.clear(((y1 - y0) * w) as usize, ntiles);
                 for py in y0..y1 {
                     for px in 0..w {
                         let pixel = py * w + px;
                         let mut sampler = Sampler::new(&[settings.seed, pass as u64, pixel as u64]);
-                        let own_index = ((py - y0) * w + px) as usize;
                         let mut sink = TileSink {
-                            out: &mut out,
-                            own_index,
+                            acc: &mut *acc,
+                            own_index: ((py - y0) * w + px) as usize,
+                            tile_pixels,
                             pyramid: &mut pyramid[..],
                             slot_of: &slot_of,
                             slots,
                         };
-                        let r = sample_pixel(&plan, &mut sampler, px, py, &mut scratch, &mut sink);
-                        out.rays += r;
+                        let r = sample_pixel(&plan, &mut sampler, px, py, scratch, &mut sink);
+                        acc.rays += r;
                     }
                 }
-                out
-            })
-            .collect();
-        // Merge in tile order: deterministic at any thread count.
-        for (t, out) in tiles.iter().zip(outs) {
-            let base = (t * TILE_ROWS * w) as usize;
-            for (k, v) in out.own.iter().enumerate() {
-                for c in 0..3 {
-                    film[base + k][c] += v[c];
-                }
-            }
-            for (p, v) in out.splats {
-                add(&mut film[p as usize], v);
-            }
-            for (slot, p, u, wt) in out.pyramid_splats {
-                let (pt, q) = (p as usize / tile_pixels, p as usize % tile_pixels);
-                let idx = (q * slots + slot as usize) * 2;
-                add(&mut pyr.tiles[pt][idx], u);
-                add(&mut pyr.tiles[pt][idx + 1], wt);
-            }
-            nonfinite += out.nonfinite;
-            rays += out.rays;
+            });
+        film.par_chunks_mut(tile_pixels)
+            .zip(pyr.tiles.par_iter_mut())
+            .enumerate()
+            .for_each(|(d, (film, pyramid))| merge_into(d, film, pyramid, &works, slots));
+        for work in &works {
+            nonfinite += work.acc.nonfinite;
+            rays += work.acc.rays;
         }
         if settings.snapshots.contains(&(pass + 1)) {
             let k = pass + 1;
@@ -336,6 +428,7 @@ pub fn render(
         }
         progress(pass + 1);
     }
+    drop(works);
 
     let scale = 1.0 / settings.spp.max(1) as f64;
     let pyramid = pyr.into_images(&strategies, w, h, scale);
