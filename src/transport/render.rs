@@ -234,16 +234,28 @@ impl PyramidFilm {
         let slots = self.slots.max(1);
         rows.into_par_iter()
             .zip(self.tiles.into_par_iter())
-            .for_each(|(mut out, sums)| {
-                // Pixel-major reads follow the layout (sequential memory).
-                for (q, px) in sums.chunks_exact(PYR_STRIDE * slots).enumerate() {
-                    for (o, &(_, slot)) in out.iter_mut().zip(&used) {
-                        o[0][q] = scaled(px[PYR_STRIDE * slot], scale);
-                        o[1][q] = scaled(px[PYR_STRIDE * slot + 1], scale);
-                    }
-                }
-            });
+            .for_each(|(mut out, sums)| convert_tile(&mut out, &sums, &used, slots, scale));
         imgs
+    }
+}
+
+/// Copies one tile's pyramid sums, scaled, into its rows of the images
+/// (`out`: [unweighted, weighted] rows per entry of `used`). Not inlined,
+/// so that profiles name it.
+#[inline(never)]
+fn convert_tile(
+    out: &mut [[&mut [[f32; 3]]; 2]],
+    sums: &[[f64; 3]],
+    used: &[(usize, usize)],
+    slots: usize,
+    scale: f64,
+) {
+    // Pixel-major reads follow the layout (sequential memory).
+    for (q, px) in sums.chunks_exact(PYR_STRIDE * slots).enumerate() {
+        for (o, &(_, slot)) in out.iter_mut().zip(used) {
+            o[0][q] = scaled(px[PYR_STRIDE * slot], scale);
+            o[1][q] = scaled(px[PYR_STRIDE * slot + 1], scale);
+        }
     }
 }
 
@@ -306,6 +318,29 @@ impl Sink for TileSink<'_> {
     }
 }
 
+/// Asks the CPU to bring `sums` into the cache. The pyramid sums of one
+/// pixel (kilobytes, out of hundreds of MB) are read and written at
+/// scattered offsets during its sample, each a cache miss that stalls the
+/// worker; fetched one pixel ahead they arrive while the previous pixel
+/// renders.
+#[inline]
+fn prefetch(sums: &[[f64; 3]]) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T1};
+        let bytes = std::mem::size_of_val(sums);
+        let start = sums.as_ptr() as *const i8;
+        // One hint per 64-byte cache line, the last byte's line included.
+        for off in (0..bytes).step_by(64).chain(bytes.checked_sub(1)) {
+            // SAFETY: a prefetch is only a hint: it never faults and
+            // changes no memory; the address is inside `sums` anyway.
+            unsafe { _mm_prefetch::<_MM_HINT_T1>(start.wrapping_add(off)) };
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = sums;
+}
+
 fn add(acc: &mut [f64; 3], v: Rgb) {
     acc[0] += v.x as f64;
     acc[1] += v.y as f64;
@@ -324,6 +359,8 @@ fn to_image(w: u32, h: u32, sums: &[[f64; 3]], scale: f64) -> Image {
 /// pyramid sums `pyramid`): the sources in tile order, each with its own
 /// pixels (if it is `d`) before its splats, which is the order of a serial
 /// merge of whole tiles, so the sums do not depend on the thread count.
+/// Not inlined, so that profiles name it.
+#[inline(never)]
 fn merge_into(
     d: usize,
     film: &mut [[f64; 3]],
@@ -347,6 +384,51 @@ fn merge_into(
             let idx = (s.pixel as usize * slots + s.slot as usize) * PYR_STRIDE;
             for (acc, &v) in pyramid[idx..idx + PYR_STRIDE].iter_mut().zip(&s.v) {
                 add(acc, v);
+            }
+        }
+    }
+}
+
+/// What every tile of every pass shares.
+struct Frame<'a> {
+    plan: &'a Plan<'a>,
+    seed: u64,
+    w: u32,
+    h: u32,
+    ntiles: usize,
+    slot_of: &'a [u16],
+    slots: usize,
+}
+
+impl Frame<'_> {
+    /// Pass `pass` of tile `t`: every pixel's sample, eye-side sums into
+    /// `work` and `pyramid` (the tile's pyramid sums), splats bucketed by
+    /// destination. Not inlined, so that profiles name it.
+    #[inline(never)]
+    fn render_tile(&self, pass: u32, t: usize, work: &mut TileWork, pyramid: &mut [[f64; 3]]) {
+        let (w, h) = (self.w, self.h);
+        let t = t as u32;
+        let (y0, y1) = (t * TILE_ROWS, ((t + 1) * TILE_ROWS).min(h));
+        let TileWork { acc, scratch } = work;
+        acc.clear(((y1 - y0) * w) as usize, self.ntiles);
+        let block = self.slots * PYR_STRIDE;
+        for py in y0..y1 {
+            for px in 0..w {
+                let pixel = py * w + px;
+                let mut sampler = Sampler::new(&[self.seed, pass as u64, pixel as u64]);
+                let own_index = ((py - y0) * w + px) as usize;
+                if let Some(next) = pyramid.get((own_index + 1) * block..(own_index + 2) * block) {
+                    prefetch(next);
+                }
+                let mut sink = TileSink {
+                    acc: &mut *acc,
+                    own_index,
+                    tile_pixels: (TILE_ROWS * w) as usize,
+                    pyramid: &mut *pyramid,
+                    slot_of: self.slot_of,
+                    slots: self.slots,
+                };
+                acc.rays += sample_pixel(self.plan, &mut sampler, px, py, scratch, &mut sink);
             }
         }
     }
@@ -380,7 +462,16 @@ pub fn render(
     let ntiles = h.div_ceil(TILE_ROWS) as usize;
     let tile_pixels = (TILE_ROWS * w) as usize;
     let mut pyr = PyramidFilm::new(&plan, &strategies, w, h);
-    let (slot_of, slots) = (pyr.slot_of.clone(), pyr.slots);
+    let slots = pyr.slots;
+    let frame = Frame {
+        plan: &plan,
+        seed: settings.seed,
+        w,
+        h,
+        ntiles,
+        slot_of: &pyr.slot_of.clone(),
+        slots,
+    };
     let mut works: Vec<TileWork> = (0..ntiles).map(|_| TileWork::default()).collect();
 
     for pass in 0..settings.spp {
@@ -388,28 +479,7 @@ pub fn render(
             .par_iter_mut()
             .zip(pyr.tiles.par_iter_mut())
             .enumerate()
-            .for_each(|(t, (work, pyramid))| {
-                let t = t as u32;
-                let (y0, y1) = (t * TILE_ROWS, ((t + 1) * TILE_ROWS).min(h));
-                let TileWork { acc, scratch } = work;
-                acc.clear(((y1 - y0) * w) as usize, ntiles);
-                for py in y0..y1 {
-                    for px in 0..w {
-                        let pixel = py * w + px;
-                        let mut sampler = Sampler::new(&[settings.seed, pass as u64, pixel as u64]);
-                        let mut sink = TileSink {
-                            acc: &mut *acc,
-                            own_index: ((py - y0) * w + px) as usize,
-                            tile_pixels,
-                            pyramid: &mut pyramid[..],
-                            slot_of: &slot_of,
-                            slots,
-                        };
-                        let r = sample_pixel(&plan, &mut sampler, px, py, scratch, &mut sink);
-                        acc.rays += r;
-                    }
-                }
-            });
+            .for_each(|(t, (work, pyramid))| frame.render_tile(pass, t, work, pyramid));
         film.par_chunks_mut(tile_pixels)
             .zip(pyr.tiles.par_iter_mut())
             .enumerate()
