@@ -179,6 +179,7 @@ impl PyramidFilm {
             })
             .collect();
         let tiles = (0..h.div_ceil(TILE_ROWS))
+            .into_par_iter()
             .map(|t| {
                 let rows = (h - t * TILE_ROWS).min(TILE_ROWS);
                 let len = if strategies.is_empty() {
@@ -186,7 +187,7 @@ impl PyramidFilm {
                 } else {
                     (rows * w) as usize * slots * PYR_STRIDE
                 };
-                vec![[0.0; 3]; len]
+                written_zeros(len)
             })
             .collect();
         PyramidFilm {
@@ -257,6 +258,20 @@ fn convert_tile(
             o[1][q] = scaled(px[PYR_STRIDE * slot + 1], scale);
         }
     }
+}
+
+/// `len` zero sums, written rather than allocated zeroed. A zeroed
+/// allocation of this size is fresh pages that the kernel maps on first
+/// touch; the first touch of a sum `+=` is a read, which maps the shared
+/// zero page, and the write right after it is a copy-on-write fault whose
+/// TLB flush interrupts every other core running the render (perf, 2
+/// threads: 27% of all samples in `native_write_msr` and
+/// `smp_call_function_many_cond` under `do_wp_page`). Writing the zeros
+/// first maps each page once, writable, with no flush.
+fn written_zeros(len: usize) -> Vec<[f64; 3]> {
+    let mut v = Vec::with_capacity(len);
+    v.resize(len, [0.0; 3]);
+    v
 }
 
 fn scaled(s: [f64; 3], scale: f64) -> [f32; 3] {
@@ -455,7 +470,7 @@ pub fn render(
     } else {
         Vec::new()
     };
-    let mut film = vec![[0.0f64; 3]; npix];
+    let mut film = written_zeros(npix);
     let (mut nonfinite, mut rays) = (0u64, 0u64);
     let mut snapshots = Vec::new();
     let start = std::time::Instant::now();
