@@ -180,6 +180,7 @@ impl PyramidFilm {
             .collect();
         let tiles = (0..h.div_ceil(TILE_ROWS))
             .into_par_iter()
+            .with_max_len(1)
             .map(|t| {
                 let rows = (h - t * TILE_ROWS).min(TILE_ROWS);
                 let len = if strategies.is_empty() {
@@ -235,6 +236,7 @@ impl PyramidFilm {
         let slots = self.slots.max(1);
         rows.into_par_iter()
             .zip(self.tiles.into_par_iter())
+            .with_max_len(1)
             .for_each(|(mut out, sums)| convert_tile(&mut out, &sums, &used, slots, scale));
         imgs
     }
@@ -490,14 +492,21 @@ pub fn render(
     let mut works: Vec<TileWork> = (0..ntiles).map(|_| TileWork::default()).collect();
 
     for pass in 0..settings.spp {
+        // One tile per job: rayon otherwise splits a range only down to
+        // about (range / 2·threads) unless a job is stolen, and with the
+        // cost of rows varying over the image the last thread kept
+        // finishing a chunk of 32 tiles alone (6% of a pass idle on 2
+        // threads).
         works
             .par_iter_mut()
             .zip(pyr.tiles.par_iter_mut())
             .enumerate()
+            .with_max_len(1)
             .for_each(|(t, (work, pyramid))| frame.render_tile(pass, t, work, pyramid));
         film.par_chunks_mut(tile_pixels)
             .zip(pyr.tiles.par_iter_mut())
             .enumerate()
+            .with_max_len(1)
             .for_each(|(d, (film, pyramid))| merge_into(d, film, pyramid, &works, slots));
         for work in &works {
             nonfinite += work.acc.nonfinite;
