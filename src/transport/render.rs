@@ -15,8 +15,10 @@
 //!
 //! Determinism: every random stream is `Sampler::new(&[seed, pass,
 //! pixel])`, the image is cut into row tiles rendered in parallel, and
-//! each tile's splats are merged into the film in tile order after the
-//! pass: the result is bit-identical at any thread count.
+//! after the pass every tile gathers, in parallel with the others, the
+//! sums and splats the pass sent it, visiting the source tiles in tile
+//! order: every pixel receives its additions in the same order at any
+//! thread count, so the result is bit-identical.
 
 use rayon::prelude::*;
 
@@ -27,6 +29,9 @@ use crate::scene::Scene;
 
 use super::bdpt::{sample_pixel, Defect, Plan, Scratch, Sink};
 use super::Estimator;
+
+mod pyramid;
+use pyramid::{scaled, written_zeros, PyramidFilm, NO_SLOT};
 
 /// Rows per tile.
 const TILE_ROWS: u32 = 4;
@@ -103,128 +108,71 @@ fn pyramid_index(i: i32, j: i32) -> usize {
     (n - 2) * (n + 3) / 2 + (i + 1) as usize
 }
 
-/// What one tile of one pass produced.
-struct TileOut {
+/// A pyramid contribution of a light-side strategy (to a pixel of any
+/// tile): slot, pixel within the destination tile, unweighted and
+/// weighted value.
+struct PyrSplat {
+    slot: u16,
+    pixel: u32,
+    v: [Rgb; 2],
+}
+
+/// A light-side strategy's second-moment term (`Sink::second_moment`):
+/// slot, pixel within the destination tile, term.
+struct OracleSplat {
+    slot: u16,
+    pixel: u32,
+    m2: [f64; 3],
+}
+
+/// What one tile of one pass produced. The buffers live across passes
+/// (cleared, capacity kept), so that a pass allocates nothing once the
+/// first passes have grown them.
+#[derive(Default)]
+struct TileAcc {
     /// Eye-side sums of the tile's own pixels, weighted.
     own: Vec<[f64; 3]>,
-    splats: Vec<(u32, Rgb)>,
-    /// Pyramid contributions splatted to other pixels: (slot, pixel,
-    /// unweighted, weighted). The tile's own pixels are accumulated in
-    /// place (`TileSink::pyramid`).
-    pyramid_splats: Vec<(u16, u32, Rgb, Rgb)>,
-    /// Oracle terms splatted to other pixels: (slot, pixel, E[X²] term).
-    oracle_splats: Vec<(u16, u32, [f64; 3])>,
+    /// Splats by destination tile: (pixel within that tile, weighted).
+    splats: Vec<Vec<(u32, Rgb)>>,
+    /// Pyramid splats by destination tile. The tile's own pixels' eye-side
+    /// strategies are accumulated in place (`TileSink::pyramid`).
+    pyramid_splats: Vec<Vec<PyrSplat>>,
+    /// Second-moment splats by destination tile (with the oracle).
+    oracle_splats: Vec<Vec<OracleSplat>>,
     nonfinite: u64,
     rays: u64,
 }
 
-/// Where the pyramid of one render is accumulated. Strategies the plan
-/// never evaluates (C[i,−1] with a pinhole camera) get no slot and come
-/// out as zero images. Each tile owns the sums of its own pixels,
-/// pixel-major: `[(pixel_in_tile · slots + slot) · stride + {0:
-/// unweighted, 1: weighted, 2: oracle second moment}]` (stride 2, or 3
-/// with the oracle), so that a worker adds its eye-side contributions in
-/// place and one pixel's strategies share cache lines.
-struct PyramidFilm {
-    /// Slot of each strategy of `pyramid_strategies`, `NO_SLOT` if none.
-    slot_of: Vec<u16>,
-    slots: usize,
-    stride: usize,
-    tiles: Vec<Vec<[f64; 3]>>,
+/// One tile's accumulators and path buffers, kept across passes.
+#[derive(Default)]
+struct TileWork {
+    acc: TileAcc,
+    scratch: Scratch,
 }
 
-const NO_SLOT: u16 = u16::MAX;
-
-impl PyramidFilm {
-    /// Sums for the tiles of `TILE_ROWS` rows of a `w` × `h` image.
-    fn new(plan: &Plan, strategies: &[(i32, i32)], w: u32, h: u32, oracle: bool) -> Self {
-        let stride = if oracle { 3 } else { 2 };
-        let mut slots = 0;
-        let slot_of = strategies
-            .iter()
-            .map(|&(i, j)| {
-                if plan.needs(i, j) {
-                    slots += 1;
-                    (slots - 1) as u16
-                } else {
-                    NO_SLOT
-                }
-            })
-            .collect();
-        let tiles = (0..h.div_ceil(TILE_ROWS))
-            .map(|t| {
-                let rows = (h - t * TILE_ROWS).min(TILE_ROWS);
-                let len = if strategies.is_empty() {
-                    0
-                } else {
-                    (rows * w) as usize * slots * stride
-                };
-                vec![[0.0; 3]; len]
-            })
-            .collect();
-        PyramidFilm {
-            slot_of,
-            slots,
-            stride,
-            tiles,
-        }
+impl TileAcc {
+    /// Empties the buffers for a new pass of a tile of `pixels` pixels in
+    /// an image of `tiles` tiles.
+    fn clear(&mut self, pixels: usize, tiles: usize) {
+        self.own.clear();
+        self.own.resize(pixels, [0.0; 3]);
+        self.splats.resize_with(tiles, Vec::new);
+        self.splats.iter_mut().for_each(Vec::clear);
+        self.pyramid_splats.resize_with(tiles, Vec::new);
+        self.pyramid_splats.iter_mut().for_each(Vec::clear);
+        self.oracle_splats.resize_with(tiles, Vec::new);
+        self.oracle_splats.iter_mut().for_each(Vec::clear);
+        self.nonfinite = 0;
+        self.rays = 0;
     }
-
-    /// Converts to (name, unweighted, weighted) images and the oracle
-    /// images (empty without the oracle), freeing each tile's sums once
-    /// copied (the peak memory stays that of the sums).
-    fn into_images(
-        self,
-        strategies: &[(i32, i32)],
-        w: u32,
-        h: u32,
-        scale: f64,
-    ) -> (Vec<(String, Image, Image)>, Vec<Image>) {
-        let mut imgs: Vec<(String, Image, Image)> = strategies
-            .iter()
-            .map(|&(i, j)| (format!("C[{i},{j}]"), Image::new(w, h), Image::new(w, h)))
-            .collect();
-        let oracle = self.stride == 3;
-        let mut m2: Vec<Image> = if oracle {
-            strategies.iter().map(|_| Image::new(w, h)).collect()
-        } else {
-            Vec::new()
-        };
-        let st = self.stride;
-        let tile_pixels = (TILE_ROWS * w) as usize;
-        let used: Vec<(usize, usize)> = (self.slot_of.iter().enumerate())
-            .filter(|&(_, &slot)| slot != NO_SLOT)
-            .map(|(k, &slot)| (k, slot as usize))
-            .collect();
-        for (t, sums) in self.tiles.into_iter().enumerate() {
-            let base = t * tile_pixels;
-            // Pixel-major reads follow the layout (sequential memory).
-            for (q, px) in sums.chunks_exact(st * self.slots.max(1)).enumerate() {
-                for &(k, slot) in &used {
-                    let (_, u, wt) = &mut imgs[k];
-                    u.data[base + q] = scaled(px[st * slot], scale);
-                    wt.data[base + q] = scaled(px[st * slot + 1], scale);
-                    if oracle {
-                        m2[k].data[base + q] = scaled(px[st * slot + 2], scale);
-                    }
-                }
-            }
-        }
-        (imgs, m2)
-    }
-}
-
-fn scaled(s: [f64; 3], scale: f64) -> [f32; 3] {
-    [
-        (s[0] * scale) as f32,
-        (s[1] * scale) as f32,
-        (s[2] * scale) as f32,
-    ]
 }
 
 struct TileSink<'a> {
-    out: &'a mut TileOut,
+    acc: &'a mut TileAcc,
     own_index: usize,
+    /// Pixels per (full) tile: a splat to pixel p goes to tile
+    /// p / tile_pixels.
+    tile_pixels: usize,
     /// The tile's pyramid sums (empty without the pyramid) and the slots.
     pyramid: &'a mut [[f64; 3]],
     slot_of: &'a [u16],
@@ -235,15 +183,19 @@ struct TileSink<'a> {
 impl Sink for TileSink<'_> {
     fn second_moment(&mut self, i: i32, j: i32, splat: Option<u32>, m2: [f64; 3]) {
         if !m2.iter().all(|x| x.is_finite()) {
-            self.out.nonfinite += 1;
+            self.acc.nonfinite += 1;
             return;
         }
         let slot = self.slot_of[pyramid_index(i, j)];
-        if slot == NO_SLOT {
+        if slot == NO_SLOT || m2 == [0.0; 3] {
             return;
         }
         match splat {
-            Some(p) => self.out.oracle_splats.push((slot, p, m2)),
+            Some(p) => {
+                let p = p as usize;
+                let (t, pixel) = (p / self.tile_pixels, (p % self.tile_pixels) as u32);
+                self.acc.oracle_splats[t].push(OracleSplat { slot, pixel, m2 });
+            }
             None => {
                 let idx = (self.own_index * self.slots + slot as usize) * self.stride + 2;
                 add64(&mut self.pyramid[idx], m2);
@@ -251,31 +203,65 @@ impl Sink for TileSink<'_> {
         }
     }
 
+    /// Exact zeros are not stored: adding ±0 to a sum that starts at +0
+    /// and only receives finite values never changes its bits.
     fn add(&mut self, i: i32, j: i32, splat: Option<u32>, value: Rgb, weight: f64) {
         let weighted = value * weight as f32;
         if !value.is_finite() || !weighted.is_finite() {
-            self.out.nonfinite += 1;
+            self.acc.nonfinite += 1;
             return;
         }
+        if value == Rgb::ZERO {
+            return;
+        }
+        let dest = splat.map(|p| {
+            let p = p as usize;
+            (p / self.tile_pixels, (p % self.tile_pixels) as u32)
+        });
         if !self.pyramid.is_empty() {
             let slot = self.slot_of[pyramid_index(i, j)];
-            match splat {
-                Some(p) => self.out.pyramid_splats.push((slot, p, value, weighted)),
+            let v = [value, weighted];
+            match dest {
+                Some((t, pixel)) => self.acc.pyramid_splats[t].push(PyrSplat { slot, pixel, v }),
                 None => {
                     let idx = (self.own_index * self.slots + slot as usize) * self.stride;
-                    add(&mut self.pyramid[idx], value);
-                    add(&mut self.pyramid[idx + 1], weighted);
+                    for (acc, v) in self.pyramid[idx..idx + 2].iter_mut().zip(v) {
+                        add(acc, v);
+                    }
                 }
             }
         }
-        if weight == 0.0 {
+        if weight == 0.0 || weighted == Rgb::ZERO {
             return;
         }
-        match splat {
-            Some(p) => self.out.splats.push((p, weighted)),
-            None => add(&mut self.out.own[self.own_index], weighted),
+        match dest {
+            Some((t, pixel)) => self.acc.splats[t].push((pixel, weighted)),
+            None => add(&mut self.acc.own[self.own_index], weighted),
         }
     }
+}
+
+/// Asks the CPU to bring `sums` into the cache. The pyramid sums of one
+/// pixel (kilobytes, out of hundreds of MB) are read and written at
+/// scattered offsets during its sample, each a cache miss that stalls the
+/// worker; fetched one pixel ahead they arrive while the previous pixel
+/// renders.
+#[inline]
+fn prefetch(sums: &[[f64; 3]]) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T1};
+        let bytes = std::mem::size_of_val(sums);
+        let start = sums.as_ptr() as *const i8;
+        // One hint per 64-byte cache line, the last byte's line included.
+        for off in (0..bytes).step_by(64).chain(bytes.checked_sub(1)) {
+            // SAFETY: a prefetch is only a hint: it never faults and
+            // changes no memory; the address is inside `sums` anyway.
+            unsafe { _mm_prefetch::<_MM_HINT_T1>(start.wrapping_add(off)) };
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = sums;
 }
 
 fn add64(acc: &mut [f64; 3], v: [f64; 3]) {
@@ -298,7 +284,97 @@ fn to_image(w: u32, h: u32, sums: &[[f64; 3]], scale: f64) -> Image {
     }
 }
 
+/// Adds one pass to destination tile `d` (its film rows `film`, its
+/// pyramid sums `pyramid`): the sources in tile order, each with its own
+/// pixels (if it is `d`) before its splats, which is the order of a serial
+/// merge of whole tiles, so the sums do not depend on the thread count.
+/// Not inlined, so that profiles name it.
+#[inline(never)]
+fn merge_into(
+    d: usize,
+    film: &mut [[f64; 3]],
+    pyramid: &mut [[f64; 3]],
+    works: &[TileWork],
+    slots: usize,
+    stride: usize,
+) {
+    for (t, work) in works.iter().enumerate() {
+        let acc = &work.acc;
+        if t == d {
+            for (f, v) in film.iter_mut().zip(&acc.own) {
+                for c in 0..3 {
+                    f[c] += v[c];
+                }
+            }
+        }
+        for &(q, v) in &acc.splats[d] {
+            add(&mut film[q as usize], v);
+        }
+        for s in &acc.pyramid_splats[d] {
+            let idx = (s.pixel as usize * slots + s.slot as usize) * stride;
+            for (acc, &v) in pyramid[idx..idx + 2].iter_mut().zip(&s.v) {
+                add(acc, v);
+            }
+        }
+        for s in &acc.oracle_splats[d] {
+            let idx = (s.pixel as usize * slots + s.slot as usize) * stride + 2;
+            add64(&mut pyramid[idx], s.m2);
+        }
+    }
+}
+
+/// What every tile of every pass shares.
+struct Frame<'a> {
+    plan: &'a Plan<'a>,
+    seed: u64,
+    w: u32,
+    h: u32,
+    ntiles: usize,
+    slot_of: &'a [u16],
+    slots: usize,
+    stride: usize,
+}
+
+impl Frame<'_> {
+    /// Pass `pass` of tile `t`: every pixel's sample, eye-side sums into
+    /// `work` and `pyramid` (the tile's pyramid sums), splats bucketed by
+    /// destination. Not inlined, so that profiles name it.
+    #[inline(never)]
+    fn render_tile(&self, pass: u32, t: usize, work: &mut TileWork, pyramid: &mut [[f64; 3]]) {
+        let (w, h) = (self.w, self.h);
+        let t = t as u32;
+        let (y0, y1) = (t * TILE_ROWS, ((t + 1) * TILE_ROWS).min(h));
+        let TileWork { acc, scratch } = work;
+        acc.clear(((y1 - y0) * w) as usize, self.ntiles);
+        let block = self.slots * self.stride;
+        for py in y0..y1 {
+            for px in 0..w {
+                let pixel = py * w + px;
+                let mut sampler = Sampler::new(&[self.seed, pass as u64, pixel as u64]);
+                let own_index = ((py - y0) * w + px) as usize;
+                if let Some(next) = pyramid.get((own_index + 1) * block..(own_index + 2) * block) {
+                    prefetch(next);
+                }
+                let mut sink = TileSink {
+                    acc: &mut *acc,
+                    own_index,
+                    tile_pixels: (TILE_ROWS * w) as usize,
+                    pyramid: &mut *pyramid,
+                    slot_of: self.slot_of,
+                    slots: self.slots,
+                    stride: self.stride,
+                };
+                acc.rays += sample_pixel(self.plan, &mut sampler, px, py, scratch, &mut sink);
+            }
+        }
+    }
+}
+
 /// Renders; `progress(k)` is called after each pass (k = passes done).
+///
+/// A pass has two parallel phases: the tiles render (eye-side sums into
+/// their own buffers, splats bucketed by destination tile), then every
+/// destination tile gathers what the pass sent it (`merge_into`).
 pub fn render(
     scene: &Scene,
     estimator: &Estimator,
@@ -316,76 +392,46 @@ pub fn render(
     } else {
         Vec::new()
     };
-    let mut film = vec![[0.0f64; 3]; npix];
+    let mut film = written_zeros(npix);
     let (mut nonfinite, mut rays) = (0u64, 0u64);
     let mut snapshots = Vec::new();
     let start = std::time::Instant::now();
-    let tiles: Vec<u32> = (0..h.div_ceil(TILE_ROWS)).collect();
+    let ntiles = h.div_ceil(TILE_ROWS) as usize;
     let tile_pixels = (TILE_ROWS * w) as usize;
     let mut pyr = PyramidFilm::new(&plan, &strategies, w, h, plan.oracle);
-    let (slot_of, slots, stride) = (pyr.slot_of.clone(), pyr.slots, pyr.stride);
+    let (slots, stride) = (pyr.slots, pyr.stride);
+    let frame = Frame {
+        plan: &plan,
+        seed: settings.seed,
+        w,
+        h,
+        ntiles,
+        slot_of: &pyr.slot_of.clone(),
+        slots,
+        stride,
+    };
+    let mut works: Vec<TileWork> = (0..ntiles).map(|_| TileWork::default()).collect();
 
     for pass in 0..settings.spp {
-        let outs: Vec<TileOut> = tiles
-            .par_iter()
+        // One tile per job: rayon otherwise splits a range only down to
+        // about (range / 2·threads) unless a job is stolen, and with the
+        // cost of rows varying over the image the last thread kept
+        // finishing a chunk of 32 tiles alone (6% of a pass idle on 2
+        // threads).
+        works
+            .par_iter_mut()
             .zip(pyr.tiles.par_iter_mut())
-            .map(|(&t, pyramid)| {
-                let (y0, y1) = (t * TILE_ROWS, ((t + 1) * TILE_ROWS).min(h));
-                let mut out = TileOut {
-                    own: vec![[0.0; 3]; ((y1 - y0) * w) as usize],
-                    splats: Vec::new(),
-                    pyramid_splats: Vec::new(),
-                    oracle_splats: Vec::new(),
-                    nonfinite: 0,
-                    rays: 0,
-                };
-                let mut scratch = Scratch::default();
-                for py in y0..y1 {
-                    for px in 0..w {
-                        let pixel = py * w + px;
-                        let mut sampler = Sampler::new(&[settings.seed, pass as u64, pixel as u64]);
-                        let own_index = ((py - y0) * w + px) as usize;
-                        let mut sink = TileSink {
-                            out: &mut out,
-                            own_index,
-                            pyramid: &mut pyramid[..],
-                            slot_of: &slot_of,
-                            slots,
-                            stride,
-                        };
-                        let r = sample_pixel(&plan, &mut sampler, px, py, &mut scratch, &mut sink);
-                        out.rays += r;
-                    }
-                }
-                out
-            })
-            .collect();
-        // Merge in tile order: deterministic at any thread count.
-        for (t, out) in tiles.iter().zip(outs) {
-            let base = (t * TILE_ROWS * w) as usize;
-            for (k, v) in out.own.iter().enumerate() {
-                for c in 0..3 {
-                    film[base + k][c] += v[c];
-                }
-            }
-            for (p, v) in out.splats {
-                add(&mut film[p as usize], v);
-            }
-            for (slot, p, u, wt) in out.pyramid_splats {
-                let (pt, q) = (p as usize / tile_pixels, p as usize % tile_pixels);
-                let idx = (q * slots + slot as usize) * stride;
-                add(&mut pyr.tiles[pt][idx], u);
-                add(&mut pyr.tiles[pt][idx + 1], wt);
-            }
-            for (slot, p, m2) in out.oracle_splats {
-                let (pt, q) = (p as usize / tile_pixels, p as usize % tile_pixels);
-                add64(
-                    &mut pyr.tiles[pt][(q * slots + slot as usize) * stride + 2],
-                    m2,
-                );
-            }
-            nonfinite += out.nonfinite;
-            rays += out.rays;
+            .enumerate()
+            .with_max_len(1)
+            .for_each(|(t, (work, pyramid))| frame.render_tile(pass, t, work, pyramid));
+        film.par_chunks_mut(tile_pixels)
+            .zip(pyr.tiles.par_iter_mut())
+            .enumerate()
+            .with_max_len(1)
+            .for_each(|(d, (film, pyramid))| merge_into(d, film, pyramid, &works, slots, stride));
+        for work in &works {
+            nonfinite += work.acc.nonfinite;
+            rays += work.acc.rays;
         }
         if settings.snapshots.contains(&(pass + 1)) {
             let k = pass + 1;
@@ -397,6 +443,7 @@ pub fn render(
         }
         progress(pass + 1);
     }
+    drop(works);
 
     let scale = 1.0 / settings.spp.max(1) as f64;
     let (pyramid, oracle) = pyr.into_images(&strategies, w, h, scale);

@@ -1,0 +1,167 @@
+//! The pyramid film: per-pixel sums of every strategy C[i,j] (unweighted,
+//! weighted and, with the oracle, the second-moment estimate), kept per
+//! row tile of the render, and their conversion to images.
+
+use rayon::prelude::*;
+
+use super::TILE_ROWS;
+use crate::image::Image;
+use crate::transport::bdpt::Plan;
+
+/// Where the pyramid of one render is accumulated. Strategies the plan
+/// never evaluates (C[i,−1] with a pinhole camera) get no slot and come
+/// out as zero images. Each tile owns the sums of its own pixels,
+/// pixel-major: `[(pixel_in_tile · slots + slot) · stride + k]` (k: 0
+/// unweighted, 1 weighted, 2 oracle second moment; stride 2, or 3 with the
+/// oracle), so that a worker adds its eye-side contributions in place and
+/// one pixel's strategies share cache lines.
+pub(super) struct PyramidFilm {
+    /// Slot of each strategy of `pyramid_strategies`, `NO_SLOT` if none.
+    pub(super) slot_of: Vec<u16>,
+    pub(super) slots: usize,
+    pub(super) stride: usize,
+    pub(super) tiles: Vec<Vec<[f64; 3]>>,
+}
+
+pub(super) const NO_SLOT: u16 = u16::MAX;
+
+impl PyramidFilm {
+    /// Sums for the tiles of `TILE_ROWS` rows of a `w` × `h` image.
+    pub(super) fn new(
+        plan: &Plan,
+        strategies: &[(i32, i32)],
+        w: u32,
+        h: u32,
+        oracle: bool,
+    ) -> Self {
+        let stride = if oracle { 3 } else { 2 };
+        let mut slots = 0;
+        let slot_of = strategies
+            .iter()
+            .map(|&(i, j)| {
+                if plan.needs(i, j) {
+                    slots += 1;
+                    (slots - 1) as u16
+                } else {
+                    NO_SLOT
+                }
+            })
+            .collect();
+        let tiles = (0..h.div_ceil(TILE_ROWS))
+            .into_par_iter()
+            .with_max_len(1)
+            .map(|t| {
+                let rows = (h - t * TILE_ROWS).min(TILE_ROWS);
+                let len = if strategies.is_empty() {
+                    0
+                } else {
+                    (rows * w) as usize * slots * stride
+                };
+                written_zeros(len)
+            })
+            .collect();
+        PyramidFilm {
+            slot_of,
+            slots,
+            stride,
+            tiles,
+        }
+    }
+
+    /// Converts to (name, unweighted, weighted) images and the oracle
+    /// images (empty without the oracle), tiles in parallel, freeing each
+    /// tile's sums once copied (the peak memory stays that of the sums and
+    /// the images).
+    pub(super) fn into_images(
+        self,
+        strategies: &[(i32, i32)],
+        w: u32,
+        h: u32,
+        scale: f64,
+    ) -> (Vec<(String, Image, Image)>, Vec<Image>) {
+        let mut imgs: Vec<(String, Image, Image)> = strategies
+            .iter()
+            .map(|&(i, j)| (format!("C[{i},{j}]"), Image::new(w, h), Image::new(w, h)))
+            .collect();
+        let oracle = self.stride == 3;
+        let mut m2: Vec<Image> = if oracle {
+            strategies.iter().map(|_| Image::new(w, h)).collect()
+        } else {
+            Vec::new()
+        };
+        let tile_pixels = (TILE_ROWS * w) as usize;
+        let used: Vec<usize> = (self.slot_of.iter())
+            .filter(|&&slot| slot != NO_SLOT)
+            .map(|&slot| slot as usize)
+            .collect();
+        // For each tile, its rows of every used strategy's images, one per
+        // accumulator k (unweighted, weighted, oracle).
+        let mut rows: Vec<Vec<Vec<&mut [[f32; 3]]>>> =
+            (0..self.tiles.len()).map(|_| Vec::new()).collect();
+        let mut m2s = m2.iter_mut().map(Some).collect::<Vec<_>>();
+        m2s.resize_with(imgs.len(), || None);
+        for (k, ((_, u, wt), m)) in imgs.iter_mut().zip(m2s).enumerate() {
+            if self.slot_of[k] == NO_SLOT {
+                continue;
+            }
+            let mut chunks = vec![
+                u.data.chunks_mut(tile_pixels),
+                wt.data.chunks_mut(tile_pixels),
+            ];
+            chunks.extend(m.map(|m| m.data.chunks_mut(tile_pixels)));
+            for row in rows.iter_mut() {
+                row.push(chunks.iter_mut().map(|c| c.next().unwrap()).collect());
+            }
+        }
+        let (slots, stride) = (self.slots.max(1), self.stride);
+        rows.into_par_iter()
+            .zip(self.tiles.into_par_iter())
+            .with_max_len(1)
+            .for_each(|(mut out, sums)| convert_tile(&mut out, &sums, &used, slots, stride, scale));
+        (imgs, m2)
+    }
+}
+
+/// Copies one tile's pyramid sums, scaled, into its rows of the images
+/// (`out`: per slot of `used`, one row per accumulator). Not inlined, so
+/// that profiles name it.
+#[inline(never)]
+fn convert_tile(
+    out: &mut [Vec<&mut [[f32; 3]]>],
+    sums: &[[f64; 3]],
+    used: &[usize],
+    slots: usize,
+    stride: usize,
+    scale: f64,
+) {
+    // Pixel-major reads follow the layout (sequential memory).
+    for (q, px) in sums.chunks_exact(stride * slots).enumerate() {
+        for (o, &slot) in out.iter_mut().zip(used) {
+            for (k, row) in o.iter_mut().enumerate() {
+                row[q] = scaled(px[stride * slot + k], scale);
+            }
+        }
+    }
+}
+
+/// `len` zero sums, written rather than allocated zeroed. A zeroed
+/// allocation of this size is fresh pages that the kernel maps on first
+/// touch; the first touch of a sum `+=` is a read, which maps the shared
+/// zero page, and the write right after it is a copy-on-write fault whose
+/// TLB flush interrupts every other core running the render (perf, 2
+/// threads: 27% of all samples in `native_write_msr` and
+/// `smp_call_function_many_cond` under `do_wp_page`). Writing the zeros
+/// first maps each page once, writable, with no flush.
+pub(super) fn written_zeros(len: usize) -> Vec<[f64; 3]> {
+    let mut v = Vec::with_capacity(len);
+    v.resize(len, [0.0; 3]);
+    v
+}
+
+pub(super) fn scaled(s: [f64; 3], scale: f64) -> [f32; 3] {
+    [
+        (s[0] * scale) as f32,
+        (s[1] * scale) as f32,
+        (s[2] * scale) as f32,
+    ]
+}
