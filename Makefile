@@ -21,9 +21,10 @@ CHECK_SPECS ?= experiments/quick.json experiments/furnace.json
 check: build
 	for s in $(CHECK_SPECS); do $(MISLAB) check $$s --quiet || exit 1; done
 
-## The test suite (the command .ci/run runs).
+## The test suite (the command .ci/run runs): optimized like release, without
+## LTO (profile release-test in Cargo.toml), so the test binaries link fast.
 test:
-	$(CARGO) test --release
+	$(CARGO) test --profile release-test
 
 ## Whole-render benchmark (`mislab bench`: paths/s, rays/s, peak RSS per
 ## estimator and thread count, see README "Benchmarks"), then the criterion
