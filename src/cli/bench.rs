@@ -66,6 +66,11 @@ pub struct BenchArgs {
     /// Seed of the random sequences.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
+    /// A SmallVCM binary to time side by side (`-s 1 -a bpt -i SPP`, pinned
+    /// to the first N cores with `taskset` for N threads); needs the default
+    /// scene, 512x512 and 11 vertices, which is what SmallVCM renders.
+    #[arg(long)]
+    pub smallvcm: Option<std::path::PathBuf>,
     /// Run one configuration in this process and print it as JSON (used by
     /// the parent for a fresh process per configuration).
     #[arg(long, hide = true)]
@@ -108,7 +113,12 @@ fn split_pyramid(entry: &str) -> (&str, bool) {
 
 /// Peak resident set size of this process in MB (`VmHWM`), 0 if unknown.
 pub fn peak_rss_mb() -> f64 {
-    let status = std::fs::read_to_string("/proc/self/status").unwrap_or_default();
+    peak_rss_mb_of("self")
+}
+
+/// `VmHWM` of process `pid` ("self" for this one) in MB, 0 if unknown.
+fn peak_rss_mb_of(pid: &str) -> f64 {
+    let status = std::fs::read_to_string(format!("/proc/{pid}/status")).unwrap_or_default();
     status
         .lines()
         .find_map(|l| l.strip_prefix("VmHWM:"))
@@ -118,7 +128,12 @@ pub fn peak_rss_mb() -> f64 {
 
 /// User + system CPU seconds of this process (all threads), 0 if unknown.
 pub fn cpu_seconds() -> f64 {
-    let stat = std::fs::read_to_string("/proc/self/stat").unwrap_or_default();
+    cpu_seconds_of("self")
+}
+
+/// User + system CPU seconds of process `pid` ("self" for this one).
+fn cpu_seconds_of(pid: &str) -> f64 {
+    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).unwrap_or_default();
     // Fields after the parenthesized command name; utime, stime are 14, 15.
     let Some(rest) = stat.rsplit_once(')').map(|(_, r)| r) else {
         return 0.0;
@@ -160,6 +175,65 @@ fn run_one(args: &BenchArgs) -> Result<Measurement> {
         cpu_s,
         rss_mb: peak_rss_mb(),
         mean: out.image.mean(),
+    })
+}
+
+/// The estimator column of SmallVCM's rows.
+const SMALLVCM_ROW: &str = "SmallVCM bpt";
+
+/// Times SmallVCM (`-s 1 -a bpt -i spp`) on `threads` cores: wall time,
+/// and the peak RSS read from `/proc/<pid>/status` while it runs. With
+/// fewer threads than cores it is pinned with `taskset` (SmallVCM uses
+/// every core through OpenMP and has no thread option).
+fn smallvcm_one(
+    bin: &std::path::Path,
+    spp: u32,
+    threads: usize,
+    all: usize,
+) -> Result<Measurement> {
+    let out =
+        std::env::temp_dir().join(format!("mislab-bench-smallvcm-{}.hdr", std::process::id()));
+    let mut cmd = if threads < all {
+        let mut c = Command::new("taskset");
+        c.args(["-c", &format!("0-{}", threads - 1)]).arg(bin);
+        c
+    } else {
+        Command::new(bin)
+    };
+    cmd.args(["-s", "1", "-a", "bpt", "-i", &spp.to_string()])
+        .arg("-o")
+        .arg(&out)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped());
+    let start = Instant::now();
+    let mut child = cmd
+        .spawn()
+        .with_context(|| format!("cannot run SmallVCM {}", bin.display()))?;
+    // taskset exec's SmallVCM in the same process, so the pid is SmallVCM's.
+    let pid = child.id().to_string();
+    let (mut rss_mb, mut cpu_s) = (0.0f64, 0.0f64);
+    let status = loop {
+        if let Some(s) = child.try_wait()? {
+            break s;
+        }
+        rss_mb = rss_mb.max(peak_rss_mb_of(&pid));
+        cpu_s = cpu_s.max(cpu_seconds_of(&pid));
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    };
+    let wall_s = start.elapsed().as_secs_f64();
+    std::fs::remove_file(&out).ok();
+    if !status.success() {
+        bail!("SmallVCM {} failed on {threads} thread(s)", bin.display());
+    }
+    Ok(Measurement {
+        estimator: SMALLVCM_ROW.into(),
+        threads,
+        paths: 512 * 512 * spp as u64,
+        rays: 0,
+        wall_s,
+        cpu_s,
+        rss_mb,
+        mean: [0.0; 3],
     })
 }
 
@@ -249,9 +323,20 @@ fn ratio_lines(ms: &[Measurement], threads: &[usize]) -> Vec<String> {
             ));
         }
     }
+    for s in ms.iter().filter(|m| m.estimator == SMALLVCM_ROW) {
+        if let Some(b) = find("balance", s.threads) {
+            l.push(format!(
+                "side by side  balance {} thread(s): {:.3}x SmallVCM's paths/s (target 1.5x on 1 thread); peak RSS {:.1} MB vs {:.1} MB",
+                s.threads,
+                ratio(b.paths_per_s(), s.paths_per_s()),
+                b.rss_mb,
+                s.rss_mb
+            ));
+        }
+    }
     if let Some(b) = find("balance", 1) {
         l.push(format!(
-            "smallvcm balance 1 thread: {:.2}x SmallVCM's {:.0}k paths/s (target 1.5x); peak RSS {:.1} MB vs {:.0} MB",
+            "published balance 1 thread: {:.2}x SmallVCM's {:.0}k paths/s (target 1.5x); peak RSS {:.1} MB vs {:.0} MB",
             b.paths_per_s() / SMALLVCM_PATHS_1T,
             SMALLVCM_PATHS_1T * 1e-3,
             b.rss_mb,
@@ -260,7 +345,7 @@ fn ratio_lines(ms: &[Measurement], threads: &[usize]) -> Vec<String> {
     }
     if let Some(b) = find("balance", 2) {
         l.push(format!(
-            "smallvcm balance 2 threads: {:.2}x SmallVCM's {:.0}k paths/s",
+            "published balance 2 threads: {:.2}x SmallVCM's {:.0}k paths/s",
             b.paths_per_s() / SMALLVCM_PATHS_2T,
             SMALLVCM_PATHS_2T * 1e-3
         ));
@@ -279,6 +364,13 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     }
     for e in &args.estimators {
         Estimator::parse(split_pyramid(e).0).with_context(|| format!("--estimators '{e}'"))?;
+    }
+    if args.smallvcm.is_some()
+        && (args.scene != "smallvcm-mirror"
+            || (args.resolution.width, args.resolution.height) != (512, 512)
+            || args.max_vertices != 11)
+    {
+        bail!("--smallvcm renders SmallVCM's scene 1 at 512x512 with path length 10: use the default --scene, --resolution and --max-vertices");
     }
     let all = std::thread::available_parallelism().map_or(1, |n| n.get());
     let mut threads = args.threads.clone();
@@ -318,6 +410,13 @@ pub fn run(args: &BenchArgs) -> Result<()> {
             ms.push(m);
         }
     }
+    if let Some(bin) = &args.smallvcm {
+        for &t in &threads {
+            let m = smallvcm_one(bin, args.spp, t, all)?;
+            println!("{}", row(&m));
+            ms.push(m);
+        }
+    }
     for line in ratio_lines(&ms, &threads) {
         println!("{line}");
     }
@@ -352,8 +451,10 @@ mod tests {
             m("balance", 1, 2.0),
             m("balance", 2, 1.0),
             m("balance+pyramid", 1, 3.0),
+            m(SMALLVCM_ROW, 1, 3.0),
         ];
         let l = ratio_lines(&ms, &[1, 2]).join("\n");
+        assert!(l.contains("balance 1 thread(s): 1.500x SmallVCM's"), "{l}");
         assert!(l.contains("2 threads / 1 thread: 2.000x"), "{l}");
         assert!(l.contains("1.500x the wall time of balance"), "{l}");
     }
