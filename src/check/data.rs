@@ -200,11 +200,10 @@ impl CheckInput {
     /// the variance of its mean that its balance-mixture second moment
     /// implies, and that of every single-technique estimator to the sum of
     /// its strategies'. The CLT guard judges a comparison by the larger of
-    /// that and the runs' variance. Per
-    /// pixel and channel, one pass of C[i,j] has variance M − I² (M − I²/(W·H)
-    /// for the light-side strategies j ≤ 0, whose W·H light subpaths per
-    /// pass are independent), and the mean of R runs of spp passes that
-    /// over R·spp. A single-technique estimator adds the variances of its
+    /// that and the runs' variance. Per pixel and channel, one pass of
+    /// C[i,j] has variance M − I² (M − I²/(W·H) for the light-side
+    /// strategies j ≤ 0, whose W·H light subpaths per pass are
+    /// independent), and the mean of R runs of spp passes that over R·spp. A single-technique estimator adds the variances of its
     /// strategy of each length (the covariance between lengths, which the
     /// runs' variance includes, is left out). Adds a note saying how often
     /// the oracle exceeds the runs' variance more than twofold.
@@ -256,7 +255,7 @@ impl CheckInput {
             .collect();
         let (mut raised, mut total) = (0usize, 0usize);
         let (w, h) = (self.width, self.height);
-        let mut raise = |e: &mut Estimate, v: &[[f64; 3]]| {
+        let mut set_oracle = |e: &mut Estimate, v: &[[f64; 3]]| {
             let mut img = Image::new(w, h);
             for ((o, px), run) in img.data.iter_mut().zip(v).zip(&e.var_mean.data) {
                 for k in 0..3 {
@@ -270,7 +269,7 @@ impl CheckInput {
             e.oracle_var = Some(img);
         };
         for (s, v) in self.pyramid.iter_mut().zip(&oracle) {
-            raise(&mut s.unweighted, v);
+            set_oracle(&mut s.unweighted, v);
         }
         let index = |i: i32, j: i32| self.pyramid.iter().position(|s| (s.i, s.j) == (i, j));
         for e in self.estimators.iter_mut() {
@@ -294,7 +293,7 @@ impl CheckInput {
                     }
                 }
             }
-            raise(&mut e.estimate, &sum);
+            set_oracle(&mut e.estimate, &sum);
         }
         self.notes.push(format!(
             "variance oracle: more than twice the runs' variance in {:.2}% of the pixel-channels of single strategies and single-technique estimators",

@@ -1,12 +1,13 @@
 //! Light transport: the two random walks (eye subpath y_0..y_k, light
 //! subpath x_0..x_{k*}) with the lecture's Russian roulette, the strategies
 //! C_{i,j} that join them (`bdpt`), the MIS weights that combine them
-//! (`mis`), the estimator names (`estimator`) and the render loop with its
-//! film (`render`).
+//! (`mis`), the estimator names (`estimator`), what a render asks of the
+//! strategies (`plan`) and the render loop with its film (`render`).
 
 pub mod bdpt;
 pub mod estimator;
 pub mod mis;
+pub mod plan;
 pub mod render;
 pub mod vertex;
 
