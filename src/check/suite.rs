@@ -393,6 +393,26 @@ mod tests {
         Estimate::from_runs(mean, &v, 16)
     }
 
+    /// `compare` at the default guard of 0.03: the units and how many
+    /// comparisons the guard left out.
+    fn compare_all(
+        test: Test,
+        x: &Estimate,
+        y: &Estimate,
+        tiles: &[Block],
+        whole: &Block,
+        guards: &[&Estimate],
+    ) -> (Vec<Unit>, usize) {
+        let (mut units, mut untestable) = (Vec::new(), Vec::new());
+        let mut sink = Sink {
+            units: &mut units,
+            untestable: &mut untestable,
+            max_rel_se: 0.03,
+        };
+        compare(&mut sink, test, "s", "x vs y", x, y, tiles, whole, guards);
+        (units, untestable.len())
+    }
+
     /// The rare-event false positive of test 2: strategy B saw nothing in
     /// the right half (mean and variance 0), so the weighted sum there is
     /// half of A with a variance far too small. Guarded by the parts, those
@@ -411,26 +431,8 @@ mod tests {
         let tiles = blocks(w, h, 4);
         let whole = Block { x: 0, y: 0, w, h };
         let right = |u: &Unit| u.scope == Scope::Block && u.block.x >= 4;
-        let run = |guards: &[&Estimate]| {
-            let (mut units, mut untestable) = (Vec::new(), Vec::new());
-            let mut sink = Sink {
-                units: &mut units,
-                untestable: &mut untestable,
-                max_rel_se: 0.03,
-            };
-            compare(
-                &mut sink,
-                Test::Agreement,
-                "n",
-                "A vs Σw",
-                &a,
-                &sum,
-                &tiles,
-                &whole,
-                guards,
-            );
-            units
-        };
+        let run =
+            |guards: &[&Estimate]| compare_all(Test::Agreement, &a, &sum, &tiles, &whole, guards).0;
         let guarded = run(&[&a, &b]);
         assert!(
             guarded.iter().all(|u| !right(u)),
@@ -462,26 +464,7 @@ mod tests {
         let y = est(w, h, |_| 1.0, 1e-6);
         let tiles = blocks(w, h, 4);
         let whole = Block { x: 0, y: 0, w, h };
-        let run = |x: &Estimate| {
-            let (mut units, mut untestable) = (Vec::new(), Vec::new());
-            let mut sink = Sink {
-                units: &mut units,
-                untestable: &mut untestable,
-                max_rel_se: 0.03,
-            };
-            compare(
-                &mut sink,
-                Test::Reference,
-                "e",
-                "",
-                x,
-                &y,
-                &tiles,
-                &whole,
-                &[],
-            );
-            (units, untestable.len())
-        };
+        let run = |x: &Estimate| compare_all(Test::Reference, x, &y, &tiles, &whole, &[]);
         let (units, _) = run(&x);
         assert!(
             units.iter().any(|u| u.result.p < 1e-6),
