@@ -327,11 +327,18 @@ fn weigh(plan: &Plan, d: &mut Densities, s: usize) -> f64 {
     if let Some(w) = weight_ratio(plan.rule, s, &d.fwd, &d.rev, &d.delta, plan.lens_hittable) {
         return w;
     }
+    all_strategies(plan, d);
+    weight(plan.rule, s, &d.p, &d.ok)
+}
+
+/// Fills `d.p` with p_s for s = 0..=n and `d.ok` with which strategies
+/// can produce the path (`mis::strategy_densities`, `mis::can_produce`).
+fn all_strategies(plan: &Plan, d: &mut Densities) {
+    let n = d.fwd.len();
     d.p.resize(n + 1, 0.0);
     d.ok.resize(n + 1, false);
     strategy_densities(&d.fwd, &d.rev, &mut d.p);
     can_produce(&d.p, &d.delta, plan.lens_hittable, &mut d.ok);
-    weight(plan.rule, s, &d.p, &d.ok)
 }
 
 /// Hands one contribution of C_{i,j} (strategy s, densities in `d`, the
@@ -399,10 +406,7 @@ fn oracle_terms(
     sink: &mut impl Sink,
 ) {
     let n = d.fwd.len();
-    d.p.resize(n + 1, 0.0);
-    d.ok.resize(n + 1, false);
-    strategy_densities(&d.fwd, &d.rev, &mut d.p);
-    can_produce(&d.p, &d.delta, plan.lens_hittable, &mut d.ok);
+    all_strategies(plan, d);
     if !d.ok[t] {
         return;
     }
