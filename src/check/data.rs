@@ -96,6 +96,15 @@ pub fn covered_lengths(estimator: &str, pinhole: bool, max_vertices: u32) -> Opt
     )
 }
 
+/// The estimator named `name` if it uses one strategy per path length
+/// (`pt`, `nee`, a family, a lone C[i,j]); None for combinations and
+/// names that do not parse.
+fn single_technique(name: &str) -> Option<Estimator> {
+    Estimator::parse(name)
+        .ok()
+        .filter(|e| e.rule() == crate::transport::mis::Combination::Single)
+}
+
 /// Does `estimator` cover every path (so that it estimates the same image
 /// as the reference)? Uses the estimator's own coverage rules.
 pub fn covers_everything(
@@ -217,11 +226,11 @@ impl CheckInput {
     /// shows a relative standard error that the guard refuses.
     pub fn apply_oracle(&mut self) {
         if self.pyramid.is_empty() {
-            let single = self.estimators.iter().any(|e| {
-                Estimator::parse(&e.name)
-                    .is_ok_and(|x| x.rule() == crate::transport::mis::Combination::Single)
-            });
-            if single {
+            if self
+                .estimators
+                .iter()
+                .any(|e| single_technique(&e.name).is_some())
+            {
                 self.notes.push(
                     "no variance oracle (the experiment has no pyramid): the CLT guard judges single-technique estimators by their runs' variance alone, which misses rare paths no run found".into(),
                 );
@@ -273,12 +282,9 @@ impl CheckInput {
         }
         let index = |i: i32, j: i32| self.pyramid.iter().position(|s| (s.i, s.j) == (i, j));
         for e in self.estimators.iter_mut() {
-            let Ok(est) = Estimator::parse(&e.name) else {
+            let Some(est) = single_technique(&e.name) else {
                 continue;
             };
-            if est.rule() != crate::transport::mis::Combination::Single {
-                continue;
-            }
             let mut sum = vec![[0.0f64; 3]; e.estimate.var_mean.data.len()];
             for n in 2..=self.max_vertices {
                 let Some(s) = est.chosen(n as usize) else {
