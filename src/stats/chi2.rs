@@ -170,15 +170,18 @@ fn cell_mass(x0: f64, x1: f64, y0: f64, y1: f64, n: usize, g: &dyn Fn(f64, f64) 
 }
 
 /// Pearson's test from observed counts, expected counts (same length), the
-/// missing cell, and the invalid samples (expected zero).
+/// missing cell (expected n·(1 − ∫pdf) of the `n` samples: the mass the
+/// density leaves outside the domain), and the invalid samples (expected
+/// zero).
 fn pearson(
     observed: &[u64],
     expected: &[f64],
     missing_obs: u64,
-    missing_exp: f64,
+    n: usize,
     invalid: u64,
     integral: f64,
 ) -> GofResult {
+    let missing_exp = n as f64 * (1.0 - integral).max(0.0);
     let mut cells: Vec<(f64, f64)> = Vec::with_capacity(observed.len() + 1);
     let mut pool = (invalid as f64, 0.0f64);
     let mut pooled_cells = 0usize;
@@ -301,15 +304,7 @@ where
         expected_counts(theta_bins, phi_bins, PI, 2.0 * PI, n, &|r0, r1, c0, c1| {
             cell_mass(r0, r1, c0, c1, n, &g)
         });
-    let missing_exp = n as f64 * (1.0 - integral).max(0.0);
-    pearson(
-        &observed,
-        &expected,
-        missing,
-        missing_exp,
-        invalid,
-        integral,
-    )
+    pearson(&observed, &expected, missing, n, invalid, integral)
 }
 
 /// Points in the unit square [0,1)²: histogram with `bins_x × bins_y`
@@ -356,15 +351,7 @@ where
     let (expected, integral) = expected_counts(bins_y, bins_x, 1.0, 1.0, n, &|r0, r1, c0, c1| {
         cell_mass(c0, c1, r0, r1, n, &g)
     });
-    let missing_exp = n as f64 * (1.0 - integral).max(0.0);
-    pearson(
-        &observed,
-        &expected,
-        missing,
-        missing_exp,
-        invalid,
-        integral,
-    )
+    pearson(&observed, &expected, missing, n, invalid, integral)
 }
 
 #[cfg(test)]
