@@ -136,6 +136,9 @@ fn bvh_matches_brute_force() {
                 same_hit(&a, &b),
                 "seed {seed} ray {i}: bvh {a:?} vs brute force {b:?} ({ray:?})"
             );
+            // Bit for bit: the same closest distance, barycentrics and, on
+            // an exact tie, the lowest shape index, whatever the tree.
+            assert_eq!(a, b, "seed {seed} ray {i}: not bit-identical");
             let o = bvh.occluded(&shapes, &ray);
             let ob = shapes.iter().any(|sh| sh.intersect(&ray).is_some());
             assert_eq!(o, ob, "seed {seed} ray {i}: occluded");
@@ -197,7 +200,10 @@ fn empty_and_single_primitive() {
         .collect();
     let bvh = Bvh::build(&same);
     let r = Ray::new(Vec3::ZERO, Vec3::ONE);
-    assert!((bvh.intersect(&same, &r).unwrap().t - 1.0 / 3.0).abs() < 1e-6);
+    let h = bvh.intersect(&same, &r).unwrap();
+    assert!((h.t - 1.0 / 3.0).abs() < 1e-6);
+    // Fifty hits at exactly the same distance: the lowest index wins.
+    assert_eq!(h.prim, 0, "{h:?}");
 }
 
 /// A bumpy grid mesh (slopes below 0.5): steep rays (horizontal/vertical

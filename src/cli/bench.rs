@@ -69,8 +69,13 @@ pub struct BenchArgs {
     /// A SmallVCM binary to time side by side (`-s 1 -a bpt -i SPP`, pinned
     /// to the first N cores with `taskset` for N threads); needs the default
     /// scene, 512x512 and 11 vertices, which is what SmallVCM renders.
+    /// Repeatable (e.g. its Makefile build and a `-march=native` build):
+    /// every binary gets its own rows and ratios.
     #[arg(long)]
-    pub smallvcm: Option<std::path::PathBuf>,
+    pub smallvcm: Vec<std::path::PathBuf>,
+    /// `rays`: the BVH alone on rays from a file (`cli::rays`).
+    #[command(subcommand)]
+    pub mode: Option<super::rays::BenchMode>,
     /// Run one configuration in this process and print it as JSON (used by
     /// the parent for a fresh process per configuration).
     #[arg(long, hide = true)]
@@ -178,8 +183,18 @@ fn run_one(args: &BenchArgs) -> Result<Measurement> {
     })
 }
 
-/// The estimator column of SmallVCM's rows.
+/// The estimator column of SmallVCM's rows (prefix; `#k` is appended
+/// for the k-th of several `--smallvcm` binaries).
 const SMALLVCM_ROW: &str = "SmallVCM bpt";
+
+/// Row name of the `k`-th (0-based) of `n` SmallVCM binaries.
+fn smallvcm_row(k: usize, n: usize) -> String {
+    if n == 1 {
+        SMALLVCM_ROW.to_string()
+    } else {
+        format!("{SMALLVCM_ROW} #{}", k + 1)
+    }
+}
 
 /// Times SmallVCM (`-s 1 -a bpt -i spp`) on `threads` cores: wall time,
 /// and the peak RSS read from `/proc/<pid>/status` while it runs. With
@@ -187,6 +202,7 @@ const SMALLVCM_ROW: &str = "SmallVCM bpt";
 /// every core through OpenMP and has no thread option).
 fn smallvcm_one(
     bin: &std::path::Path,
+    row: String,
     spp: u32,
     threads: usize,
     all: usize,
@@ -226,7 +242,7 @@ fn smallvcm_one(
         bail!("SmallVCM {} failed on {threads} thread(s)", bin.display());
     }
     Ok(Measurement {
-        estimator: SMALLVCM_ROW.into(),
+        estimator: row,
         threads,
         paths: 512 * 512 * spp as u64,
         rays: 0,
@@ -323,12 +339,13 @@ fn ratio_lines(ms: &[Measurement], threads: &[usize]) -> Vec<String> {
             ));
         }
     }
-    for s in ms.iter().filter(|m| m.estimator == SMALLVCM_ROW) {
+    for s in ms.iter().filter(|m| m.estimator.starts_with(SMALLVCM_ROW)) {
         if let Some(b) = find("balance", s.threads) {
             l.push(format!(
-                "side by side  balance {} thread(s): {:.3}x SmallVCM's paths/s (target 1.5x on 1 thread); peak RSS {:.1} MB vs {:.1} MB",
+                "side by side  balance {} thread(s): {:.3}x {}'s paths/s; peak RSS {:.1} MB vs {:.1} MB",
                 s.threads,
                 ratio(b.paths_per_s(), s.paths_per_s()),
+                s.estimator,
                 b.rss_mb,
                 s.rss_mb
             ));
@@ -354,6 +371,9 @@ fn ratio_lines(ms: &[Measurement], threads: &[usize]) -> Vec<String> {
 }
 
 pub fn run(args: &BenchArgs) -> Result<()> {
+    if let Some(super::rays::BenchMode::Rays(r)) = &args.mode {
+        return super::rays::run(r);
+    }
     if args.one {
         let m = run_one(args)?;
         println!("{}", serde_json::to_string(&m)?);
@@ -365,7 +385,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     for e in &args.estimators {
         Estimator::parse(split_pyramid(e).0).with_context(|| format!("--estimators '{e}'"))?;
     }
-    if args.smallvcm.is_some()
+    if !args.smallvcm.is_empty()
         && (args.scene != "smallvcm-mirror"
             || (args.resolution.width, args.resolution.height) != (512, 512)
             || args.max_vertices != 11)
@@ -410,9 +430,13 @@ pub fn run(args: &BenchArgs) -> Result<()> {
             ms.push(m);
         }
     }
-    if let Some(bin) = &args.smallvcm {
+    let n_svcm = args.smallvcm.len();
+    for (k, bin) in args.smallvcm.iter().enumerate() {
+        if n_svcm > 1 {
+            println!("{:<18} = {}", smallvcm_row(k, n_svcm), bin.display());
+        }
         for &t in &threads {
-            let m = smallvcm_one(bin, args.spp, t, all)?;
+            let m = smallvcm_one(bin, smallvcm_row(k, n_svcm), args.spp, t, all)?;
             println!("{}", row(&m));
             ms.push(m);
         }
@@ -451,10 +475,18 @@ mod tests {
             m("balance", 1, 2.0),
             m("balance", 2, 1.0),
             m("balance+pyramid", 1, 3.0),
-            m(SMALLVCM_ROW, 1, 3.0),
+            m(&smallvcm_row(0, 2), 1, 3.0),
+            m(&smallvcm_row(1, 2), 1, 1.5),
         ];
         let l = ratio_lines(&ms, &[1, 2]).join("\n");
-        assert!(l.contains("balance 1 thread(s): 1.500x SmallVCM's"), "{l}");
+        assert!(
+            l.contains("balance 1 thread(s): 1.500x SmallVCM bpt #1's"),
+            "{l}"
+        );
+        assert!(
+            l.contains("balance 1 thread(s): 0.750x SmallVCM bpt #2's"),
+            "{l}"
+        );
         assert!(l.contains("2 threads / 1 thread: 2.000x"), "{l}");
         assert!(l.contains("1.500x the wall time of balance"), "{l}");
     }

@@ -1,7 +1,8 @@
 //! Implementations of the `mislab` subcommands (binary-private).
 //!
 //! - `render`: one scene, one estimator → EXR + PNG preview (+ pyramid).
-//! - `bench`: throughput and peak memory of whole renders (issue 8).
+//! - `bench`: throughput and peak memory of whole renders (issue 8);
+//!   `bench rays` (`rays`, files in `rayfile`): the BVH alone on rays from a file.
 //! - `list`: built-in scenes and estimator name forms.
 //! - `experiment`: `run`, `reference` and `show` from experiment specs.
 //! - `compare`: two EXRs → image and block means, ratios.
@@ -15,6 +16,8 @@ pub mod compare;
 pub mod experiment;
 pub mod list;
 pub mod plot;
+pub mod rayfile;
+pub mod rays;
 pub mod render;
 pub mod scene;
 

@@ -1,207 +1,105 @@
-//! Bounding volume hierarchy over the scene's shapes, built with a binned
-//! surface-area heuristic; closest-hit and any-hit (shadow) queries.
+//! Bounding volume hierarchy over the scene's shapes: a binary SAH build
+//! (`build`) collapsed into a 4-wide tree with leaf blocks of four
+//! primitives (`wide`); closest-hit and any-hit (shadow) queries with
+//! SIMD box and triangle tests.
 //!
-//! Build: top-down, 16 centroid bins on each of the three axes, SAH cost
-//! `C_T + Σ_side A(side)/A(node)·N(side)` (intersection cost 1, traversal
-//! cost [`COST_TRAVERSAL`]) against the leaf cost `N`; leaves hold at most
-//! [`MAX_LEAF`] primitives. Below depth [`MEDIAN_DEPTH`] splits fall back
-//! to the object median, so the depth (and the traversal stack) stays
-//! bounded. Nodes are flattened in depth-first order (left child follows
-//! its parent); primitives are copied into leaf order (triangle vertices,
-//! or sphere centre and radius) beside an index array into `shapes`.
+//! Results: the closest hit with `t ∈ (0, t_max)`, and among hits at
+//! exactly the same distance the one of lowest shape index, which makes
+//! the answer a function of the shapes and the ray alone (independent of
+//! the tree and the traversal order): bit for bit that of testing every
+//! shape in order, keeping only strictly nearer hits.
 //!
-//! Traversal: slab tests on SIMD lanes (`Vec3A`) with a precomputed
-//! reciprocal direction (zero components replaced by ±`f32::MAX`, so no
-//! `0·∞` NaN arises), the far
-//! end of every slab interval widened by `1 + 2γ₃` (pbrt's conservative
-//! bound) so that flat boxes (axis-aligned triangles) are never missed.
-//! Both children of an interior node are tested; the nearer is visited
-//! first, the farther is pushed with its entry distance and skipped on pop
-//! when a closer hit has been found. Any-hit queries return at the first
-//! primitive hit.
+//! Box test, four children at once: slab distances of both bounds per
+//! axis with a precomputed reciprocal direction (zero components
+//! replaced by ±`f32::MAX`, so no `0·∞` NaN arises), the far end of every
+//! slab interval widened by `1 + 2γ₃` (pbrt's conservative bound) so that
+//! flat boxes (axis-aligned triangles) are never missed. The children hit
+//! are visited nearest first; the others are pushed with their entry
+//! distance and skipped on pop when a strictly closer hit has been found.
+//!
+//! Triangle test, four triangles at once: the watertight test of
+//! `shape::intersect_triangle` in SIMD lanes with the same operations in
+//! the same order (so the same bits); a lane whose edge function is
+//! exactly zero falls back to the scalar test, whose f64 recomputation
+//! decides it. Spheres are tested one lane at a time.
+
+mod build;
+mod wide;
+
+use glam::{BVec4A, Vec4};
 
 use super::shape::{intersect_sphere, intersect_triangle, TriRay};
-use super::{Aabb, Hit, Ray, Shape};
-use crate::math::Vec3;
-use glam::Vec3A;
+use super::{Hit, Ray, Shape};
+pub use build::{BINS, COST_TRAVERSAL, MAX_LEAF, MEDIAN_DEPTH};
+use wide::{leaf_blocks, Block, ChildRef, Node4, WideTree, EMPTY, LEAF_BIT, SPHERE_BIT};
 
-/// Number of centroid bins per axis.
-pub const BINS: usize = 16;
-/// Largest leaf.
-pub const MAX_LEAF: usize = 4;
-/// Traversal cost relative to one primitive test.
-pub const COST_TRAVERSAL: f32 = 0.5;
-/// Depth from which nodes are split at the object median.
-pub const MEDIAN_DEPTH: usize = 48;
-/// Traversal stack size: `MEDIAN_DEPTH + 32` levels suffice below 2³² prims.
-const STACK: usize = 96;
-/// Stack size for trees shallower than it (most scenes): a smaller array to
-/// initialize per ray.
-const STACK_SMALL: usize = 32;
-/// Flag in `prim_ids` marking a sphere.
-const SPHERE_BIT: u32 = 1 << 31;
+/// Traversal stack for trees of at most `STACK_SMALL / 3` 4-wide levels
+/// (at most three children are pushed per level); deeper trees use `STACK`.
+const STACK_SMALL: usize = 64;
+const STACK: usize = 3 * 100;
 /// `1 + 2γ₃` with `γₙ = nε/(1 − nε)`, `ε = 2⁻²⁴`.
 const SLAB_WIDEN: f32 = 1.0 + 2.0 * (3.0 * f32::EPSILON * 0.5) / (1.0 - 3.0 * f32::EPSILON * 0.5);
 
-/// A flattened node: bounds `lo`, `hi` (SIMD lanes x, y, z); interior
-/// (`count == 0`): `offset` = right child, the left child is the next
-/// node; leaf: primitives `offset .. offset + count`.
-#[derive(Clone, Copy, Debug)]
-struct Node {
-    lo: Vec3A,
-    hi: Vec3A,
-    offset: u32,
-    count: u32,
-}
-
-/// A primitive in leaf order: triangle vertices, or a sphere as
-/// `[centre, (radius, 0, 0), 0]`.
-#[derive(Clone, Copy, Debug)]
-struct Packed {
-    v: [Vec3; 3],
-}
-
 pub struct Bvh {
-    nodes: Vec<Node>,
-    prims: Vec<Packed>,
-    /// Index into `shapes` of each packed primitive, `SPHERE_BIT` for spheres.
-    prim_ids: Vec<u32>,
-    /// Deepest leaf (root = 0).
+    nodes: Vec<Node4>,
+    blocks: Vec<Block>,
+    root: ChildRef,
+    /// Shapes the tree was built over (0: empty, nothing to traverse).
+    prims: usize,
+    /// Deepest leaf of the binary SAH tree (root = 0).
     depth: usize,
-}
-
-struct BuildPrim {
-    bounds: Aabb,
-    centroid: Vec3,
-}
-
-#[derive(Clone, Copy)]
-struct Bin {
-    bounds: Aabb,
-    count: u32,
-}
-
-/// Node of the builder: chosen split (axis, bin) or a leaf.
-enum Split {
-    Leaf,
-    Bin { axis: usize, bin: usize },
-    Median { axis: usize },
+    /// 4-wide levels of interior nodes.
+    levels: usize,
+    /// Nodes of the binary SAH tree.
+    binary_nodes: usize,
 }
 
 impl Bvh {
     pub fn build(shapes: &[Shape]) -> Bvh {
         assert!(
-            shapes.len() < SPHERE_BIT as usize,
+            shapes.len() < (SPHERE_BIT - 1) as usize,
             "too many primitives for the BVH"
         );
-        let info: Vec<BuildPrim> = shapes
-            .iter()
-            .map(|s| {
-                let bounds = s.bounds();
-                BuildPrim {
-                    bounds,
-                    centroid: bounds.centroid(),
-                }
-            })
-            .collect();
-        let mut refs: Vec<u32> = (0..shapes.len() as u32).collect();
-        let mut bvh = Bvh {
-            nodes: Vec::with_capacity(2 * shapes.len()),
-            prims: Vec::with_capacity(shapes.len()),
-            prim_ids: Vec::with_capacity(shapes.len()),
-            depth: 0,
-        };
-        if !shapes.is_empty() {
-            bvh.build_node(&info, &mut refs, 0, 0);
+        let tree = build::BinaryTree::build(shapes);
+        let wide = WideTree::collapse(&tree, shapes);
+        Bvh {
+            nodes: wide.nodes,
+            blocks: wide.blocks,
+            root: wide.root,
+            prims: shapes.len(),
+            depth: tree.depth,
+            levels: wide.levels,
+            binary_nodes: tree.nodes.len(),
         }
-        for &r in &refs {
-            match &shapes[r as usize] {
-                Shape::Triangle { p, .. } => {
-                    bvh.prims.push(Packed { v: *p });
-                    bvh.prim_ids.push(r);
-                }
-                Shape::Sphere { center, radius } => {
-                    bvh.prims.push(Packed {
-                        v: [*center, Vec3::new(*radius, 0.0, 0.0), Vec3::ZERO],
-                    });
-                    bvh.prim_ids.push(r | SPHERE_BIT);
-                }
-            }
-        }
-        bvh
     }
 
-    /// Number of nodes (0 for an empty scene).
+    /// Number of nodes of the binary SAH tree the 4-wide tree was
+    /// collapsed from (0 for an empty scene, 1 for a single leaf).
     pub fn node_count(&self) -> usize {
-        self.nodes.len()
+        self.binary_nodes
     }
 
-    /// Depth of the deepest leaf (the root has depth 0).
+    /// Number of 4-wide interior nodes and of leaf blocks, and the
+    /// memory of both in bytes.
+    pub fn wide_stats(&self) -> (usize, usize, usize) {
+        (
+            self.nodes.len(),
+            self.blocks.len(),
+            self.nodes.len() * std::mem::size_of::<Node4>()
+                + self.blocks.len() * std::mem::size_of::<Block>(),
+        )
+    }
+
+    /// Depth of the deepest leaf of the binary SAH tree (the root has depth 0).
     pub fn depth(&self) -> usize {
         self.depth
-    }
-
-    /// Builds the subtree over `refs` (prims `first ..` in leaf order) and
-    /// returns its node index.
-    fn build_node(
-        &mut self,
-        info: &[BuildPrim],
-        refs: &mut [u32],
-        first: usize,
-        depth: usize,
-    ) -> u32 {
-        let index = self.nodes.len();
-        let mut bounds = Aabb::EMPTY;
-        let mut cbounds = Aabb::EMPTY;
-        for &r in refs.iter() {
-            bounds = bounds.union(&info[r as usize].bounds);
-            cbounds = cbounds.grow(info[r as usize].centroid);
-        }
-        self.nodes.push(Node {
-            lo: bounds.min.into(),
-            hi: bounds.max.into(),
-            offset: first as u32,
-            count: refs.len() as u32,
-        });
-        self.depth = self.depth.max(depth);
-
-        let mid = match choose_split(info, refs, &bounds, &cbounds, depth) {
-            Split::Leaf => return index as u32,
-            Split::Bin { axis, bin } => {
-                let (lo, ext) = (cbounds.min[axis], cbounds.max[axis] - cbounds.min[axis]);
-                partition(refs, |r| {
-                    bin_of(info[r as usize].centroid[axis], lo, ext) <= bin
-                })
-            }
-            Split::Median { axis } => {
-                let m = refs.len() / 2;
-                refs.select_nth_unstable_by(m, |&x, &y| {
-                    let (cx, cy) = (
-                        info[x as usize].centroid[axis],
-                        info[y as usize].centroid[axis],
-                    );
-                    cx.total_cmp(&cy)
-                });
-                m
-            }
-        };
-        let (left, right) = refs.split_at_mut(mid);
-        self.build_node(info, left, first, depth + 1);
-        let r = self.build_node(info, right, first + mid, depth + 1);
-        self.nodes[index].offset = r;
-        self.nodes[index].count = 0;
-        index as u32
     }
 
     /// Closest hit with `t ∈ (0, ray.t_max)`, `prim` = index into `shapes`.
     #[inline]
     pub fn intersect(&self, shapes: &[Shape], ray: &Ray) -> Option<Hit> {
-        debug_assert_eq!(
-            shapes.len(),
-            self.prims.len(),
-            "BVH built over other shapes"
-        );
-        if self.depth < STACK_SMALL {
+        debug_assert_eq!(shapes.len(), self.prims, "BVH built over other shapes");
+        if 3 * self.levels < STACK_SMALL {
             self.traverse::<false, STACK_SMALL>(ray)
         } else {
             self.traverse::<false, STACK>(ray)
@@ -211,124 +109,264 @@ impl Bvh {
     /// Any hit with `t ∈ (0, ray.t_max)`.
     #[inline]
     pub fn occluded(&self, shapes: &[Shape], ray: &Ray) -> bool {
-        debug_assert_eq!(
-            shapes.len(),
-            self.prims.len(),
-            "BVH built over other shapes"
-        );
-        if self.depth < STACK_SMALL {
+        debug_assert_eq!(shapes.len(), self.prims, "BVH built over other shapes");
+        if 3 * self.levels < STACK_SMALL {
             self.traverse::<true, STACK_SMALL>(ray).is_some()
         } else {
             self.traverse::<true, STACK>(ray).is_some()
         }
     }
 
-    /// The traversal loop; `ANY` returns at the first hit found. `N` > the
-    /// tree depth bounds the stack (at most one entry per level is pushed).
+    /// The traversal loop; `ANY` returns at the first hit found. `N` >
+    /// three times the number of 4-wide levels bounds the stack.
     #[inline(always)]
     fn traverse<const ANY: bool, const N: usize>(&self, ray: &Ray) -> Option<Hit> {
-        if self.nodes.is_empty() || !(ray.t_max > 0.0) {
+        if self.prims == 0 || !(ray.t_max > 0.0) {
             return None;
         }
         // A zero or non-finite direction or origin cannot hit anything
-        // (exactly when `TriRay::new` fails); the triangle constants are
-        // built at the first triangle reached (shadow rays often reach none).
+        // (exactly when `TriRay::new` fails).
         let d = ray.dir;
         if !d.is_finite() || !ray.origin.is_finite() || d.abs().max_element() == 0.0 {
             return None;
         }
-        let mut tri: Option<TriRay> = None;
+        let tri = TriRay::new(ray)?;
         let q = SlabRay::new(ray);
-        let mut t_best = ray.t_max;
-        let mut best: Option<(usize, f32, f32)> = None;
-
-        let nodes = &self.nodes[..];
-        if q.enter(&nodes[0], t_best) == f32::INFINITY {
-            return None;
-        }
+        let t4 = TriRay4::new(&tri);
+        let mut best = Best {
+            t: ray.t_max,
+            id: EMPTY,
+            b1: 0.0,
+            b2: 0.0,
+        };
         let mut stack = [(0u32, 0.0f32); N];
         let mut sp = 0usize;
-        let mut cur = 0usize;
+        let mut cur = self.root;
         loop {
-            let node = &nodes[cur];
-            if node.count == 0 {
-                let (l, r) = (cur + 1, node.offset as usize);
-                let tl = q.enter(&nodes[l], t_best);
-                let tr = q.enter(&nodes[r], t_best);
-                let (near, t_near, far, t_far) = if tl <= tr {
-                    (l, tl, r, tr)
-                } else {
-                    (r, tr, l, tl)
-                };
-                if t_near != f32::INFINITY {
-                    if t_far != f32::INFINITY {
-                        stack[sp] = (far as u32, t_far);
+            if cur & LEAF_BIT == 0 {
+                let node = &self.nodes[cur as usize];
+                let (t_enter, mask) = q.enter4(node, best.t);
+                let mut hits = mask.bitmask() & node.used;
+                if hits != 0 {
+                    let te = t_enter.to_array();
+                    if hits & (hits - 1) == 0 {
+                        cur = node.child[hits.trailing_zeros() as usize];
+                        continue;
+                    }
+                    // Two to four children: sort by entry distance (far
+                    // first), push all but the nearest, visit it.
+                    let mut order = [(0.0f32, 0u32); 4];
+                    let mut n = 0;
+                    while hits != 0 {
+                        let l = hits.trailing_zeros() as usize;
+                        hits &= hits - 1;
+                        let e = (te[l], node.child[l]);
+                        let mut k = n;
+                        while k > 0 && order[k - 1].0 < e.0 {
+                            order[k] = order[k - 1];
+                            k -= 1;
+                        }
+                        order[k] = e;
+                        n += 1;
+                    }
+                    for &(t, c) in &order[..n - 1] {
+                        stack[sp] = (c, t);
                         sp += 1;
                     }
-                    cur = near;
+                    cur = order[n - 1].1;
                     continue;
                 }
             } else {
-                let start = node.offset as usize;
-                let end = start + node.count as usize;
-                for i in start..end {
-                    let id = self.prim_ids[i];
-                    let v = &self.prims[i].v;
-                    if id & SPHERE_BIT == 0 {
-                        if tri.is_none() {
-                            tri = TriRay::new(ray);
-                        }
-                        let hit = tri.as_ref().and_then(|r| intersect_triangle(r, v, t_best));
-                        if let Some((t, b1, b2)) = hit {
-                            t_best = t;
-                            best = Some((i, b1, b2));
-                            if ANY {
-                                break;
-                            }
-                        }
-                    } else if let Some(t) = intersect_sphere(v[0], v[1].x, ray, t_best) {
-                        t_best = t;
-                        best = Some((i, 0.0, 0.0));
-                        if ANY {
-                            break;
-                        }
+                let (first, count) = leaf_blocks(cur);
+                for b in &self.blocks[first..first + count] {
+                    let found = if b.ids[0] & SPHERE_BIT == 0 {
+                        intersect_block(b, ray, &tri, &t4, &mut best, ANY)
+                    } else {
+                        sphere_block(b, ray, &mut best, ANY)
+                    };
+                    if ANY && found {
+                        return Some(best.hit());
                     }
                 }
-                if ANY && best.is_some() {
-                    break;
-                }
             }
-            // Pop the next node still nearer than the best hit.
+            // Pop the next node not farther than the best hit.
             loop {
                 if sp == 0 {
-                    return best.map(|(i, b1, b2)| Hit {
-                        t: t_best,
-                        prim: self.prim_ids[i] & !SPHERE_BIT,
-                        b1,
-                        b2,
-                    });
+                    return (best.id != EMPTY).then(|| best.hit());
                 }
                 sp -= 1;
                 let (n, t) = stack[sp];
-                if t < t_best {
-                    cur = n as usize;
+                if t <= best.t {
+                    cur = n;
                     break;
                 }
             }
         }
-        best.map(|(i, b1, b2)| Hit {
-            t: t_best,
-            prim: self.prim_ids[i] & !SPHERE_BIT,
-            b1,
-            b2,
-        })
     }
 }
 
-/// Per-ray slab-test constants: origin and reciprocal direction (SIMD).
+/// The best hit so far: distance, block-lane id (`EMPTY`: none), barycentrics.
+struct Best {
+    t: f32,
+    id: u32,
+    b1: f32,
+    b2: f32,
+}
+
+impl Best {
+    /// Takes `(t, id)` if strictly nearer, or as near with a lower shape
+    /// index (ids compare without the sphere flag).
+    #[inline(always)]
+    fn offer(&mut self, t: f32, id: u32, b1: f32, b2: f32) -> bool {
+        let better = t < self.t || (t == self.t && (id & !SPHERE_BIT) < (self.id & !SPHERE_BIT));
+        if better {
+            *self = Best { t, id, b1, b2 };
+        }
+        better
+    }
+
+    fn hit(&self) -> Hit {
+        Hit {
+            t: self.t,
+            prim: self.id & !SPHERE_BIT,
+            b1: self.b1,
+            b2: self.b2,
+        }
+    }
+}
+
+/// The sheared-ray constants of `TriRay` as SIMD splats: origin per
+/// permuted axis `(kx, ky, kz)` and the shear `(sx, sy, sz)`.
+struct TriRay4 {
+    o: [Vec4; 3],
+    s: [Vec4; 3],
+}
+
+impl TriRay4 {
+    #[inline(always)]
+    fn new(r: &TriRay) -> TriRay4 {
+        let o = r.org.to_array();
+        TriRay4 {
+            o: [
+                Vec4::splat(o[r.k[0]]),
+                Vec4::splat(o[r.k[1]]),
+                Vec4::splat(o[r.k[2]]),
+            ],
+            s: r.s.map(Vec4::splat),
+        }
+    }
+}
+
+/// `shape::intersect_triangle` on the four lanes of a triangle block; the
+/// hits are offered to `best`. Returns whether any lane hit (for any-hit
+/// queries, where `best` then holds that hit).
+#[inline(always)]
+fn intersect_block(
+    b: &Block,
+    ray: &Ray,
+    tri: &TriRay,
+    q: &TriRay4,
+    best: &mut Best,
+    any: bool,
+) -> bool {
+    let [kx, ky, kz] = tri.k;
+    let [sx, sy, sz] = q.s;
+    // Vertex k relative to the origin, permuted axes.
+    let rel = |k: usize| {
+        let v = &b.v[k];
+        (v[kx] - q.o[0], v[ky] - q.o[1], v[kz] - q.o[2])
+    };
+    let (a, bb, c) = (rel(0), rel(1), rel(2));
+    let (ax, ay) = (a.0 - sx * a.2, a.1 - sy * a.2);
+    let (bx, by) = (bb.0 - sx * bb.2, bb.1 - sy * bb.2);
+    let (cx, cy) = (c.0 - sx * c.2, c.1 - sy * c.2);
+    let u = cx * by - cy * bx;
+    let v = ax * cy - ay * cx;
+    let w = bx * ay - by * ax;
+    let zero = Vec4::ZERO;
+    let used = used_lanes(b);
+    let on_edge = (u.cmpeq(zero) | v.cmpeq(zero) | w.cmpeq(zero)) & used;
+    let neg = u.cmplt(zero) | v.cmplt(zero) | w.cmplt(zero);
+    let pos = u.cmpgt(zero) | v.cmpgt(zero) | w.cmpgt(zero);
+    let det = u + v + w;
+    let t_scaled = u * (sz * a.2) + v * (sz * bb.2) + w * (sz * c.2);
+    let inv_det = Vec4::ONE / det;
+    let t = t_scaled * inv_det;
+    let t_max = Vec4::splat(ray.t_max);
+    let ok = used
+        & !on_edge
+        & !(neg & pos)
+        & !det.cmpeq(zero)
+        & t.cmpgt(zero)
+        & t.cmplt(t_max)
+        & t.cmple(Vec4::splat(best.t));
+    let mut found = false;
+    let mut lanes = ok.bitmask();
+    if lanes != 0 {
+        let (ta, b1, b2) = (
+            t.to_array(),
+            (v * inv_det).to_array(),
+            (w * inv_det).to_array(),
+        );
+        while lanes != 0 {
+            let l = lanes.trailing_zeros() as usize;
+            lanes &= lanes - 1;
+            found |= best.offer(ta[l], b.ids[l], b1[l], b2[l]);
+            if any && found {
+                return true;
+            }
+        }
+    }
+    let mut edge = on_edge.bitmask();
+    while edge != 0 {
+        let l = edge.trailing_zeros() as usize;
+        edge &= edge - 1;
+        let p = b.triangle(l);
+        if let Some((t, b1, b2)) = intersect_triangle(tri, &p, ray.t_max) {
+            found |= best.offer(t, b.ids[l], b1, b2);
+            if any && found {
+                return true;
+            }
+        }
+    }
+    found
+}
+
+/// Lanes of a block that hold a primitive.
+#[inline(always)]
+fn used_lanes(b: &Block) -> BVec4A {
+    BVec4A::new(
+        b.ids[0] != EMPTY,
+        b.ids[1] != EMPTY,
+        b.ids[2] != EMPTY,
+        b.ids[3] != EMPTY,
+    )
+}
+
+/// The spheres of a sphere block, one lane at a time.
+#[inline(never)]
+fn sphere_block(b: &Block, ray: &Ray, best: &mut Best, any: bool) -> bool {
+    let mut found = false;
+    for l in 0..4 {
+        if b.ids[l] == EMPTY {
+            continue;
+        }
+        let c = crate::math::Vec3::new(b.v[0][0][l], b.v[0][1][l], b.v[0][2][l]);
+        if let Some(t) = intersect_sphere(c, b.v[1][0][l], ray, ray.t_max) {
+            found |= best.offer(t, b.ids[l], 0.0, 0.0);
+            if any && found {
+                return true;
+            }
+        }
+    }
+    found
+}
+
+/// Per-ray slab-test constants as SIMD splats: origin and reciprocal
+/// direction per axis.
 struct SlabRay {
-    o: Vec3A,
-    inv: Vec3A,
+    o: [Vec4; 3],
+    inv: [Vec4; 3],
 }
 
 impl SlabRay {
@@ -342,139 +380,31 @@ impl SlabRay {
                 f32::MAX.copysign(d)
             }
         };
+        let (o, d) = (ray.origin, ray.dir);
         SlabRay {
-            o: ray.origin.into(),
-            inv: Vec3A::new(rcp(ray.dir.x), rcp(ray.dir.y), rcp(ray.dir.z)),
+            o: [Vec4::splat(o.x), Vec4::splat(o.y), Vec4::splat(o.z)],
+            inv: [
+                Vec4::splat(rcp(d.x)),
+                Vec4::splat(rcp(d.y)),
+                Vec4::splat(rcp(d.z)),
+            ],
         }
     }
 
-    /// Entry distance into the node's box if the ray meets it within
-    /// `[0, t_max]`, else `+∞`. Per axis the slab distances of both bounds
-    /// are computed at once; the nearer is the entry, the farther (times
-    /// `1 + 2γ₃`) the exit. No NaN can arise: `inv` is finite.
+    /// Entry distances into the four child boxes and the lanes the ray
+    /// meets within `[0, t_max]`. Per axis the slab distances of both
+    /// bounds; the nearer is the entry, the farther (times `1 + 2γ₃`)
+    /// the exit. No NaN can arise: `inv` is finite.
     #[inline(always)]
-    fn enter(&self, node: &Node, t_max: f32) -> f32 {
-        let a = (node.lo - self.o) * self.inv;
-        let b = (node.hi - self.o) * self.inv;
-        let t0 = a.min(b).max_element().max(0.0);
-        let t1 = (a.max(b) * SLAB_WIDEN).min_element().min(t_max);
-        if t0 <= t1 {
-            t0
-        } else {
-            f32::INFINITY
+    fn enter4(&self, n: &Node4, t_max: f32) -> (Vec4, BVec4A) {
+        let mut t0 = Vec4::ZERO;
+        let mut t1 = Vec4::splat(t_max);
+        for a in 0..3 {
+            let lo = (n.lo[a] - self.o[a]) * self.inv[a];
+            let hi = (n.hi[a] - self.o[a]) * self.inv[a];
+            t0 = t0.max(lo.min(hi));
+            t1 = t1.min(lo.max(hi) * Vec4::splat(SLAB_WIDEN));
         }
+        (t0, t0.cmple(t1))
     }
-}
-
-/// Bin of a centroid coordinate `c` in `[lo, lo + ext]`.
-#[inline]
-fn bin_of(c: f32, lo: f32, ext: f32) -> usize {
-    let x = (c - lo) / ext * BINS as f32;
-    (x as usize).min(BINS - 1)
-}
-
-/// Stable-enough in-place partition; returns the number of `pred` items.
-fn partition(refs: &mut [u32], pred: impl Fn(u32) -> bool) -> usize {
-    let mut i = 0;
-    for j in 0..refs.len() {
-        if pred(refs[j]) {
-            refs.swap(i, j);
-            i += 1;
-        }
-    }
-    i
-}
-
-/// SAH split choice over `BINS` centroid bins on all three axes.
-fn choose_split(info: &[BuildPrim], refs: &[u32], bounds: &Aabb, cb: &Aabb, depth: usize) -> Split {
-    let n = refs.len();
-    if n == 1 {
-        return Split::Leaf;
-    }
-    let ext = cb.max - cb.min;
-    let widest = if ext.x >= ext.y && ext.x >= ext.z {
-        0
-    } else if ext.y >= ext.z {
-        1
-    } else {
-        2
-    };
-    if !(ext[widest] > 0.0) {
-        // All centroids coincide: no spatial split exists.
-        return if n <= MAX_LEAF {
-            Split::Leaf
-        } else {
-            Split::Median { axis: widest }
-        };
-    }
-    if depth >= MEDIAN_DEPTH && n > MAX_LEAF {
-        return Split::Median { axis: widest };
-    }
-
-    let empty = Bin {
-        bounds: Aabb::EMPTY,
-        count: 0,
-    };
-    let mut bins = [[empty; BINS]; 3];
-    for &r in refs {
-        let p = &info[r as usize];
-        for (axis, bins) in bins.iter_mut().enumerate() {
-            if ext[axis] > 0.0 {
-                let k = bin_of(p.centroid[axis], cb.min[axis], ext[axis]);
-                bins[k].bounds = bins[k].bounds.union(&p.bounds);
-                bins[k].count += 1;
-            }
-        }
-    }
-    let mut best_cost = f32::INFINITY;
-    let mut best = None;
-    for (axis, bins) in bins.iter().enumerate() {
-        if !(ext[axis] > 0.0) {
-            continue;
-        }
-        // right[i]: cost share of bins i+1.. (split after bin i).
-        let mut right_cost = [0.0f32; BINS];
-        let (mut rb, mut rc) = (Aabb::EMPTY, 0u32);
-        for i in (1..BINS).rev() {
-            rb = rb.union(&bins[i].bounds);
-            rc += bins[i].count;
-            right_cost[i - 1] = if rc > 0 {
-                rb.surface_area() * rc as f32
-            } else {
-                f32::NAN
-            };
-        }
-        let (mut lb, mut lc) = (Aabb::EMPTY, 0u32);
-        for i in 0..BINS - 1 {
-            lb = lb.union(&bins[i].bounds);
-            lc += bins[i].count;
-            if lc == 0 || lc as usize == n {
-                continue;
-            }
-            let cost = lb.surface_area() * lc as f32 + right_cost[i];
-            if cost < best_cost {
-                best_cost = cost;
-                best = Some((axis, i));
-            }
-        }
-    }
-    let Some((axis, bin)) = best else {
-        return if n <= MAX_LEAF {
-            Split::Leaf
-        } else {
-            Split::Median { axis: widest }
-        };
-    };
-    if n <= MAX_LEAF {
-        let area = bounds.surface_area();
-        let split_cost = if area > 0.0 {
-            COST_TRAVERSAL + best_cost / area
-        } else {
-            f32::INFINITY
-        };
-        if !(split_cost < n as f32) {
-            return Split::Leaf;
-        }
-    }
-    Split::Bin { axis, bin }
 }

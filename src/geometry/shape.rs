@@ -71,9 +71,9 @@ pub enum Shape {
 /// the shear `(−d_kx/d_kz, −d_ky/d_kz, 1/d_kz)` (stored without the signs).
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct TriRay {
-    org: Vec3,
-    k: [usize; 3],
-    s: [f32; 3],
+    pub(crate) org: Vec3,
+    pub(crate) k: [usize; 3],
+    pub(crate) s: [f32; 3],
 }
 
 impl TriRay {
