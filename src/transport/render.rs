@@ -31,7 +31,7 @@ use super::bdpt::{sample_pixel, Defect, Plan, Scratch, Sink};
 use super::Estimator;
 
 mod pyramid;
-use pyramid::{scaled, written_zeros, PyramidFilm, NO_SLOT};
+use pyramid::{add_term, add_value, scaled, written_zeros, PyrSum, PyramidFilm, NO_SLOT};
 
 /// Rows per tile.
 const TILE_ROWS: u32 = 4;
@@ -109,12 +109,16 @@ fn pyramid_index(i: i32, j: i32) -> usize {
 }
 
 /// A pyramid contribution of a light-side strategy (to a pixel of any
-/// tile): slot, pixel within the destination tile, unweighted and
-/// weighted value.
+/// tile): slot, pixel within the destination tile, unweighted value and
+/// MIS weight. The weighted value `value · weight` is recomputed where it
+/// is added (the same product, so the same bits), and with the pyramid
+/// these splats also carry the film's splats (24 bytes per splat instead
+/// of 32 + 16).
 struct PyrSplat {
-    slot: u16,
+    value: Rgb,
+    weight: f32,
     pixel: u32,
-    v: [Rgb; 2],
+    slot: u16,
 }
 
 /// A light-side strategy's second-moment term (`Sink::second_moment`):
@@ -174,7 +178,7 @@ struct TileSink<'a> {
     /// p / tile_pixels.
     tile_pixels: usize,
     /// The tile's pyramid sums (empty without the pyramid) and the slots.
-    pyramid: &'a mut [[f64; 3]],
+    pyramid: &'a mut [PyrSum],
     slot_of: &'a [u16],
     slots: usize,
     stride: usize,
@@ -198,7 +202,7 @@ impl Sink for TileSink<'_> {
             }
             None => {
                 let idx = (self.own_index * self.slots + slot as usize) * self.stride + 2;
-                add64(&mut self.pyramid[idx], m2);
+                add_term(&mut self.pyramid[idx], m2);
             }
         }
     }
@@ -222,11 +226,21 @@ impl Sink for TileSink<'_> {
             let slot = self.slot_of[pyramid_index(i, j)];
             let v = [value, weighted];
             match dest {
-                Some((t, pixel)) => self.acc.pyramid_splats[t].push(PyrSplat { slot, pixel, v }),
+                Some((t, pixel)) => {
+                    // The film's splat too: `merge_into` adds `weighted`
+                    // to the film from here, in the same order.
+                    self.acc.pyramid_splats[t].push(PyrSplat {
+                        value,
+                        weight: weight as f32,
+                        pixel,
+                        slot,
+                    });
+                    return;
+                }
                 None => {
                     let idx = (self.own_index * self.slots + slot as usize) * self.stride;
                     for (acc, v) in self.pyramid[idx..idx + 2].iter_mut().zip(v) {
-                        add(acc, v);
+                        add_value(acc, v.to_array());
                     }
                 }
             }
@@ -247,7 +261,7 @@ impl Sink for TileSink<'_> {
 /// worker; fetched one pixel ahead they arrive while the previous pixel
 /// renders.
 #[inline]
-fn prefetch(sums: &[[f64; 3]]) {
+fn prefetch(sums: &[PyrSum]) {
     #[cfg(target_arch = "x86_64")]
     {
         use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T1};
@@ -262,12 +276,6 @@ fn prefetch(sums: &[[f64; 3]]) {
     }
     #[cfg(not(target_arch = "x86_64"))]
     let _ = sums;
-}
-
-fn add64(acc: &mut [f64; 3], v: [f64; 3]) {
-    acc[0] += v[0];
-    acc[1] += v[1];
-    acc[2] += v[2];
 }
 
 fn add(acc: &mut [f64; 3], v: Rgb) {
@@ -293,7 +301,7 @@ fn to_image(w: u32, h: u32, sums: &[[f64; 3]], scale: f64) -> Image {
 fn merge_into(
     d: usize,
     film: &mut [[f64; 3]],
-    pyramid: &mut [[f64; 3]],
+    pyramid: &mut [PyrSum],
     works: &[TileWork],
     slots: usize,
     stride: usize,
@@ -312,13 +320,16 @@ fn merge_into(
         }
         for s in &acc.pyramid_splats[d] {
             let idx = (s.pixel as usize * slots + s.slot as usize) * stride;
-            for (acc, &v) in pyramid[idx..idx + 2].iter_mut().zip(&s.v) {
-                add(acc, v);
+            let weighted = s.value * s.weight;
+            add_value(&mut pyramid[idx], s.value.to_array());
+            add_value(&mut pyramid[idx + 1], weighted.to_array());
+            if weighted != Rgb::ZERO {
+                add(&mut film[s.pixel as usize], weighted);
             }
         }
         for s in &acc.oracle_splats[d] {
             let idx = (s.pixel as usize * slots + s.slot as usize) * stride + 2;
-            add64(&mut pyramid[idx], s.m2);
+            add_term(&mut pyramid[idx], s.m2);
         }
     }
 }
@@ -340,7 +351,7 @@ impl Frame<'_> {
     /// `work` and `pyramid` (the tile's pyramid sums), splats bucketed by
     /// destination. Not inlined, so that profiles name it.
     #[inline(never)]
-    fn render_tile(&self, pass: u32, t: usize, work: &mut TileWork, pyramid: &mut [[f64; 3]]) {
+    fn render_tile(&self, pass: u32, t: usize, work: &mut TileWork, pyramid: &mut [PyrSum]) {
         let (w, h) = (self.w, self.h);
         let t = t as u32;
         let (y0, y1) = (t * TILE_ROWS, ((t + 1) * TILE_ROWS).min(h));
@@ -392,7 +403,7 @@ pub fn render(
     } else {
         Vec::new()
     };
-    let mut film = written_zeros(npix);
+    let mut film = written_zeros(npix, [0.0f64; 3]);
     let (mut nonfinite, mut rays) = (0u64, 0u64);
     let mut snapshots = Vec::new();
     let start = std::time::Instant::now();

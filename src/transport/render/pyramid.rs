@@ -1,6 +1,14 @@
 //! The pyramid film: per-pixel sums of every strategy C[i,j] (unweighted,
 //! weighted and, with the oracle, the second-moment estimate), kept per
 //! row tile of the render, and their conversion to images.
+//!
+//! The sums are f32 ([`PyrSum`], 12 bytes per accumulator): one render's
+//! pyramid images are f32 anyway, and the statistics over runs (the
+//! experiment store) accumulate those images in f64. Against f64 sums
+//! this halves the state, 2 × 12 = 24 bytes per pixel per strategy (36
+//! with the oracle) instead of 48 (72), at a rounding error of the sums
+//! that grows like √spp·2⁻²⁴ relative (typical; n·2⁻²⁴ at worst), far
+//! below the Monte Carlo error of any render.
 
 use rayon::prelude::*;
 
@@ -20,7 +28,26 @@ pub(super) struct PyramidFilm {
     pub(super) slot_of: Vec<u16>,
     pub(super) slots: usize,
     pub(super) stride: usize,
-    pub(super) tiles: Vec<Vec<[f64; 3]>>,
+    pub(super) tiles: Vec<Vec<PyrSum>>,
+}
+
+/// One accumulator of the pyramid (RGB).
+pub(super) type PyrSum = [f32; 3];
+
+/// `acc += v` for an f32 contribution.
+#[inline]
+pub(super) fn add_value(acc: &mut PyrSum, v: [f32; 3]) {
+    for c in 0..3 {
+        acc[c] += v[c];
+    }
+}
+
+/// `acc += v` for an f64 term (the oracle's second moment), rounded once.
+#[inline]
+pub(super) fn add_term(acc: &mut PyrSum, v: [f64; 3]) {
+    for c in 0..3 {
+        acc[c] = (acc[c] as f64 + v[c]) as f32;
+    }
 }
 
 pub(super) const NO_SLOT: u16 = u16::MAX;
@@ -57,7 +84,7 @@ impl PyramidFilm {
                 } else {
                     (rows * w) as usize * slots * stride
                 };
-                written_zeros(len)
+                written_zeros(len, [0.0f32; 3])
             })
             .collect();
         PyramidFilm {
@@ -128,7 +155,7 @@ impl PyramidFilm {
 #[inline(never)]
 fn convert_tile(
     out: &mut [Vec<&mut [[f32; 3]]>],
-    sums: &[[f64; 3]],
+    sums: &[PyrSum],
     used: &[usize],
     slots: usize,
     stride: usize,
@@ -138,7 +165,8 @@ fn convert_tile(
     for (q, px) in sums.chunks_exact(stride * slots).enumerate() {
         for (o, &slot) in out.iter_mut().zip(used) {
             for (k, row) in o.iter_mut().enumerate() {
-                row[q] = scaled(px[stride * slot + k], scale);
+                let s = px[stride * slot + k];
+                row[q] = scaled([s[0] as f64, s[1] as f64, s[2] as f64], scale);
             }
         }
     }
@@ -152,9 +180,9 @@ fn convert_tile(
 /// threads: 27% of all samples in `native_write_msr` and
 /// `smp_call_function_many_cond` under `do_wp_page`). Writing the zeros
 /// first maps each page once, writable, with no flush.
-pub(super) fn written_zeros(len: usize) -> Vec<[f64; 3]> {
+pub(super) fn written_zeros<T: Copy>(len: usize, zero: T) -> Vec<T> {
     let mut v = Vec::with_capacity(len);
-    v.resize(len, [0.0; 3]);
+    v.resize(len, zero);
     v
 }
 
