@@ -10,14 +10,14 @@
 //! image axis (pbrt's convention). `lens_radius = 0` is a pinhole: y_0 is
 //! then a delta position and strategies C_{i,−1} cannot produce any path.
 //!
-//! Importance (NOTATION.md, "Camera"): with a box pixel filter,
+//! Importance (docs/notation.md#camera): with a box pixel filter,
 //!   W_e^{(p)}(y_0, ω) = 1 / (A_pe · A_pix · cos⁴θ)   for ω through pixel p,
 //! θ the angle between ω and `forward`. Pixel importance sampling picks a
 //! point uniformly on the pixel and the lens point uniformly on the
 //! aperture, so p_0 = W_e cos θ / W(S): the direction density given y_0 is
 //! 1/(A_pix cos³θ), and an eye subpath starts with throughput exactly 1.
 //! For MIS the whole-image density 1/(A_img cos³θ) is used (see
-//! `transport::mis`).
+//! `transport::vertex` and docs/notation.md#combining-strategies).
 
 use crate::geometry::Ray;
 use crate::math::{Vec2, Vec3, PI};

@@ -1,10 +1,51 @@
 //! mislab: a research harness for bidirectional path tracing.
 //!
-//! Every sampling strategy C_{i,j} (NOTATION.md) and every way of
-//! combining them, rendered, measured and checked. Module map:
-//! `math`, `rng`, `sampling` (warps) → `geometry` (shapes, BVH) →
-//! `material`, `light`, `camera` → `scene` (built-ins, pbrt-v4 loader) →
-//! `transport` (walks, strategies, MIS, render loop) → `image` (EXR/PNG).
+//! Every sampling strategy C_{i,j} and every way of combining them,
+//! rendered, measured and checked. The mathematics and the notation are in
+//! docs/notation.md.
+//!
+//! # Module map
+//!
+//! In layer order; a module uses only those above it.
+//!
+//! - [`math`]: vectors (glam), RGB triples, orthonormal frames, constants.
+//! - [`rng`]: random streams derived from a tuple of integers by a hash.
+//! - [`sampling`]: warps from the unit square (disk, hemisphere, cone,
+//!   triangle, sphere) with their densities; discrete distributions.
+//! - [`image`]: images, linear EXR files, PNG previews.
+//! - [`geometry`]: rays; [`geometry::shape`] triangles and spheres;
+//!   [`geometry::bvh`] the SAH bounding volume hierarchy.
+//! - [`material`]: the [`material::Bsdf`] trait and one file per BSDF
+//!   (`diffuse`, `phong`, `mirror`, `dielectric`, `microfacet`,
+//!   `conductor`, `sum`).
+//! - [`light`]: diffuse area emitters, light sampling p(y) = L(y)/L.
+//! - [`camera`]: the thin-lens camera, the lens vertex y_0, the importance W_e.
+//! - [`scene`]: shapes, materials, emitters, camera and BVH together;
+//!   [`scene::builtin`] the built-in scenes; [`scene::pbrt`] the pbrt-v4
+//!   loader (`lexer`, `parser`, `ply`, `materials`, `build`, `shapes`).
+//! - [`transport`]: light transport: [`transport::vertex`] path vertices
+//!   and their densities; [`transport::bdpt`] the two walks and the
+//!   strategies C_{i,j}; [`transport::mis`] path densities p_s and the MIS
+//!   weights; [`transport::estimator`] the estimator names;
+//!   [`transport::plan`] what a render asks of the strategies (plan, sink,
+//!   test defects); [`mod@transport::render`] the render loop, the film and the
+//!   strategy pyramid.
+//! - [`stats`]: [`stats::accum`] streaming per-pixel accumulators;
+//!   [`stats::chi2`] the χ² goodness-of-fit test of samplers.
+//! - [`experiment`]: [`experiment::spec`] experiment specs;
+//!   [`mod@experiment::run`] independent seeded runs; [`experiment::reference`]
+//!   the cached reference image; [`experiment::results`] the results store's
+//!   layout and summary (its writer is the private `store`).
+//! - [`check`]: statistical unbiasedness tests of a results store:
+//!   [`check::data`] what it reads, [`check::stats`] Welch's t and Šidák,
+//!   [`check::suite`] the four tests, [`check::report`] the outcome.
+//! - [`plot`]: charts, image sheets and the HTML/Markdown report of a
+//!   results store (private `charts`, `check`, `colour`, `report`, `sheet`).
+//!
+//! The binary (`src/main.rs`) parses arguments and dispatches to the
+//! binary-private `cli` modules, one per command (`render`, `list`, `run` /
+//! `reference` / `show` in `experiment`, `compare`, `plot`, `check`,
+//! `bench`; `scene` resolves `--scene`).
 
 // `!(x > 0.0)` is used on purpose throughout: it is also true for NaN.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]

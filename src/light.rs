@@ -1,6 +1,6 @@
 //! Diffuse area emitters and the lecture's light sampling.
 //!
-//! Point sampling (NOTATION.md, "Lights"): a point y on the emitters is
+//! Point sampling (docs/notation.md#lights): a point y on the emitters is
 //! drawn with area density p(y) = L(y)/L, where L(y) = π·mean(L_e)·sides is
 //! the radiosity (mean over RGB channels, `sides` = 2 for a two-sided
 //! emitter) and L = Σ_k L(y_k)·A_k the total emitted power: first an

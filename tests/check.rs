@@ -1,4 +1,4 @@
-//! Calibration and power of `mislab check` (issue 5).
+//! Calibration and power of `mislab check`.
 //!
 //! The power tests and the end-to-end tests run real small experiments
 //! through the harness (`experiment::run` into a temporary folder, then

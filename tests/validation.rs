@@ -1,4 +1,4 @@
-//! Validation of the pbrt-v4 loader (issue 7) on the shared scenes:
+//! Validation of the pbrt-v4 loader on the shared scenes:
 //! (a) the three shared scenes load and render; (b) the Cornell box loaded
 //! from `scene-v4.pbrt` and the built-in `cornell` agree statistically;
 //! (c) the Cornell box agrees coarsely with Tungsten's independent render

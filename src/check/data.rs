@@ -1,4 +1,4 @@
-//! What `check` reads: the estimates of a results store (RESULTS.md),
+//! What `check` reads: the estimates of a results store (results/README.md),
 //! independent of the files, so that tests can also build them in memory.
 
 use anyhow::{Context, Result};
@@ -19,7 +19,7 @@ pub struct EstimatorData {
     pub nonfinite: u64,
 }
 
-/// One strategy C[i,j] of the pyramid pass.
+/// One strategy `C[i,j]` of the pyramid pass.
 #[derive(Clone, Debug)]
 pub struct StrategyData {
     pub i: i32,
@@ -210,7 +210,7 @@ impl CheckInput {
     /// implies, and that of every single-technique estimator to the sum of
     /// its strategies'. The CLT guard judges a comparison by the larger of
     /// that and the runs' variance. Per pixel and channel, one pass of
-    /// C[i,j] has variance M − I² (M − I²/(W·H) for the light-side
+    /// `C[i,j]` has variance M − I² (M − I²/(W·H) for the light-side
     /// strategies j ≤ 0, whose W·H light subpaths per pass are
     /// independent), and the mean of R runs of spp passes that over R·spp. A single-technique estimator adds the variances of its
     /// strategy of each length (the covariance between lengths, which the

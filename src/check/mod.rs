@@ -1,4 +1,4 @@
-//! `check`: statistical unbiasedness checks of a results store (issue 5),
+//! `check`: statistical unbiasedness checks of a results store,
 //! the regression gate of the renderer. Four tests:
 //!
 //! 1. **Against the reference.** For every estimator that covers every
@@ -14,7 +14,7 @@
 //!    `CheckConfig::min_block_samples` samples (R·spp·k²), or set
 //!    explicitly (k = 1 is per pixel).
 //! 2. **Strategies against each other, no reference.** For every path
-//!    length n, every strategy C[i,j] that produces paths of that length
+//!    length n, every strategy `C[i,j]` that produces paths of that length
 //!    (non-zero unweighted pyramid image), and the sum of the weighted
 //!    images of that length (which equals them iff the MIS weights of
 //!    every path sum to one), pairwise Welch tests per image and per block.
@@ -58,7 +58,7 @@
 //! plate reflecting the largest light: about one hit in 6 000 samples)
 //! has, in most runs, seen none of them: a low mean with a low variance,
 //! so the runs' own standard error looks small and Welch's t calls the
-//! strategy biased (t = −90 for `nee` on `veach-mis` before the oracle).
+//! strategy biased (without the oracle, t = −90 for `nee` on `veach-mis`).
 //! The pyramid pass therefore also accumulates, for every strategy C_m,
 //! the balance heuristic's estimate of its second moment ∫ f²/p_m from
 //! the samples of all strategies (`bdpt::oracle_terms`;

@@ -1,6 +1,7 @@
 //! `mislab bench`: throughput and memory of whole renders, one line per
-//! configuration (estimator × thread count), plus the ratios of issue 8
-//! measured side by side in the same run.
+//! configuration (estimator × thread count), plus the ratios (n threads /
+//! 1 thread, pyramid / plain, against SmallVCM) measured side by side in the
+//! same run.
 //!
 //! Every configuration runs in a fresh child process of the same binary
 //! (the hidden `bench --one` mode), so that the peak resident set size
@@ -31,7 +32,8 @@ use serde::{Deserialize, Serialize};
 
 use super::render::{parse_resolution, Resolution};
 
-/// SmallVCM's bidirectional path tracer on this kind of machine (issue 8):
+/// SmallVCM's bidirectional path tracer on a 2-core machine of this kind
+/// (the "published" figures the ratios are also given against):
 /// paths/s on one and on two threads, peak RSS in MB (scene 1, 512×512,
 /// 16 iterations).
 pub const SMALLVCM_PATHS_1T: f64 = 204e3;
@@ -290,7 +292,8 @@ fn row(m: &Measurement) -> String {
     )
 }
 
-/// The ratios of issue 8, from measurements of the same run.
+/// The ratios (n threads / 1 thread, pyramid / plain, against SmallVCM),
+/// from measurements of the same run.
 fn ratio_lines(ms: &[Measurement], threads: &[usize]) -> Vec<String> {
     let find = |e: &str, t: usize| ms.iter().find(|m| m.estimator == e && m.threads == t);
     let mut l = Vec::new();

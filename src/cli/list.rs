@@ -3,9 +3,8 @@
 use anyhow::Result;
 use mislab::scene::builtin::BUILTIN_SCENES;
 
-/// The estimator name forms `--estimator` accepts (NOTATION.md, "The
-/// estimators of the lecture" and "Combining strategies"), with one line
-/// each.
+/// The estimator name forms `--estimator` accepts (docs/notation.md#estimators
+/// and #combining-strategies), with one line each.
 pub const ESTIMATOR_FORMS: &[(&str, &str)] = &[
     (
         "C[i,j]",

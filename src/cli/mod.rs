@@ -1,7 +1,7 @@
 //! Implementations of the `mislab` subcommands (binary-private).
 //!
 //! - `render`: one scene, one estimator → EXR + PNG preview (+ pyramid).
-//! - `bench`: throughput and peak memory of whole renders (issue 8).
+//! - `bench`: throughput and peak memory of whole renders, side by side with SmallVCM.
 //! - `list`: built-in scenes and estimator name forms.
 //! - `experiment`: `run`, `reference` and `show` from experiment specs.
 //! - `compare`: two EXRs → image and block means, ratios.

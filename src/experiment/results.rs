@@ -11,7 +11,7 @@
 //! `variance` is the variance of ONE run's estimate, s²_p = Σ_r (I_{p,r} −
 //! m_p)² / (R − 1); the reference's `variance` is that of its mean.
 //! `second_moment` is the variance oracle of `check`: the balance-mixture
-//! estimate M_p of E[X²] for one pass's pixel estimate X of C[i,j] alone
+//! estimate M_p of E(X²) for one pass's pixel estimate X of `C[i,j]` alone
 //! (`bdpt::oracle_terms`), averaged over the passes of all runs.
 
 use std::path::{Path, PathBuf};
@@ -34,7 +34,7 @@ pub struct ReferenceInfo {
     pub batches: u32,
     /// Hash of everything the reference depends on.
     pub key: String,
-    /// "rendered", "cached" or "file:<path>".
+    /// "rendered", "cached" or `"file:<path>"`.
     pub source: String,
     pub mean: [f64; 3],
 }

@@ -84,7 +84,7 @@ pub struct Spec {
     pub camera: CameraSpec,
     /// Estimator names (see `mislab list`).
     pub estimators: Vec<String>,
-    /// Also store every strategy C[i,j] (unweighted, and weighted by
+    /// Also store every strategy `C[i,j]` (unweighted, and weighted by
     /// `balance` when listed, else by the first combination in the list).
     #[serde(default)]
     pub pyramid: bool,

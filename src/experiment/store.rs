@@ -1,6 +1,6 @@
 //! Writing the results store from the finished accumulators: the
 //! per-pixel images (mean, variance, MSE, relMSE, bias, largest sample)
-//! and the summary figures (NOTATION.md, "What the harness measures").
+//! and the summary figures (docs/notation.md#what-the-harness-measures).
 
 use std::path::Path;
 

@@ -103,7 +103,7 @@ fn adaptive_simpson(f: &dyn Fn(f64) -> f64, a: f64, b: f64, eps: f64) -> f64 {
 /// a(θo) = (n+2)/(2π) ∫_{H⁺} cos^n α cos θi dωi, computed in lobe
 /// coordinates (α, β) about the mirror direction: cos θi = cos α cos θo +
 /// sin α sin θo cos β, the β-integral in closed form
-/// ([`clipped_cos_integral`]), and α through v = 1 − cos^{n+1} α, which
+/// (`clipped_cos_integral`), and α through v = 1 − cos^{n+1} α, which
 /// turns (n+1) cos^n α sin α dα into dv: a = (n+2)/(2π(n+1)) ∫₀¹ G(α(v)) dv,
 /// by adaptive Simpson split at the kink α = π/2 − θo.
 pub fn phong_albedo(exponent: f64, cos_theta_o: f64) -> f64 {

@@ -1,4 +1,4 @@
-//! Check diagnostics: `check.json` (written by the check helper) holds
+//! Check diagnostics: `check.json` (written by `mislab check`) holds
 //! `"z_scores": {"<estimator>": [f64, ...]}`, per-pixel z-scores that are
 //! N(0, 1) for an unbiased estimator. Drawn as a histogram against the
 //! N(0, 1) density and as a normal Q–Q plot. Absent file: no charts.

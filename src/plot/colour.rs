@@ -65,7 +65,7 @@ pub fn luminance(c: [f64; 3]) -> f64 {
     0.2126 * c[0] + 0.7152 * c[1] + 0.0722 * c[2]
 }
 
-/// Exposure in stops such that 2^stops · Y(reference mean) = [`KEY`]
+/// Exposure in stops such that 2^stops · Y(reference mean) = `KEY`
 /// (0 when the reference is black or not finite).
 pub fn tonemap_stops(reference_mean: [f64; 3]) -> f32 {
     let y = luminance(reference_mean);

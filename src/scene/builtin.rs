@@ -1,20 +1,20 @@
 //! Built-in scenes, defined in code from published numbers so that a fresh
 //! checkout renders without any file: `furnace`, `cornell`, `veach-mis`,
-//! `smallvcm-mirror`, `mirror-caustic` (issue 2 gives the numbers).
+//! `smallvcm-mirror`, `mirror-caustic` (each scene's doc names its source).
 //!
 //! Conventions: world space is right-handed; every opaque material is
 //! two-sided (see `material`); emitters are one-sided (emitting on the side
 //! of the geometric normal: the triangle's winding normal, the sphere's
 //! outward normal) unless stated otherwise.
 //!
-//! Choices the issue leaves open, documented here:
+//! Choices the published numbers leave open, documented here:
 //! - `veach-mis` plates: diffuse (0.07, 0.09, 0.13) plus a normalized
 //!   modified-Phong lobe with exponent n = 2/α² − 2 (the Beckmann-to-Phong
 //!   correspondence) and reflectance [`VEACH_GLOSSY_REFLECTANCE`] = 0.25
 //!   grey. Phong rather than a Beckmann conductor because the glossy lobe S
 //!   of the lecture is modified Phong, its sampling is exact (so the
 //!   lecture's P_j = albedo continuation keeps the throughput constant),
-//!   and issue 2 gives no conductor eta/k for this scene (the pbrt-v4 copy
+//!   and the scene's published numbers give no conductor eta/k (the pbrt-v4 copy
 //!   in `shared/scenes/veach-mis` is a different layout and is loaded with
 //!   its own conductors by the pbrt loader). 0.25 keeps the highlights
 //!   clearly visible while diffuse + glossy albedo stays < 0.4.
@@ -104,7 +104,7 @@ fn diffuse(b: &mut SceneBuilder, name: &str, rgb: Rgb) -> u32 {
 /// (fov 60°, 32 × 32, focus distance 0.5, `lens_radius` < 0.5 allowed for
 /// the thin-lens strategies C_{i,−1}).
 ///
-/// Closed forms (issue 2): a path of n vertices contributes Le·a^(n−2),
+/// Closed forms: a path of n vertices contributes Le·a^(n−2),
 /// and the radiance of every pixel is Le / (1 − a) (unbounded length).
 pub fn furnace_with(albedo: f32, le: f32, lens_radius: f32) -> Result<Scene> {
     if !(0.0..1.0).contains(&albedo) {
@@ -312,7 +312,7 @@ fn cornell() -> Result<Scene> {
 }
 
 /// The Veach & Guibas MIS scene with the layout of Mitsuba's `veach_mis`
-/// (numbers from issue 2; material choices in the module doc).
+/// (material choices in the module doc).
 fn veach_mis() -> Result<Scene> {
     let mut b = SceneBuilder::new("veach-mis");
     let centres = [

@@ -1,7 +1,8 @@
 //! Bidirectional path tracing, one pixel sample, top to bottom: the light
 //! subpath x_0..x_{k*}, the eye subpath y_0..y_k, then every strategy
 //! C_{i,j} the estimator (or the pyramid) needs, each with its unweighted
-//! contribution and its weight (NOTATION.md, "Subpaths and strategies").
+//! contribution and its weight (docs/notation.md#subpaths-and-strategies,
+//! #contributions-of-the-strategies).
 //!
 //! Both walks use the lecture's subcritical sampling: at a surface vertex
 //! the walk continues with probability P_j = min(1, max_c albedo_c(wo))
@@ -210,8 +211,8 @@ fn walk(
         let prev = path.last().expect("walk starts from an endpoint");
         // The lens is no surface: an offset there would move the eye
         // (7.8e-4 forward in the Cornell box, enough to shift the light's
-        // edge by 0.006 px against the connections to y_0; found by
-        // `mislab check`). Surfaces leave along their normal.
+        // edge by 0.006 px against the connections to y_0). Surfaces
+        // leave along their normal.
         let origin = if prev.kind == Kind::Lens {
             prev.p
         } else {

@@ -1,6 +1,5 @@
 //! Estimators: which strategies C_{i,j} an image uses and with which
-//! weights (NOTATION.md, "The estimators of the lecture, as strategy
-//! families" and "Combining strategies").
+//! weights (docs/notation.md#estimators and #combining-strategies).
 //!
 //! Names accepted in specs and on the command line:
 //! `C[i,j]` (one strategy alone, unweighted, only its path length),

@@ -1,5 +1,6 @@
 //! Densities of one path under every strategy, and the weight functions
-//! that combine strategies (NOTATION.md, "Combining strategies").
+//! that combine strategies (docs/notation.md#path-densities and
+//! #combining-strategies).
 //!
 //! A path z_0 … z_{n−1} runs from the light (z_0) to the lens (z_{n−1}).
 //! Strategy s ∈ 0..=n takes z_0..z_{s−1} from the light subpath and

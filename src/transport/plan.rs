@@ -22,9 +22,9 @@ pub trait Sink {
     fn audit(&mut self, _z: &[Vertex], _fwd: &[f64], _rev: &[f64], _delta: &[bool], _s: usize) {}
 
     /// Called only when `Plan::oracle` is set: one term of the
-    /// balance-mixture estimate of E[X²] of strategy C_{i,j} alone, from a
+    /// balance-mixture estimate of E(X²) of strategy C_{i,j} alone, from a
     /// sample of another (or the same) strategy landing in pixel `splat`
-    /// (None: the sample's own pixel). See [`oracle_terms`].
+    /// (None: the sample's own pixel). See `bdpt::oracle_terms`.
     fn second_moment(&mut self, _i: i32, _j: i32, _splat: Option<u32>, _m2: [f64; 3]) {}
 }
 

@@ -41,10 +41,10 @@ pub struct RenderSettings {
     pub spp: u32,
     pub max_vertices: u32,
     pub seed: u64,
-    /// Also accumulate every strategy C[i,j] separately.
+    /// Also accumulate every strategy `C[i,j]` separately.
     pub pyramid: bool,
     /// With `pyramid`: also accumulate, for every strategy, the
-    /// balance-mixture estimate of the second moment E[X²] of one pass's
+    /// balance-mixture estimate of the second moment E(X²) of one pass's
     /// pixel estimate X of that strategy alone (`bdpt::oracle_terms`), the
     /// variance oracle of `check`.
     pub oracle: bool,
@@ -74,10 +74,10 @@ impl RenderSettings {
 
 pub struct RenderOutput {
     pub image: Image,
-    /// (strategy name like "C[0,1]", unweighted image, weighted image).
+    /// (strategy name like `"C[0,1]"`, unweighted image, weighted image).
     pub pyramid: Vec<(String, Image, Image)>,
     /// With `RenderSettings::oracle`: per pyramid strategy (same order),
-    /// the mean over passes of the second-moment estimate E[X²]; else empty.
+    /// the mean over passes of the second-moment estimate E(X²); else empty.
     pub oracle: Vec<Image>,
     /// Contributions that were NaN/Inf and were dropped.
     pub nonfinite: u64,

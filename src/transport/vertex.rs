@@ -7,8 +7,7 @@
 //! would have produced it (known once the vertex after it is sampled; the
 //! strategies recompute it for the vertices next to a connection). Both
 //! include the Russian-roulette continuation probability P_j of the vertex
-//! that sampled it (NOTATION.md: "Russian roulette probabilities are part
-//! of the vertex densities").
+//! that sampled it (docs/notation.md#path-densities).
 
 use crate::camera::Camera;
 use crate::material::Bsdf;

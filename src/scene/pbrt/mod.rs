@@ -1,5 +1,5 @@
 //! Loader for the subset of the pbrt-v4 scene format used by the scenes in
-//! `shared/scenes` (issue 7), written for mislab: `lexer` (tokens with
+//! `shared/scenes`, written for mislab: `lexer` (tokens with
 //! file:line:column), `parser` (directives and typed parameters), `ply`
 //! (PLY meshes), `materials` (pbrt materials → BSDFs) and `build` (the
 //! graphics state machine; its module doc lists the pbrt-v4 conventions
