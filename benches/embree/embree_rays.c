@@ -3,7 +3,7 @@
  * one ray at a time, on one thread), with the hits written in mislab's
  * hits format, so that `mislab bench rays --compare` can check them.
  * File formats: src/cli/rayfile.rs (all little-endian, 16-byte header:
- * 8-byte magic, u64 count). Written for mislab's benchmark (issue 17);
+ * 8-byte magic, u64 count). A benchmark tool of mislab;
  * not part of the crate.
  *
  * usage: embree_rays TRIANGLES RAYS [HITS_OUT] [ROUNDS] [low|medium|high]

@@ -345,10 +345,11 @@ fn ratio_lines(ms: &[Measurement], threads: &[usize]) -> Vec<String> {
     for s in ms.iter().filter(|m| m.estimator.starts_with(SMALLVCM_ROW)) {
         if let Some(b) = find("balance", s.threads) {
             l.push(format!(
-                "side by side  balance {} thread(s): {:.3}x {}'s paths/s; peak RSS {:.1} MB vs {:.1} MB",
+                "side by side  balance {} thread(s): {:.3}x {}'s paths/s ({:.3}x per CPU second); peak RSS {:.1} MB vs {:.1} MB",
                 s.threads,
                 ratio(b.paths_per_s(), s.paths_per_s()),
                 s.estimator,
+                ratio(b.paths_per_cpu_s(), s.paths_per_cpu_s()),
                 b.rss_mb,
                 s.rss_mb
             ));
