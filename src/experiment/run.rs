@@ -268,8 +268,8 @@ pub fn memory_estimate(pixels: usize, estimators: usize, strategies: usize) -> u
     // per estimator: mean, M2, squared error, max (3 × f64 each)
     let est = px * 4 * 24 * estimators as u64;
     // per strategy: three PixelStats (unweighted, weighted, oracle), plus
-    // the render's three f32 sums (`transport::render` pyramid film)
-    let pyr = px * (6 * 24 + 3 * 12) * strategies as u64;
+    // the render's three f64 films
+    let pyr = px * (6 * 24 + 3 * 24) * strategies as u64;
     est + pyr + px * 2 * 24
 }
 

@@ -2,13 +2,11 @@
 //! weighted and, with the oracle, the second-moment estimate), kept per
 //! row tile of the render, and their conversion to images.
 //!
-//! The sums are f32 ([`PyrSum`], 12 bytes per accumulator): one render's
-//! pyramid images are f32 anyway, and the statistics over runs (the
-//! experiment store) accumulate those images in f64. Against f64 sums
-//! this halves the state, 2 × 12 = 24 bytes per pixel per strategy (36
-//! with the oracle) instead of 48 (72), at a rounding error of the sums
-//! that grows like √spp·2⁻²⁴ relative (typical; n·2⁻²⁴ at worst), far
-//! below the Monte Carlo error of any render.
+//! The sums are f64 ([`PyrSum`], 24 bytes per accumulator: 48 bytes per
+//! pixel per strategy, 72 with the oracle). f32 sums would halve that
+//! (balance+pyramid at 512², 11 vertices: 847 → 439 MB peak), but their
+//! rounding shows: the zero-variance strategies of `tests/furnace.rs`
+//! then miss their closed form by 1e-9 at t ≈ 12.
 
 use rayon::prelude::*;
 
@@ -32,21 +30,21 @@ pub(super) struct PyramidFilm {
 }
 
 /// One accumulator of the pyramid (RGB).
-pub(super) type PyrSum = [f32; 3];
+pub(super) type PyrSum = [f64; 3];
 
 /// `acc += v` for an f32 contribution.
 #[inline]
 pub(super) fn add_value(acc: &mut PyrSum, v: [f32; 3]) {
     for c in 0..3 {
-        acc[c] += v[c];
+        acc[c] += v[c] as f64;
     }
 }
 
-/// `acc += v` for an f64 term (the oracle's second moment), rounded once.
+/// `acc += v` for an f64 term (the oracle's second moment).
 #[inline]
 pub(super) fn add_term(acc: &mut PyrSum, v: [f64; 3]) {
     for c in 0..3 {
-        acc[c] = (acc[c] as f64 + v[c]) as f32;
+        acc[c] += v[c];
     }
 }
 
@@ -84,7 +82,7 @@ impl PyramidFilm {
                 } else {
                     (rows * w) as usize * slots * stride
                 };
-                written_zeros(len, [0.0f32; 3])
+                written_zeros(len, [0.0f64; 3])
             })
             .collect();
         PyramidFilm {
@@ -165,8 +163,7 @@ fn convert_tile(
     for (q, px) in sums.chunks_exact(stride * slots).enumerate() {
         for (o, &slot) in out.iter_mut().zip(used) {
             for (k, row) in o.iter_mut().enumerate() {
-                let s = px[stride * slot + k];
-                row[q] = scaled([s[0] as f64, s[1] as f64, s[2] as f64], scale);
+                row[q] = scaled(px[stride * slot + k], scale);
             }
         }
     }
