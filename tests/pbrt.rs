@@ -65,8 +65,8 @@ fn options_camera_and_defaults() {
     .unwrap();
     assert_eq!(
         (s.defaults.max_vertices, s.defaults.spp),
-        (8, 32),
-        "maxdepth 7 = 8 vertices"
+        (9, 32),
+        "maxdepth 7 = 7 scattering events = 9 vertices"
     );
     let c = &s.camera;
     assert_eq!((c.width, c.height), (40, 30));
@@ -93,7 +93,7 @@ fn options_camera_and_defaults() {
         .warnings
         .iter()
         .any(|w| w.contains(":2:") && w.contains("Integrator \"path\"")));
-    // pbrt defaults: maxdepth 5, 16 spp, 1280 × 720, fov 90.
+    // pbrt defaults: maxdepth 5 (7 vertices), 16 spp, 1280 × 720, fov 90.
     let d = load_text(
         "defaults",
         &format!("Camera \"perspective\"\nWorldBegin\n{LIGHT}"),
@@ -106,9 +106,34 @@ fn options_camera_and_defaults() {
             d.camera.width,
             d.camera.height
         ),
-        (6, 16, 1280, 720)
+        (7, 16, 1280, 720)
     );
     assert!((d.camera.tan_y - 1.0).abs() < 1e-6);
+}
+
+/// pbrt-v4's `maxdepth` counts scattering events (issue 14): `path` with
+/// maxdepth 1 is direct lighting, camera → surface → light, 3 vertices;
+/// maxdepth 0 sees only emitters (2 vertices). The warning says so.
+#[test]
+fn maxdepth_counts_scattering_events() {
+    for (depth, vertices) in [(1, 3), (0, 2), (3, 5)] {
+        let s = load_text(
+            &format!("maxdepth{depth}"),
+            &format!(
+                "Integrator \"path\" \"integer maxdepth\" [ {depth} ]\n\
+                 Camera \"perspective\"\nWorldBegin\n{LIGHT}"
+            ),
+        )
+        .unwrap();
+        assert_eq!(s.defaults.max_vertices, vertices, "maxdepth {depth}");
+        assert!(
+            s.warnings
+                .iter()
+                .any(|w| w.contains(":1:") && w.contains("max vertices = maxdepth + 2")),
+            "{:?}",
+            s.warnings
+        );
+    }
 }
 
 #[test]
@@ -515,7 +540,7 @@ fn shared_scenes_load() {
     assert_eq!(f.shapes.len(), b.shapes.len());
     assert_eq!(
         (f.camera.width, f.camera.height, f.defaults.max_vertices),
-        (64, 64, 5)
+        (64, 64, 6)
     );
     assert!(
         (f.lights.total_power() - b.lights.total_power()).abs() < 1e-3 * b.lights.total_power()

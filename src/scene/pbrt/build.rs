@@ -16,10 +16,12 @@
 //! - Area lights are one-sided (emit on the side of the geometric normal)
 //!   unless `"bool twosided" true`; radiance is `rgb L` × `scale`, taken as
 //!   linear sRGB.
-//! - `Integrator "integer maxdepth"` counts bounces (path edges), so
-//!   mislab's maximum number of vertices is maxdepth + 1 (camera and light
-//!   vertex included); default maxdepth 5. `Sampler pixelsamples` → spp
-//!   (default 16). Film resolution default 1280 × 720.
+//! - `Integrator "integer maxdepth"` counts scattering events (pbrt-v4:
+//!   `path` with maxdepth 1 is direct lighting, camera → surface → light;
+//!   `bdpt` bounds s + t − 2 by it), so mislab's maximum number of vertices
+//!   is maxdepth + 2 (camera and light vertex included); default maxdepth
+//!   5 (7 vertices). `Sampler pixelsamples` → spp (default 16). Film
+//!   resolution default 1280 × 720.
 
 use std::collections::{BTreeMap, HashMap};
 use std::path::Path;
@@ -35,6 +37,15 @@ use super::resolve_scene_path;
 use crate::camera::Camera;
 use crate::math::{Rgb, Vec3};
 use crate::scene::{Emission, Scene, SceneBuilder, SceneDefaults};
+
+/// pbrt-v4's default `maxdepth`.
+pub const DEFAULT_MAXDEPTH: u32 = 5;
+
+/// mislab's maximum number of vertices for pbrt-v4's `maxdepth` d: d
+/// scattering events plus the camera vertex and the light vertex, d + 2.
+pub fn max_vertices_for_maxdepth(maxdepth: u32) -> u32 {
+    maxdepth + 2
+}
 
 #[derive(Clone)]
 pub(super) struct GState {
@@ -140,7 +151,7 @@ impl Loader {
             camera: None,
             resolution: (1280, 720),
             defaults: SceneDefaults {
-                max_vertices: 6,
+                max_vertices: max_vertices_for_maxdepth(DEFAULT_MAXDEPTH),
                 spp: 16,
             },
             world: false,
@@ -377,9 +388,9 @@ impl Loader {
                     if !(0..=10000).contains(&n) {
                         bail!("{}: bad maxdepth {n}", d.loc);
                     }
-                    self.defaults.max_vertices = n as u32 + 1;
+                    self.defaults.max_vertices = max_vertices_for_maxdepth(n as u32);
                 }
-                self.warn(&d.loc, format!("Integrator \"{kind}\" ignored (estimators are mislab's; maxdepth + 1 → max vertices)"));
+                self.warn(&d.loc, format!("Integrator \"{kind}\" ignored (estimators are mislab's; maxdepth counts scattering events: max vertices = maxdepth + 2)"));
             }
             "PixelFilter" | "Accelerator" | "Option" | "MakeNamedMedium" => {
                 p.mark_all_used();
