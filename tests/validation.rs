@@ -17,6 +17,8 @@ mod common;
 #[allow(dead_code)]
 #[path = "../src/cli/compare.rs"]
 mod compare;
+#[path = "common/reference.rs"]
+mod reference;
 
 use std::path::PathBuf;
 
@@ -27,6 +29,7 @@ use mislab::scene::builtin::builtin;
 use mislab::scene::pbrt::{load, scenes_dir};
 use mislab::scene::Scene;
 use mislab::transport::{render, Estimator, RenderSettings};
+use reference::{run_quantities, Noise, Reference};
 use statrs::distribution::{ContinuousCDF, StudentsT};
 
 /// Family-wise significance level of each statistical test below.
@@ -173,149 +176,14 @@ fn tungsten(dir: &std::path::Path) -> Image {
     read_exr(&dir.join("cornell-box/TungstenRender.exr")).unwrap()
 }
 
-/// Standard errors of the k × k block means of the reference from its own
-/// noise: per block, the pixel variance is estimated from differences of
-/// pixels two apart, σ² ≈ mean((p(x+2, y) − p(x, y))²) / 2 (two apart so
-/// that a pixel filter of radius ≤ 1 px, which makes neighbours share
-/// samples, does not hide the noise; edges and gradients only inflate the
-/// estimate), and SE = 2·sqrt(σ² / N): the factor 2 allows for a filter
-/// footprint of up to 2 × 2 pixels sharing each sample (variance up to 4×
-/// that of independent pixels).
-fn reference_block_se(r: &Image, k: u32) -> Vec<[f64; 3]> {
-    let (bw, bh) = (r.width / k, r.height / k);
-    let mut out = Vec::new();
-    for by in 0..k {
-        for bx in 0..k {
-            let mut s = [0.0f64; 3];
-            let mut n = 0.0;
-            for y in by * bh..(by + 1) * bh {
-                for x in bx * bw..(bx + 1) * bw - 2 {
-                    let (p, q) = (r.get(x, y), r.get(x + 2, y));
-                    for c in 0..3 {
-                        let d = (q[c] - p[c]) as f64;
-                        s[c] += d * d;
-                    }
-                    n += 1.0;
-                }
-            }
-            let pixels = (bw * bh) as f64;
-            out.push(s.map(|v| 2.0 * (v / n / 2.0 / pixels).sqrt()));
-        }
-    }
-    out
-}
-
-/// The separable [¼, ½, ¼] blur (a tent of radius 1 px; edges clamped).
-/// Its variance, ½ px², exceeds the extra blur of Tungsten's or pbrt's
-/// usual pixel filters over a 1-px box (≤ ¼ px²), so the change it makes
-/// to a block mean bounds the pixel-filter difference.
-fn tent_blur(r: &Image) -> Image {
-    let (w, h) = (r.width as i64, r.height as i64);
-    let pass = |img: &Image, dx: i64, dy: i64| {
-        let mut out = Image::new(img.width, img.height);
-        for y in 0..h {
-            for x in 0..w {
-                let at =
-                    |x: i64, y: i64| img.get(x.clamp(0, w - 1) as u32, y.clamp(0, h - 1) as u32);
-                let (a, b, c) = (at(x - dx, y - dy), at(x, y), at(x + dx, y + dy));
-                out.data[(y * w + x) as usize] =
-                    [0, 1, 2].map(|i| 0.25 * a[i] + 0.5 * b[i] + 0.25 * c[i]);
-            }
-        }
-        out
-    };
-    pass(&pass(r, 1, 0), 0, 1)
-}
-
-/// Per-block and image-mean quantities of the reference: block means at
-/// the render's resolution (`compare`'s downsampling), their noise SE and
-/// the pixel-filter allowance |blocks(reference) − blocks(blurred)|.
-struct Reference {
-    blocks: Vec<[f64; 3]>,
-    se: Vec<[f64; 3]>,
-    filter: Vec<[f64; 3]>,
-}
-
-const K: u32 = 4;
-
-fn reference(dir: &std::path::Path, w: u32) -> Reference {
-    let r = tungsten(dir);
-    let f = r.width / w;
-    let small = compare::downsample(&r, f, f).unwrap();
-    let blocks = compare::block_means(&small, K).unwrap();
-    let blurred = compare::block_means(&tent_blur(&r), K).unwrap();
-    let filter = blocks
-        .iter()
-        .zip(&blurred)
-        .map(|(a, b)| [0, 1, 2].map(|c| (a[c] - b[c]).abs()))
-        .collect();
-    Reference {
-        blocks,
-        se: reference_block_se(&r, K),
-        filter,
-    }
-}
-
-/// Compares the block means of `runs` renders of `scene` (R = `runs`,
-/// seeds 1..=R) with the reference, plus the image mean (the mean of the
-/// equal-sized blocks). Each of the 3·(K² + 1) quantities passes when
-/// |ours − ref| ≤ t·sqrt(SE_ours² + SE_ref²) + filter allowance, with t
-/// the two-sided Student-t quantile (R − 1 degrees of freedom) at level
-/// α = 0.01 family-wise, Šidák over all quantities. Returns the number of
-/// quantities that fail.
+/// Compares `runs` renders of `scene` (seeds 1..=R) with the reference
+/// (`reference::failures`, no extra allowance; α = 0.01 family-wise).
 fn tungsten_failures(tag: &str, scene: &Scene, r: &Reference, spp: u32, runs: u64) -> usize {
-    let n_blocks = (K * K) as usize;
-    let mut ours = vec![vec![[0.0f64; 3]; runs as usize]; n_blocks + 1];
-    for run in 0..runs {
-        let img = render_image(scene, spp, 1 + run);
-        let b = compare::block_means(&img, K).unwrap();
-        for (q, v) in b.iter().enumerate() {
-            ours[q][run as usize] = *v;
-        }
-        ours[n_blocks][run as usize] = img.mean();
-    }
-    let m = n_blocks as f64;
-    let sum_sq = |v: &[[f64; 3]], c: usize| v.iter().map(|x| x[c] * x[c]).sum::<f64>();
-    let mut reference = r.blocks.clone();
-    reference.push([0, 1, 2].map(|c| r.blocks.iter().map(|b| b[c]).sum::<f64>() / m));
-    let mut ref_se = r.se.clone();
-    ref_se.push([0, 1, 2].map(|c| sum_sq(&r.se, c).sqrt() / m));
-    let mut filter = r.filter.clone();
-    filter.push([0, 1, 2].map(|c| r.filter.iter().map(|b| b[c]).sum::<f64>() / m));
-
-    let level = sidak(ALPHA, 3 * (n_blocks + 1));
-    let t = StudentsT::new(0.0, 1.0, runs as f64 - 1.0)
-        .unwrap()
-        .inverse_cdf(1.0 - level / 2.0);
-    let mut failures = 0;
-    for q in 0..=n_blocks {
-        let name = if q == n_blocks {
-            "image".to_string()
-        } else {
-            format!("({},{})", q as u32 % K, q as u32 / K)
-        };
-        let mut line = format!("{tag} {name:>6}:");
-        for c in 0..3 {
-            let x: Vec<f64> = ours[q].iter().map(|v| v[c]).collect();
-            let (mo, so) = mean_se(&x);
-            let re = reference[q][c];
-            let bound = t * (so * so + ref_se[q][c].powi(2)).sqrt() + filter[q][c];
-            let ok = (mo - re).abs() <= bound;
-            failures += usize::from(!ok);
-            line += &format!(
-                "  {:.4} (se {:.4}, ref se {:.4}, filter {:.0e}, bound {:.4}){}",
-                mo / re,
-                so / re,
-                ref_se[q][c] / re,
-                filter[q][c] / re,
-                bound / re,
-                if ok { "" } else { " FAIL" }
-            );
-        }
-        println!("{line}");
-    }
-    println!("{tag}: t quantile {t:.2} (R = {runs}, level {level:.2e}), {failures} failures");
-    failures
+    let images: Vec<Image> = (0..runs)
+        .map(|run| render_image(scene, spp, 1 + run))
+        .collect();
+    let none = vec![[0.0; 3]; r.blocks.len()];
+    reference::failures(tag, &run_quantities(&images), r, &none, ALPHA)
 }
 
 #[test]
@@ -325,7 +193,7 @@ fn cornell_agrees_with_tungsten_reference() {
     const W: u32 = 32;
     const SPP: u32 = 32;
     const RUNS: u64 = 8;
-    let r = reference(&dir, W);
+    let r = Reference::new(&tungsten(&dir), W, W, Noise::TwoApart);
     assert_eq!(
         tungsten_failures("pbrt", &pbrt_cornell(&dir, W), &r, SPP, RUNS),
         0
