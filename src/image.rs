@@ -181,10 +181,38 @@ pub fn write_exr(path: &Path, img: &Image) -> Result<()> {
 
 /// Reads the RGB channels of an OpenEXR file as linear float.
 ///
-/// Takes the first layer that has R, G and B channels (any sample type,
-/// converted to f32), at its largest resolution level; other channels
-/// (alpha, depth, ...) are ignored.
+/// Takes the first layer that has channels named exactly R, G and B (any
+/// sample type, converted to f32), at its largest resolution level; other
+/// channels are ignored. So pbrt-v4's outputs read directly: the `rgb`
+/// film's R, G, B (half float), and the `gbuffer` film's R, G, B beside
+/// A, Albedo.*, P.*, N.*, Ns.*, u, v, dzdx, dzdy, Variance.*, RelativeVariance.*,
+/// whose dotted names are other layers' channels, never R, G, B
+/// themselves. When no layer has R, G and B, the error lists each layer's
+/// channels.
 pub fn read_exr(path: &Path) -> Result<Image> {
+    read_rgb_layer(path).map_err(|e| match exr_channel_list(path) {
+        Some(found) => anyhow!("{e} (channels found: {found})"),
+        None => e,
+    })
+}
+
+/// The channel names of every layer of an EXR file, for error messages
+/// ("layer 0 [A, Albedo.B, …]"), or None when the header is unreadable.
+fn exr_channel_list(path: &Path) -> Option<String> {
+    let meta = exr::meta::MetaData::read_from_file(path, false).ok()?;
+    let layers: Vec<String> = meta
+        .headers
+        .iter()
+        .enumerate()
+        .map(|(i, h)| {
+            let names: Vec<String> = h.channels.list.iter().map(|c| c.name.to_string()).collect();
+            format!("layer {i} [{}]", names.join(", "))
+        })
+        .collect();
+    Some(layers.join("; "))
+}
+
+fn read_rgb_layer(path: &Path) -> Result<Image> {
     use exr::prelude::{read, ReadChannels, ReadLayers, ReadSpecificChannel};
     let exr = read()
         .no_deep_data()
@@ -362,6 +390,131 @@ mod tests {
         let m = img.mean();
         eprintln!("TungstenRender.exr mean {m:?}");
         assert!(m.iter().all(|&c| c > 0.01 && c < 10.0), "{m:?}");
+    }
+
+    /// Writes `layers` (each a list of channel names; channel k of layer l
+    /// holds the constant (l + 1)·10 + k, in half float) to `path`.
+    fn write_layers(path: &Path, layers: &[&[&str]]) {
+        use exr::prelude::{
+            AnyChannel, AnyChannels, Encoding, FlatSamples, Image as ExrImage, Layer,
+            LayerAttributes, WritableImage,
+        };
+        let n = 6 * 4;
+        let layers: Vec<_> = layers
+            .iter()
+            .enumerate()
+            .map(|(l, names)| {
+                let channels = names
+                    .iter()
+                    .enumerate()
+                    .map(|(k, name)| {
+                        let v = exr::prelude::f16::from_f32(((l + 1) * 10 + k) as f32);
+                        AnyChannel::new(*name, FlatSamples::F16(vec![v; n]))
+                    })
+                    .collect();
+                Layer::new(
+                    (6, 4),
+                    LayerAttributes::named(format!("part{l}").as_str()),
+                    Encoding::SMALL_LOSSLESS,
+                    AnyChannels::sort(channels),
+                )
+            })
+            .collect();
+        ExrImage::from_layers(
+            exr::prelude::ImageAttributes::new(exr::prelude::IntegerBounds::from_dimensions((
+                6, 4,
+            ))),
+            layers,
+        )
+        .write()
+        .to_file(path)
+        .unwrap();
+    }
+
+    /// pbrt-v4's `gbuffer` film layout (issue 14): R, G, B among A and
+    /// the dotted auxiliary channels; and a two-part file whose first part
+    /// has only auxiliary channels. R, G, B are the ones read.
+    #[test]
+    fn reads_rgb_among_pbrt_v4_gbuffer_channels_and_layers() {
+        let dir = scratch_dir("gbuffer");
+        let gbuffer: &[&str] = &[
+            "Albedo.R",
+            "Albedo.G",
+            "Albedo.B",
+            "A",
+            "B",
+            "G",
+            "R",
+            "N.X",
+            "N.Y",
+            "N.Z",
+            "P.X",
+            "P.Y",
+            "P.Z",
+            "u",
+            "v",
+            "Variance.R",
+            "Variance.G",
+            "Variance.B",
+        ];
+        let path = dir.join("gbuffer.exr");
+        write_layers(&path, &[gbuffer]);
+        // Channel k of layer 0 holds 10 + k: R is index 6, G 5, B 4.
+        let img = read_exr(&path).unwrap();
+        assert_eq!((img.width, img.height), (6, 4));
+        assert!(
+            img.data.iter().all(|p| *p == [16.0, 15.0, 14.0]),
+            "{:?}",
+            img.data[0]
+        );
+
+        let two = dir.join("two-parts.exr");
+        write_layers(
+            &two,
+            &[&["Albedo.R", "Albedo.G", "Albedo.B"], &["R", "G", "B"]],
+        );
+        let img = read_exr(&two).unwrap();
+        assert_eq!(img.get(5, 3), [20.0, 21.0, 22.0]);
+
+        // No R, G, B anywhere: the error lists what there is.
+        let none = dir.join("none.exr");
+        write_layers(&none, &[&["Albedo.R", "Albedo.G", "Albedo.B"]]);
+        let err = format!("{:#}", read_exr(&none).unwrap_err());
+        assert!(
+            err.contains("layer 0 [Albedo.B, Albedo.G, Albedo.R]"),
+            "{err}"
+        );
+        fs::remove_dir_all(&dir).unwrap();
+    }
+
+    /// pbrt-v4's own renders (`shared/scenes/pbrt-v4-refs`, half-float R,
+    /// G, B in one part with pbrt's metadata) read as they are; the Cornell
+    /// box's image mean is the one measured in issue 14.
+    #[test]
+    fn reads_the_pbrt_v4_references() {
+        let root = std::env::var("MISLAB_SCENES")
+            .unwrap_or_else(|_| concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/scenes").into());
+        let dir = Path::new(&root).join("pbrt-v4-refs");
+        if !dir.is_dir() {
+            eprintln!("skipped: {} not present", dir.display());
+            return;
+        }
+        for (file, size) in [
+            ("cornell-box-path-maxdepth1-128x128-256spp.exr", (128, 128)),
+            ("veach-mis-path-maxdepth3-320x180-512spp.exr", (320, 180)),
+            ("veach-bidir-bdpt-maxdepth7-128x128-256spp.exr", (128, 128)),
+        ] {
+            let img = read_exr(&dir.join(file)).unwrap();
+            assert_eq!((img.width, img.height), size, "{file}");
+            assert_eq!(img.count_nonfinite(), 0, "{file}");
+            eprintln!("{file}: mean {:?}", img.mean());
+        }
+        let m = read_exr(&dir.join("cornell-box-path-maxdepth1-128x128-256spp.exr"))
+            .unwrap()
+            .mean();
+        for (c, want) in [0.13868, 0.09510, 0.02950].iter().enumerate() {
+            assert!((m[c] / want - 1.0).abs() < 1e-3, "{m:?}");
+        }
     }
 
     #[test]

@@ -235,3 +235,33 @@ fn veach_mis_agrees_with_pbrt_v4() {
     // The largest sphere light (radius 1).
     validate(&c, &[0]);
 }
+
+/// `mislab compare` reads pbrt-v4's EXRs directly (issue 14): a render of
+/// ours written as EXR against the 128 × 128 pbrt-v4 reference, which is
+/// box-downsampled to ours; the image-mean ratio is the one measured in
+/// the issue (1.003, 1.003, 1.014 within 2 %).
+#[test]
+fn compare_reads_pbrt_v4_references() {
+    let Some(refs) = refs() else { return };
+    let c = Case {
+        scene: "cornell-box",
+        reference: "cornell-box-path-maxdepth1-128x128-256spp.exr",
+        size: (32, 32),
+        max_vertices: max_vertices_for_maxdepth(1),
+        spp: 16,
+        runs: 1,
+        filter_variance: 0.23,
+    };
+    let ours = render_one(&load_case(&c, &refs), c.spp, c.max_vertices, 7);
+    let dir = std::env::temp_dir().join(format!("mislab-pbrt-compare-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("ours.exr");
+    mislab::image::write_exr(&path, &ours).unwrap();
+    let cmp = compare::compare_files(&path, &refs.join(c.reference), 4).unwrap();
+    println!("{}", compare::text_lines(&cmp).join("\n"));
+    assert_eq!((cmp.width, cmp.height, cmp.grid.len()), (32, 32, 16));
+    for (r, want) in cmp.ratio.iter().zip([1.003, 1.003, 1.014]) {
+        assert!((r.unwrap() / want - 1.0).abs() < 0.02, "{:?}", cmp.ratio);
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
