@@ -400,10 +400,10 @@ fn errors_name_file_line_and_column() {
         ("shape", format!("{HEADER}Shape \"disk\"\n"), "scene.pbrt:4:1"),
         ("partial", format!("{HEADER}Shape \"sphere\" \"float zmax\" 0.5\n"), "scene.pbrt:4:1"),
         ("nonuniform", format!("{HEADER}Scale 1 2 1\nShape \"sphere\"\n"), "scene.pbrt:5:1"),
-        ("texture", format!("{HEADER}Material \"diffuse\" \"texture reflectance\" \"t\"\n"), "scene.pbrt:4:20"),
+        ("texture", format!("{HEADER}Material \"diffuse\" \"texture reflectance\" \"t\"\nShape \"sphere\"\n"), "scene.pbrt:4:20"),
         ("spectrum", format!("{HEADER}Material \"diffuse\" \"spectrum reflectance\" [ 400 0.5 700 0.5 ]\n"), "scene.pbrt:4:20"),
         ("unsupported", format!("{HEADER}Material \"coateddiffuse\"\nShape \"sphere\"\n"), "scene.pbrt:5:1"),
-        ("rough", format!("{HEADER}Material \"dielectric\" \"float roughness\" 0.1\n"), "scene.pbrt:4:1"),
+        ("rougheta1", format!("{HEADER}Material \"dielectric\" \"float roughness\" 0.1 \"float eta\" 1\n"), "scene.pbrt:4:1"),
         ("before", "Shape \"sphere\"\n".into(), "scene.pbrt:1:1"),
         ("after", format!("{HEADER}Camera \"perspective\"\n"), "scene.pbrt:4:1"),
         ("camera", "Camera \"orthographic\"\n".into(), "scene.pbrt:1:1"),
@@ -555,4 +555,126 @@ fn shared_scenes_load() {
         assert!((x - y).length() < 1e-5, "{x:?} vs {y:?}");
     }
     assert!((fc.tan_y - bc.tan_y).abs() < 1e-6);
+}
+
+/// The pbrt-v4 features of issue 14 in the loader: rough dielectric (α as
+/// for the conductor; below 1e-3 the smooth one), diffuse transmission
+/// (pbrt's defaults and `scale`), and the refused ones: `coateddiffuse`
+/// (only when used; the error names the shape's and the material's line
+/// and why), texture-valued parameters, and point / spot / infinite /
+/// distant lights (file:line:column and the reason).
+#[test]
+fn issue14_materials_and_refusals() {
+    let loc = Loc {
+        file: "t.pbrt".into(),
+        line: 1,
+        col: 1,
+    };
+    let desc = |ty: &str, params: &str| -> Result<MatDesc, String> {
+        let d = parse(tokenize(&format!("Material \"{ty}\" {params}"), &"t.pbrt".into()).unwrap())
+            .unwrap();
+        let mut w = Vec::new();
+        describe(ty, &d[0].params, &loc, &mut w).unwrap()
+    };
+    assert_eq!(
+        desc("dielectric", "\"float roughness\" 0.01 \"float eta\" 1.33"),
+        Ok(MatDesc::RoughDielectric {
+            alpha: 0.1,
+            eta: 1.33
+        })
+    );
+    assert_eq!(
+        desc(
+            "dielectric",
+            "\"float roughness\" 0.3 \"bool remaproughness\" false"
+        ),
+        Ok(MatDesc::RoughDielectric {
+            alpha: 0.3,
+            eta: 1.5
+        })
+    );
+    assert_eq!(
+        desc("dielectric", "\"float roughness\" 1e-7"),
+        Ok(MatDesc::Dielectric(1.5)),
+        "α = √1e-7 < 1e-3 is smooth"
+    );
+    assert_eq!(
+        desc("diffusetransmission", ""),
+        Ok(MatDesc::DiffuseTransmission {
+            reflectance: Vec3::splat(0.25),
+            transmittance: Vec3::splat(0.25)
+        })
+    );
+    assert_eq!(
+        desc(
+            "diffusetransmission",
+            "\"rgb reflectance\" [ 0.2 0.4 0.6 ] \"rgb transmittance\" [ 0.5 0.25 0.1 ] \"float scale\" 0.5"
+        ),
+        Ok(MatDesc::DiffuseTransmission {
+            reflectance: Vec3::new(0.1, 0.2, 0.3),
+            transmittance: Vec3::new(0.25, 0.125, 0.05)
+        })
+    );
+    let e = desc("coateddiffuse", "\"rgb reflectance\" [ 0.5 0.5 0.5 ]").unwrap_err();
+    assert!(e.contains("closed-form pdf"), "{e}");
+
+    // In a scene: the materials are built with their names.
+    let s = load_text(
+        "issue14-ok",
+        &format!(
+            "{HEADER}Material \"dielectric\" \"float roughness\" 0.04\nShape \"sphere\"\n\
+             Material \"diffusetransmission\"\nShape \"sphere\" \"float radius\" 0.5\n\
+             MakeNamedMaterial \"unused\" \"string type\" \"coateddiffuse\"\n{LIGHT}"
+        ),
+    )
+    .unwrap();
+    for name in ["roughdielectric", "diffusetransmission"] {
+        assert!(
+            s.materials.iter().any(|m| m.name() == name),
+            "{name} not built"
+        );
+    }
+    assert!(
+        s.warnings
+            .iter()
+            .any(|w| w.contains(":8:") && w.contains("unused material \"unused\"")),
+        "{:?}",
+        s.warnings
+    );
+    // Used: an error naming the shape's line, the material's line, the reason.
+    let e = err_of(
+        "issue14-coated",
+        &format!("{HEADER}Material \"coateddiffuse\"\nShape \"sphere\"\n"),
+    );
+    assert!(
+        e.contains("scene.pbrt:5:1")
+            && e.contains("scene.pbrt:4:1")
+            && e.contains("exact densities"),
+        "{e}"
+    );
+    let e = err_of(
+        "issue14-texture",
+        &format!("{HEADER}Texture \"t\" \"spectrum\" \"imagemap\" \"string filename\" \"x.png\"\nMaterial \"diffuse\" \"texture reflectance\" \"t\"\nShape \"sphere\"\n"),
+    );
+    assert!(
+        e.contains("scene.pbrt:6:1")
+            && e.contains("scene.pbrt:5:20")
+            && e.contains("texture lookup"),
+        "{e}"
+    );
+    for (kind, why) in [
+        ("point", "delta-position"),
+        ("spot", "delta-position"),
+        ("infinite", "environment light"),
+        ("distant", "delta-direction"),
+    ] {
+        let e = err_of(
+            &format!("issue14-{kind}"),
+            &format!("{HEADER}  LightSource \"{kind}\" \"rgb L\" [ 1 1 1 ]\n"),
+        );
+        assert!(
+            e.contains("scene.pbrt:4:3") && e.contains(why),
+            "{kind}: {e}"
+        );
+    }
 }

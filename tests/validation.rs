@@ -17,6 +17,7 @@ mod common;
 #[allow(dead_code)]
 #[path = "../src/cli/compare.rs"]
 mod compare;
+#[allow(dead_code)]
 #[path = "common/reference.rs"]
 mod reference;
 

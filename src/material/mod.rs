@@ -6,8 +6,9 @@
 //! (diffuse, Phong, conductor, mirror, their sums) are two-sided: they
 //! reflect on whichever side `wo` lies, i.e. they act as if the normal were
 //! flipped to `wo`'s side; `wo` and `wi` on opposite sides give zero. The
-//! smooth dielectric is oriented: `wo.z > 0` is outside (index 1), `wo.z < 0`
-//! inside (index `eta`).
+//! smooth and the rough dielectric are oriented: `wo.z > 0` is outside
+//! (index 1), `wo.z < 0` inside (index `eta`). Diffuse transmission
+//! reflects on `wo`'s side and transmits to the other, symmetrically.
 //!
 //! Delta lobes (mirror, dielectric) follow pbrt's convention: `sample`
 //! returns `delta = true`, `pdf` = the discrete probability of the chosen
@@ -17,17 +18,21 @@
 pub mod conductor;
 pub mod dielectric;
 pub mod diffuse;
+pub mod diffuse_transmission;
 pub mod microfacet;
 pub mod mirror;
 pub mod phong;
+pub mod rough_dielectric;
 pub mod sum;
 
 pub use conductor::Conductor;
 pub use dielectric::Dielectric;
 pub use diffuse::Diffuse;
+pub use diffuse_transmission::DiffuseTransmission;
 pub use microfacet::{Microfacet, MicrofacetKind};
 pub use mirror::Mirror;
 pub use phong::Phong;
+pub use rough_dielectric::RoughDielectric;
 pub use sum::Sum;
 
 use crate::math::{Rgb, Vec2, Vec3};

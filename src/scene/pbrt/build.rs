@@ -425,10 +425,28 @@ impl Loader {
             "ObjectBegin" | "ObjectEnd" | "ObjectInstance" => {
                 bail!("{}: object instancing is not supported", d.loc)
             }
-            "LightSource" => bail!(
-                "{}: light source \"{kind}\" is not supported (only area lights)",
-                d.loc
-            ),
+            "LightSource" => {
+                let why = match kind {
+                    "point" | "spot" | "goniometric" | "projection" => {
+                        "a delta-position light: the strategies that must hit the light (s = 0, \
+                         and every MIS density of them) are impossible for it, and mislab's \
+                         light sampling and MIS assume area emitters"
+                    }
+                    "distant" => {
+                        "a delta-direction light at infinity: mislab's light sampling and MIS \
+                         assume area emitters"
+                    }
+                    "infinite" => {
+                        "an environment light: escaped rays, light subpaths starting at infinity \
+                         and their densities in every strategy are not implemented"
+                    }
+                    _ => "unknown light type",
+                };
+                bail!(
+                    "{}: LightSource \"{kind}\" is not supported ({why}); only AreaLightSource \"diffuse\"",
+                    d.loc
+                )
+            }
             "AreaLightSource" => {
                 self.need_world(d, true)?;
                 if kind != "diffuse" {

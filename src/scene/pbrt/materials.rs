@@ -9,16 +9,34 @@
 //!   an error. α < 1e-3 (pbrt-v4 treats it as perfectly smooth) becomes an
 //!   ideal [`Mirror`] with the normal-incidence Fresnel reflectance, with a
 //!   warning (mislab has no Fresnel mirror).
-//! - `dielectric`: `float eta` (default 1.5) with zero roughness →
-//!   [`Dielectric`]; rough dielectrics are errors.
+//! - `dielectric`: `float eta` (default 1.5; a one-number `spectrum eta`
+//!   too). α (from roughness as for the conductor) < 1e-3 → the smooth
+//!   [`Dielectric`]; otherwise the rough [`RoughDielectric`]
+//!   (Trowbridge–Reitz, Walter et al. 2007). A rough dielectric of eta 1
+//!   is an error.
+//! - `diffusetransmission`: `rgb reflectance` and `rgb transmittance`
+//!   (pbrt-v4's defaults 0.25 each), both × `float scale` (default 1) →
+//!   [`DiffuseTransmission`]; a warning when R + T exceeds 1 in a channel.
+//! - `coateddiffuse`, `coatedconductor`: refused. pbrt-v4's layered BSDF
+//!   is evaluated stochastically and its pdf has no closed form; every
+//!   MIS weight in mislab needs exact densities of every strategy, so an
+//!   approximation would bias the weights silently.
+//! - Any parameter given as a texture (`"texture reflectance" "name"`):
+//!   refused. mislab's BSDFs are constant per primitive (no texture lookup
+//!   at hit points).
 //!
-//! Any other type is unsupported: an error when a shape uses it.
+//! Refused and unknown types are an error naming the shape's and the
+//! material's file:line when a shape uses them (a scene may define
+//! materials it never uses).
 
 use anyhow::{bail, Result};
 
 use super::lexer::Loc;
 use super::parser::Params;
-use crate::material::{Bsdf, Conductor, Dielectric, Diffuse, Microfacet, MicrofacetKind, Mirror};
+use crate::material::{
+    Bsdf, Conductor, Dielectric, Diffuse, DiffuseTransmission, Microfacet, MicrofacetKind, Mirror,
+    RoughDielectric,
+};
 use crate::math::Rgb;
 
 /// A validated material description.
@@ -34,6 +52,14 @@ pub enum MatDesc {
     /// the normal-incidence Fresnel reflectance.
     SmoothConductor(Rgb),
     Dielectric(f32),
+    RoughDielectric {
+        alpha: f32,
+        eta: f32,
+    },
+    DiffuseTransmission {
+        reflectance: Rgb,
+        transmittance: Rgb,
+    },
 }
 
 impl MatDesc {
@@ -47,10 +73,19 @@ impl MatDesc {
             )),
             MatDesc::SmoothConductor(r) => Box::new(Mirror::new(r)),
             MatDesc::Dielectric(eta) => Box::new(Dielectric::new(eta)),
+            MatDesc::RoughDielectric { alpha, eta } => Box::new(RoughDielectric::new(alpha, eta)),
+            MatDesc::DiffuseTransmission {
+                reflectance,
+                transmittance,
+            } => Box::new(DiffuseTransmission::new(reflectance, transmittance)),
         }
     }
+    /// Oriented materials (inside ≠ outside): the dielectrics.
     pub fn is_dielectric(&self) -> bool {
-        matches!(self, MatDesc::Dielectric(_))
+        matches!(
+            self,
+            MatDesc::Dielectric(_) | MatDesc::RoughDielectric { .. }
+        )
     }
 }
 
@@ -60,6 +95,17 @@ pub fn conductor_f0(eta: Rgb, k: Rgb) -> Rgb {
     let num = (eta - Rgb::ONE) * (eta - Rgb::ONE) + k * k;
     let den = (eta + Rgb::ONE) * (eta + Rgb::ONE) + k * k;
     num / den.max(Rgb::splat(1e-6))
+}
+
+/// pbrt-v4's α below which a microfacet surface is treated as smooth.
+const SMOOTH_ALPHA: f32 = 1e-3;
+
+/// α from `roughness` (or equal `uroughness`/`vroughness`) and
+/// `remaproughness` (default true: α = √roughness).
+fn alpha(p: &Params, loc: &Loc) -> Result<f32> {
+    let r = roughness(p, loc)?;
+    let remap = p.bool("remaproughness")?.unwrap_or(true);
+    Ok(if remap { r.sqrt() } else { r })
 }
 
 fn roughness(p: &Params, loc: &Loc) -> Result<f32> {
@@ -92,6 +138,14 @@ pub fn describe(
             );
         }
     }
+    if let Some(t) = p.0.iter().find(|q| q.ty == "texture") {
+        p.mark_all_used();
+        return Ok(Err(format!(
+            "{}: texture-valued \"{}\" is not supported (mislab's materials are constant per primitive: no texture lookup at hit points); give a constant value",
+            t.loc,
+            t.decl()
+        )));
+    }
     let desc = match ty {
         "diffuse" => MatDesc::Diffuse(p.rgb("reflectance")?.unwrap_or(Rgb::splat(0.5))),
         "conductor" => {
@@ -101,10 +155,8 @@ pub fn describe(
             let (Some(eta), Some(k)) = (p.rgb("eta")?, p.rgb("k")?) else {
                 bail!("{loc}: conductor needs \"rgb eta\" and \"rgb k\" (pbrt-v4's default named spectra are not supported)");
             };
-            let r = roughness(p, loc)?;
-            let remap = p.bool("remaproughness")?.unwrap_or(true);
-            let alpha = if remap { r.sqrt() } else { r };
-            if alpha < 1e-3 {
+            let alpha = alpha(p, loc)?;
+            if alpha < SMOOTH_ALPHA {
                 let f0 = conductor_f0(eta, k);
                 warnings.push(format!(
                     "{loc}: smooth conductor (alpha {alpha}) approximated by an ideal mirror of reflectance {f0:?} (no Fresnel falloff)"
@@ -126,11 +178,42 @@ pub fn describe(
             if !(eta > 0.0 && eta.is_finite()) {
                 bail!("{loc}: dielectric eta must be positive, got {eta}");
             }
-            if roughness(p, loc)? > 0.0 {
-                bail!("{loc}: rough dielectrics are not supported (roughness must be 0)");
+            let alpha = alpha(p, loc)?;
+            if alpha < SMOOTH_ALPHA {
+                MatDesc::Dielectric(eta as f32)
+            } else if eta == 1.0 {
+                bail!("{loc}: a rough dielectric of eta 1 (an index-matched interface) is not supported");
+            } else {
+                MatDesc::RoughDielectric {
+                    alpha,
+                    eta: eta as f32,
+                }
             }
-            let _ = p.bool("remaproughness")?;
-            MatDesc::Dielectric(eta as f32)
+        }
+        "diffusetransmission" => {
+            let scale = p.float("scale")?.unwrap_or(1.0) as f32;
+            let r = p.rgb("reflectance")?.unwrap_or(Rgb::splat(0.25)) * scale;
+            let t = p.rgb("transmittance")?.unwrap_or(Rgb::splat(0.25)) * scale;
+            if !(r.is_finite() && t.is_finite() && r.min_element() >= 0.0 && t.min_element() >= 0.0)
+            {
+                bail!("{loc}: diffusetransmission reflectance and transmittance must be finite and non-negative");
+            }
+            if (r + t).max_element() > 1.0 {
+                warnings.push(format!(
+                    "{loc}: diffusetransmission with reflectance + transmittance {:?} > 1 creates energy",
+                    r + t
+                ));
+            }
+            MatDesc::DiffuseTransmission {
+                reflectance: r,
+                transmittance: t,
+            }
+        }
+        "coateddiffuse" | "coatedconductor" => {
+            p.mark_all_used();
+            return Ok(Err(format!(
+                "material type '{ty}' is not supported: pbrt-v4's layered BSDF is evaluated stochastically and has no closed-form pdf, and mislab's MIS weights need exact densities (refused rather than approximated)"
+            )));
         }
         other => {
             p.mark_all_used();
