@@ -13,6 +13,10 @@
 //! - The rough dielectric conserves energy up to single-scattering loss:
 //!   its importance-mode albedo is ≤ 1 and tends to 1 (the smooth
 //!   dielectric's R + T) as α → 0.
+//! - The rough dielectric in scenes: `nee`, `lt-nee` and `balance` agree
+//!   (Welch t) on a glass sphere and on a single interface over a light;
+//!   a BSDF that is not its own adjoint (radiance-mode values used for
+//!   importance) is rejected.
 //!
 //! Significance: family-wise α = 0.01, Šidák over the `M_TESTS` χ² tests
 //! that must pass; negative controls are rejected at the same per-test
@@ -22,7 +26,7 @@
 
 mod common;
 
-use common::{image_mean, mean_se, sidak, t_test};
+use common::{image_mean, mean_se, sidak, t_test, welch};
 use mislab::camera::Camera;
 use mislab::material::{Bsdf, Diffuse, DiffuseTransmission, Mode, RoughDielectric};
 use mislab::math::{spherical_direction, Rgb, Vec3};
@@ -272,4 +276,183 @@ fn diffuse_transmission_furnace_scene() {
         println!("  T x1.25: t {t:+.2} p {p:.2e}");
         assert!(p <= level, "{est}: T x1.25 not detected");
     }
+}
+
+/// A sphere of material `m` on a diffuse floor under a one-sided quad
+/// light, seen from above at an angle.
+fn sphere_scene(m: Box<dyn Bsdf>) -> mislab::scene::Scene {
+    let mut b = SceneBuilder::new("sphere-on-floor");
+    let floor = b.material("floor", Box::new(Diffuse::new(Rgb::splat(0.6))));
+    let glass = b.material("sphere", m);
+    let black = b.material("light", Box::new(Diffuse::new(Rgb::ZERO)));
+    let (s, y) = (3.0, 0.0);
+    b.quad(
+        Vec3::new(-s, y, -s),
+        Vec3::new(s, y, -s),
+        Vec3::new(s, y, s),
+        Vec3::new(-s, y, s),
+        floor,
+        None,
+    );
+    b.sphere(Vec3::new(0.0, 1.0, 0.0), 1.0, glass, None);
+    let l = 0.6;
+    // Wound so that the normal faces down (−y), towards the scene.
+    b.quad(
+        Vec3::new(-l, 4.0, -l),
+        Vec3::new(l, 4.0, -l),
+        Vec3::new(l, 4.0, l),
+        Vec3::new(-l, 4.0, l),
+        black,
+        Some(Emission {
+            radiance: Rgb::splat(10.0),
+            two_sided: false,
+        }),
+    );
+    let camera = Camera::look_at(
+        Vec3::new(0.0, 3.5, 4.0),
+        Vec3::new(0.0, 0.8, 0.0),
+        Vec3::Y,
+        40.0,
+        12,
+        12,
+        0.0,
+        1.0,
+    );
+    b.build(
+        camera,
+        SceneDefaults {
+            max_vertices: 6,
+            spp: 8,
+        },
+    )
+    .unwrap()
+}
+
+/// A deliberately wrong BSDF for the negative control: the rough
+/// dielectric with the radiance-mode value (1/η′² on refraction) returned
+/// in importance mode too, the classic non-adjoint transmission bug.
+#[derive(Debug)]
+struct RadianceOnly(RoughDielectric);
+
+impl Bsdf for RadianceOnly {
+    fn eval(&self, wo: Vec3, wi: Vec3, _mode: Mode) -> Rgb {
+        self.0.eval(wo, wi, Mode::Radiance)
+    }
+    fn pdf(&self, wo: Vec3, wi: Vec3) -> f32 {
+        self.0.pdf(wo, wi)
+    }
+    fn sample(
+        &self,
+        wo: Vec3,
+        uc: f32,
+        u: mislab::math::Vec2,
+        _mode: Mode,
+    ) -> Option<mislab::material::BsdfSample> {
+        self.0.sample(wo, uc, u, Mode::Radiance)
+    }
+    fn albedo(&self, wo: Vec3) -> Rgb {
+        self.0.albedo(wo)
+    }
+    fn is_delta(&self) -> bool {
+        false
+    }
+    fn name(&self) -> &'static str {
+        "radiance-only"
+    }
+}
+
+/// The rough dielectric through the transport: path tracing with
+/// next-event estimation (`nee`: radiance-mode sampling and evaluation),
+/// light tracing with connections to the camera (`lt-nee`: importance-mode
+/// sampling and evaluation at every glass vertex) and BDPT (`balance`:
+/// every pdf in the MIS weights) render the same image mean (Welch t per
+/// pair, α = 0.01, Šidák over 3 pairs per scene), on a rough glass sphere
+/// on a floor and on a single rough interface over a light
+/// ([`sheet_scene`]). Negative control, on the sheet: `lt-nee` with
+/// the radiance-mode BSDF used for importance too ([`RadianceOnly`]) is
+/// rejected against `nee`.
+/// A rough-glass sheet (one interface, normal up: glass below) over a
+/// one-sided quad light facing up and a diffuse floor, seen from above:
+/// paths cross the interface once, so the radiance/importance asymmetry
+/// of refraction (1/η′²) does not cancel as it does through a closed
+/// object.
+fn sheet_scene(m: Box<dyn Bsdf>) -> mislab::scene::Scene {
+    let mut b = SceneBuilder::new("glass-sheet");
+    let floor = b.material("floor", Box::new(Diffuse::new(Rgb::splat(0.6))));
+    let glass = b.material("sheet", m);
+    let black = b.material("light", Box::new(Diffuse::new(Rgb::ZERO)));
+    let quad = |b: &mut SceneBuilder, y: f32, s: f32, m: u32, e: Option<Emission>| {
+        // Wound so that the normal faces up (+y).
+        b.quad(
+            Vec3::new(-s, y, -s),
+            Vec3::new(-s, y, s),
+            Vec3::new(s, y, s),
+            Vec3::new(s, y, -s),
+            m,
+            e,
+        )
+    };
+    quad(&mut b, -0.5, 3.0, floor, None);
+    let light = Some(Emission {
+        radiance: Rgb::splat(5.0),
+        two_sided: false,
+    });
+    quad(&mut b, 0.0, 0.5, black, light);
+    quad(&mut b, 0.7, 1.5, glass, None);
+    let camera = Camera::look_at(
+        Vec3::new(0.0, 3.0, 2.0),
+        Vec3::ZERO,
+        Vec3::Y,
+        50.0,
+        12,
+        12,
+        0.0,
+        1.0,
+    );
+    b.build(
+        camera,
+        SceneDefaults {
+            max_vertices: 6,
+            spp: 8,
+        },
+    )
+    .unwrap()
+}
+
+#[test]
+fn rough_dielectric_strategies_agree() {
+    let level = sidak(ALPHA, 6);
+    let runs = |scene: &mislab::scene::Scene, est: &str, seed0: u64| -> Vec<f64> {
+        let e = Estimator::parse(est).unwrap();
+        (0..8)
+            .map(|run| {
+                let out = render(scene, &e, &RenderSettings::new(16, 6, seed0 + run), &|_| {});
+                assert_eq!(out.nonfinite, 0, "{est}");
+                image_mean(&out.image)
+            })
+            .collect()
+    };
+    let glass = || Box::new(RoughDielectric::new(0.3, 1.5));
+    let mut nee = Vec::new();
+    for (name, scene) in [
+        ("sphere", sphere_scene(glass())),
+        ("sheet", sheet_scene(glass())),
+    ] {
+        nee = runs(&scene, "nee", 100);
+        let lt = runs(&scene, "lt-nee", 200);
+        let bal = runs(&scene, "balance", 300);
+        for (tag, a, b) in [
+            ("nee/lt-nee", &nee, &lt),
+            ("nee/balance", &nee, &bal),
+            ("lt-nee/balance", &lt, &bal),
+        ] {
+            let (t, p) = welch(a, b);
+            println!("rough glass {name} {tag}: t {t:+.2} p {p:.3} (level {level:.2e}); means {:.4} {:.4}", mean_se(a).0, mean_se(b).0);
+            assert!(p > level, "{name}: {tag} disagree");
+        }
+    }
+    let wrong = sheet_scene(Box::new(RadianceOnly(RoughDielectric::new(0.3, 1.5))));
+    let (t, p) = welch(&nee, &runs(&wrong, "lt-nee", 200));
+    println!("negative control nee vs lt-nee with radiance-mode BSDF: t {t:+.2} p {p:.2e}");
+    assert!(p <= level, "the non-adjoint BSDF was not detected");
 }

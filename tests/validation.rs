@@ -23,7 +23,7 @@ mod reference;
 
 use std::path::PathBuf;
 
-use common::{mean_se, sidak};
+use common::{mean_se, sidak, welch};
 use mislab::image::{read_exr, Image};
 use mislab::light::Lights;
 use mislab::scene::builtin::builtin;
@@ -31,7 +31,6 @@ use mislab::scene::pbrt::{load, scenes_dir};
 use mislab::scene::Scene;
 use mislab::transport::{render, Estimator, RenderSettings};
 use reference::{run_quantities, Noise, Reference};
-use statrs::distribution::{ContinuousCDF, StudentsT};
 
 /// Family-wise significance level of each statistical test below.
 const ALPHA: f64 = 0.01;
@@ -101,27 +100,6 @@ fn shared_scenes_load_and_render() {
         println!("  8x8, 2 spp: mean {m:.4?}");
         assert!(m.iter().all(|&c| c > 0.0 && c.is_finite()), "{name}: {m:?}");
     }
-}
-
-/// Welch's two-sample t-test of equal means; returns (t, two-sided p).
-/// Two samples without spread pass only if their means are equal.
-fn welch(x: &[f64], y: &[f64]) -> (f64, f64) {
-    let (mx, sx) = mean_se(x);
-    let (my, sy) = mean_se(y);
-    let v = sx * sx + sy * sy;
-    if v == 0.0 {
-        return if mx == my {
-            (0.0, 1.0)
-        } else {
-            (f64::INFINITY, 0.0)
-        };
-    }
-    let t = (mx - my) / v.sqrt();
-    // Welch–Satterthwaite degrees of freedom.
-    let (nx, ny) = (x.len() as f64, y.len() as f64);
-    let df = v * v / (sx.powi(4) / (nx - 1.0) + sy.powi(4) / (ny - 1.0));
-    let dist = StudentsT::new(0.0, 1.0, df).unwrap();
-    (t, 2.0 * (1.0 - dist.cdf(t.abs())))
 }
 
 /// Per-channel image means of `runs` renders with seeds `seed0 + r`.

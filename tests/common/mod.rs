@@ -25,6 +25,27 @@ pub fn t_test(x: &[f64], mu: f64) -> (f64, f64) {
     (t, 2.0 * (1.0 - dist.cdf(t.abs())))
 }
 
+/// Welch's two-sample t-test of equal means; returns (t, two-sided p).
+/// Two samples without spread pass only if their means are equal.
+pub fn welch(x: &[f64], y: &[f64]) -> (f64, f64) {
+    let (mx, sx) = mean_se(x);
+    let (my, sy) = mean_se(y);
+    let v = sx * sx + sy * sy;
+    if v == 0.0 {
+        return if mx == my {
+            (0.0, 1.0)
+        } else {
+            (f64::INFINITY, 0.0)
+        };
+    }
+    let t = (mx - my) / v.sqrt();
+    // Welch–Satterthwaite degrees of freedom.
+    let (nx, ny) = (x.len() as f64, y.len() as f64);
+    let df = v * v / (sx.powi(4) / (nx - 1.0) + sy.powi(4) / (ny - 1.0));
+    let dist = StudentsT::new(0.0, 1.0, df).unwrap();
+    (t, 2.0 * (1.0 - dist.cdf(t.abs())))
+}
+
 /// Šidák-corrected per-test level for m tests at family-wise alpha.
 pub fn sidak(alpha: f64, m: usize) -> f64 {
     1.0 - (1.0 - alpha).powf(1.0 / m as f64)
