@@ -308,16 +308,13 @@ fn sphere_scene(m: Box<dyn Bsdf>) -> mislab::scene::Scene {
             two_sided: false,
         }),
     );
-    let camera = Camera::look_at(
-        Vec3::new(0.0, 3.5, 4.0),
-        Vec3::new(0.0, 0.8, 0.0),
-        Vec3::Y,
-        40.0,
-        12,
-        12,
-        0.0,
-        1.0,
-    );
+    build_12x12(b, Vec3::new(0.0, 3.5, 4.0), Vec3::new(0.0, 0.8, 0.0), 40.0)
+}
+
+/// Builds the scene with a 12 × 12 pinhole camera at `eye` looking at
+/// `target` (up +y, field of view `fov` degrees).
+fn build_12x12(b: SceneBuilder, eye: Vec3, target: Vec3, fov: f32) -> mislab::scene::Scene {
+    let camera = Camera::look_at(eye, target, Vec3::Y, fov, 12, 12, 0.0, 1.0);
     b.build(
         camera,
         SceneDefaults {
@@ -399,24 +396,7 @@ fn sheet_scene(m: Box<dyn Bsdf>) -> mislab::scene::Scene {
     });
     quad(&mut b, 0.0, 0.5, black, light);
     quad(&mut b, 0.7, 1.5, glass, None);
-    let camera = Camera::look_at(
-        Vec3::new(0.0, 3.0, 2.0),
-        Vec3::ZERO,
-        Vec3::Y,
-        50.0,
-        12,
-        12,
-        0.0,
-        1.0,
-    );
-    b.build(
-        camera,
-        SceneDefaults {
-            max_vertices: 6,
-            spp: 8,
-        },
-    )
-    .unwrap()
+    build_12x12(b, Vec3::new(0.0, 3.0, 2.0), Vec3::ZERO, 50.0)
 }
 
 #[test]
