@@ -431,7 +431,7 @@ mod tests {
         .unwrap();
     }
 
-    /// pbrt-v4's `gbuffer` film layout (issue 14): R, G, B among A and
+    /// pbrt-v4's `gbuffer` film layout: R, G, B among A and
     /// the dotted auxiliary channels; and a two-part file whose first part
     /// has only auxiliary channels. R, G, B are the ones read.
     #[test]
@@ -489,7 +489,7 @@ mod tests {
 
     /// pbrt-v4's own renders (`shared/scenes/pbrt-v4-refs`, half-float R,
     /// G, B in one part with pbrt's metadata) read as they are; the Cornell
-    /// box's image mean is the one measured in issue 14.
+    /// box's image mean is pbrt-v4's (0.13868, 0.09510, 0.02950).
     #[test]
     fn reads_the_pbrt_v4_references() {
         let root = std::env::var("MISLAB_SCENES")

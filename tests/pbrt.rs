@@ -111,7 +111,7 @@ fn options_camera_and_defaults() {
     assert!((d.camera.tan_y - 1.0).abs() < 1e-6);
 }
 
-/// pbrt-v4's `maxdepth` counts scattering events (issue 14): `path` with
+/// pbrt-v4's `maxdepth` counts scattering events: `path` with
 /// maxdepth 1 is direct lighting, camera → surface → light, 3 vertices;
 /// maxdepth 0 sees only emitters (2 vertices). The warning says so.
 #[test]
@@ -557,14 +557,14 @@ fn shared_scenes_load() {
     assert!((fc.tan_y - bc.tan_y).abs() < 1e-6);
 }
 
-/// The pbrt-v4 features of issue 14 in the loader: rough dielectric (α as
+/// The pbrt-v4 materials and refusals in the loader: rough dielectric (α as
 /// for the conductor; below 1e-3 the smooth one), diffuse transmission
 /// (pbrt's defaults and `scale`), and the refused ones: `coateddiffuse`
 /// (only when used; the error names the shape's and the material's line
 /// and why), texture-valued parameters, and point / spot / infinite /
 /// distant lights (file:line:column and the reason).
 #[test]
-fn issue14_materials_and_refusals() {
+fn materials_and_refusals_for_pbrt_v4_scenes() {
     let loc = Loc {
         file: "t.pbrt".into(),
         line: 1,
@@ -620,7 +620,7 @@ fn issue14_materials_and_refusals() {
 
     // In a scene: the materials are built with their names.
     let s = load_text(
-        "issue14-ok",
+        "v4mat-ok",
         &format!(
             "{HEADER}Material \"dielectric\" \"float roughness\" 0.04\nShape \"sphere\"\n\
              Material \"diffusetransmission\"\nShape \"sphere\" \"float radius\" 0.5\n\
@@ -643,7 +643,7 @@ fn issue14_materials_and_refusals() {
     );
     // Used: an error naming the shape's line, the material's line, the reason.
     let e = err_of(
-        "issue14-coated",
+        "v4mat-coated",
         &format!("{HEADER}Material \"coateddiffuse\"\nShape \"sphere\"\n"),
     );
     assert!(
@@ -653,7 +653,7 @@ fn issue14_materials_and_refusals() {
         "{e}"
     );
     let e = err_of(
-        "issue14-texture",
+        "v4mat-texture",
         &format!("{HEADER}Texture \"t\" \"spectrum\" \"imagemap\" \"string filename\" \"x.png\"\nMaterial \"diffuse\" \"texture reflectance\" \"t\"\nShape \"sphere\"\n"),
     );
     assert!(
@@ -669,7 +669,7 @@ fn issue14_materials_and_refusals() {
         ("distant", "delta-direction"),
     ] {
         let e = err_of(
-            &format!("issue14-{kind}"),
+            &format!("v4mat-{kind}"),
             &format!("{HEADER}  LightSource \"{kind}\" \"rgb L\" [ 1 1 1 ]\n"),
         );
         assert!(

@@ -1,4 +1,4 @@
-//! The materials added for pbrt-v4 scenes (issue 14): diffuse
+//! The materials added for pbrt-v4 scenes: diffuse
 //! transmission and the rough (Trowbridge–Reitz) dielectric.
 //!
 //! - χ² goodness of fit of `sample` against `pdf` over the whole sphere

@@ -1,4 +1,4 @@
-//! Validation against pbrt-v4 itself (issue 14): the shared scenes
+//! Validation against pbrt-v4 itself: the shared scenes
 //! rendered by mislab agree with pbrt-v4's renders in
 //! `shared/scenes/pbrt-v4-refs/` (the exact pbrt command lines are in its
 //! README) in the image mean and the 4 × 4 block means, for the Cornell box
@@ -236,10 +236,10 @@ fn veach_mis_agrees_with_pbrt_v4() {
     validate(&c, &[0]);
 }
 
-/// `mislab compare` reads pbrt-v4's EXRs directly (issue 14): a render of
+/// `mislab compare` reads pbrt-v4's EXRs directly: a render of
 /// ours written as EXR against the 128 × 128 pbrt-v4 reference, which is
 /// box-downsampled to ours; the image-mean ratio is the one measured in
-/// the issue (1.003, 1.003, 1.014 within 2 %).
+/// pbrt-v4 comparisons (1.003, 1.003, 1.014 within 2 %).
 #[test]
 fn compare_reads_pbrt_v4_references() {
     let Some(refs) = refs() else { return };
