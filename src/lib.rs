@@ -16,8 +16,8 @@
 //! - [`geometry`]: rays; [`geometry::shape`] triangles and spheres;
 //!   [`geometry::bvh`] the SAH bounding volume hierarchy.
 //! - [`material`]: the [`material::Bsdf`] trait and one file per BSDF
-//!   (`diffuse`, `phong`, `mirror`, `dielectric`, `microfacet`,
-//!   `conductor`, `sum`).
+//!   (`diffuse`, `diffuse_transmission`, `phong`, `mirror`, `dielectric`,
+//!   `rough_dielectric`, `microfacet`, `conductor`, `sum`).
 //! - [`light`]: diffuse area emitters, light sampling p(y) = L(y)/L.
 //! - [`camera`]: the thin-lens camera, the lens vertex y_0, the importance W_e.
 //! - [`scene`]: shapes, materials, emitters, camera and BVH together;

@@ -11,13 +11,17 @@
 //! `CoordSysTransform`, `ReverseOrientation`, `AttributeBegin/End`,
 //! `TransformBegin/End`, `Integrator` (maxdepth), `Sampler`
 //! (pixelsamples), `MakeNamedMaterial` / `NamedMaterial` / `Material`
-//! (`diffuse`, `conductor`, `dielectric`), `AreaLightSource "diffuse"`,
+//! (`diffuse`, `conductor`, `dielectric` smooth or rough,
+//! `diffusetransmission`; refused with the reason: `coateddiffuse`,
+//! `coatedconductor`, textures), `AreaLightSource "diffuse"` (every
+//! `LightSource` is refused with the reason),
 //! `Shape` `"trianglemesh"`, `"plymesh"`, `"sphere"`, `Include`, `Import`,
 //! comments. Directives and parameters that do not change the image are
 //! ignored with a warning naming them and their line (in
 //! `Scene::warnings`); anything whose omission would change the image
 //! (other lights, shapes, materials, textures used by a material, media,
-//! instancing, ...) is an error naming file, line and column.
+//! instancing, ...) is an error naming file, line and column. README.md's
+//! pbrt-v4 section has the table of every directive.
 
 pub mod build;
 pub mod lexer;
