@@ -5,7 +5,7 @@
 //! The checkers (tag balance, link existence, PNG structure) each have a
 //! negative control that they must reject.
 //!
-//! `MISLAB_PLOT_OUT=<dir> cargo test --release --test plot -- --ignored`
+//! `MISLAB_PLOT_OUT=<dir> cargo test --profile release-test --test plot -- --ignored`
 //! leaves a synthetic store with its plots in `<dir>/results/synthetic`
 //! (used by tests/screenshot.sh).
 
@@ -163,6 +163,15 @@ fn synthetic(dir: &Path, check: bool) -> Summary {
                     time_s: time * (1 << l) as f64 / 8.0,
                     mse: noise as f64 * 8.0 / (1 << l) as f64,
                     rel_mse: rel * 8.0 / (1 << l) as f64,
+                    runs_mse: (0..RUNS)
+                        .map(|r| noise as f64 * 8.0 / (1 << l) as f64 * (0.8 + 0.05 * r as f64))
+                        .collect(),
+                    runs_rel_mse: (0..RUNS)
+                        .map(|r| rel * 8.0 / (1 << l) as f64 * (0.8 + 0.05 * r as f64))
+                        .collect(),
+                    runs_time_s: (0..RUNS)
+                        .map(|r| time * (1 << l) as f64 / 8.0 * (0.9 + 0.03 * r as f64))
+                        .collect(),
                 })
                 .collect(),
         });
@@ -242,6 +251,7 @@ fn synthetic(dir: &Path, check: bool) -> Summary {
             estimator: "balance".into(),
             strategies: strat,
             oracle: false,
+            pass_per_run_s: vec![0.5; RUNS as usize],
         }),
         timings_note: "synthetic".into(),
     };
@@ -261,7 +271,19 @@ fn synthetic(dir: &Path, check: bool) -> Summary {
                 })
                 .collect()
         };
-        let check = serde_json::json!({ "z_scores": { "balance": z(0.0, 1.0), "power:2": z(0.0, 1.0), "pt": z(0.5, 1.5) } });
+        let check = serde_json::json!({
+            "pass": false, "alpha": 0.01, "block": 4, "max_rel_se": 0.03,
+            "rows": [
+                {"subject": "balance", "test": "1 reference", "scope": "image", "status": "pass", "p_value": 0.5, "worst": "image, R"},
+                {"subject": "pt", "test": "1 reference", "scope": "4x4", "status": "fail", "p_value": 1e-5, "worst": "(2,2) 4x4, G"}
+            ],
+            "left_out": [
+                {"test": "1 reference", "scope": "4x4", "subject": "pt", "left_out": 30, "tested": 42},
+                {"test": "1 reference", "scope": "4x4", "subject": "balance", "left_out": 3, "tested": 69}
+            ],
+            "guard_blocks": {"pt": [[0, 0, 4, 4], [4, 0, 4, 4]]},
+            "z_scores": { "balance": z(0.0, 1.0), "power:2": z(0.0, 1.0)[..12].to_vec(), "pt": z(0.5, 1.5) }
+        });
         fs::write(dir.join("check.json"), check.to_string()).unwrap();
     }
     summary
@@ -501,18 +523,22 @@ fn plots_every_file_from_a_synthetic_store() {
     }
     eprintln!("PNG sizes: {sizes:?}");
     assert_eq!(sizes["reference"], (W, H));
-    assert_eq!(sizes["convergence"], (1400, 1050));
-    assert_eq!(sizes["efficiency"], (1200, 170 + 56 * 3));
+    assert_eq!(sizes["convergence"], (1400, 1110));
+    assert_eq!(sizes["efficiency"], (1400, 250 + 56 * 3));
     assert_eq!(sizes["variance-by-length"], (1300, 800));
     assert_eq!(sizes["zscore-hist"], (3 * 460 + 40, 60 + 380));
-    assert_eq!(sizes["zscore-qq"], (900, 860));
+    assert_eq!(sizes["zscore-qq"], (1000, 900));
     // Estimator sheets: 24×16 thumbnails scaled ×10 (to ≤ 256 px wide),
-    // cells 258 × (160 + 18 gap + 2 label lines of 21 + 4) px, margins
-    // 20, title 78, note 34; means: 4 cells; error maps: 3 cells + bar 190.
-    assert_eq!(sizes["estimators-mean"], (40 + 4 * 258, 78 + 224 + 34 + 20));
+    // cells 258 × (160 + 18 gap + label lines of 21 + 4) px, margins 20,
+    // title 78, legend 34, note 34; means: 4 cells in one row (3 label
+    // lines); error maps: 3 cells + bar 190 (2 label lines, legend).
+    assert_eq!(
+        sizes["estimators-mean"],
+        (40 + 4 * 258, 78 + (160 + 18 + 3 * 21 + 4) + 34 + 20)
+    );
     assert_eq!(
         sizes["errors-relmse"],
-        (40 + 3 * 258 + 190, 78 + 320 + 34 + 20)
+        (40 + 3 * 258 + 190, 78 + 320 + 34 + 34 + 20)
     );
     // Pyramid: ×7 thumbnails (168×112), cells 186 × 176, 3 rows,
     // 4 column slots (n = 4 has s = 0..3; no lens hits), row labels 150.
@@ -526,7 +552,7 @@ fn plots_every_file_from_a_synthetic_store() {
     for p in ["pyramid-weights", "pyramid-relvar"] {
         assert_eq!(
             sizes[p],
-            (40 + 150 + 4 * 186 + 190, 78 + 3 * 176 + 34 + 20),
+            (40 + 150 + 4 * 186 + 190, 78 + 3 * 176 + 34 + 34 + 20),
             "{p}"
         );
     }
@@ -553,7 +579,24 @@ fn plots_every_file_from_a_synthetic_store() {
         let rel = f.strip_prefix(&dir).unwrap().to_string_lossy().into_owned();
         assert!(targets.contains(&rel), "report.html does not show {rel}");
     }
-    assert!(!html.contains("<script"));
+    // Self-contained: inline scripts only, nothing from the network.
+    assert!(!html.contains("<script src"));
+    assert!(!html.contains("http://") && !html.contains("https://"));
+    assert!(html.contains("id=\"viewer-data\""));
+    // The check section: a verdict per estimator, the left-out counts.
+    assert!(
+        html.contains("<span class=\"fail\">FAIL</span>"),
+        "overall verdict"
+    );
+    assert!(
+        html.contains("<td class=\"fail\">FAIL</td>"),
+        "pt's verdict"
+    );
+    assert!(
+        html.contains("<td class=\"pass\">PASS</td>"),
+        "balance's verdict"
+    );
+    assert!(html.contains("30 of 72"), "pt's left-out blocks");
     for (name, _) in ESTIMATORS {
         assert!(html.contains(&format!("<td>{name}</td>")), "{name} row");
     }

@@ -12,7 +12,7 @@ dir=${1:-}
 out=${2:-screenshot.png}
 if [ -z "$dir" ]; then
     tmp=$(mktemp -d)
-    MISLAB_PLOT_OUT="$tmp" cargo test --release --test plot -- --ignored synthetic_store_for_screenshot >&2
+    MISLAB_PLOT_OUT="$tmp" cargo test --profile release-test --test plot -- --ignored synthetic_store_for_screenshot >&2
     dir="$tmp/results/synthetic"
 fi
 [ -f "$dir/report.html" ] || { echo "no $dir/report.html (run: mislab plot $dir)" >&2; exit 1; }
@@ -31,7 +31,7 @@ fi
 profile=$(mktemp -d)
 report=$(cd "$dir" && pwd)/report.html
 case "$out" in /*) ;; *) out="$(pwd)/$out" ;; esac
-"$browser" --headless --no-sandbox --disable-gpu --disable-background-networking \
+"$browser" --headless --no-sandbox --disable-gpu --disable-quic --disable-background-networking \
     --disable-component-update --disable-sync --no-first-run \
     --user-data-dir="$profile" --hide-scrollbars \
     --screenshot="$out" --window-size=1280,2000 "file://$report" >&2

@@ -196,6 +196,19 @@ pub struct Unit {
 /// The p-values of tests 1–3 (for calibration studies), the block side,
 /// and notes on what was skipped.
 pub fn units(input: &CheckInput, config: &CheckConfig) -> (Vec<Unit>, u32, Vec<String>) {
+    let (units, k, notes, _) = units_and_left_out(input, config);
+    (units, k, notes)
+}
+
+/// A pixel-channel comparison the CLT guard left out: test, scope,
+/// subject and block.
+pub(crate) type LeftOutUnit = (Test, Scope, String, stats::Block);
+
+/// [`units`] and the comparisons the CLT guard left out.
+fn units_and_left_out(
+    input: &CheckInput,
+    config: &CheckConfig,
+) -> (Vec<Unit>, u32, Vec<String>, Vec<LeftOutUnit>) {
     let k = config.block_side(input.runs, input.spp, input.width, input.height);
     let (tiles, whole) = suite::layout(input, k);
     let mut units = Vec::new();
@@ -220,8 +233,8 @@ pub fn units(input: &CheckInput, config: &CheckConfig) -> (Vec<Unit>, u32, Vec<S
     if !untestable.is_empty() {
         let mut groups: std::collections::BTreeMap<(Test, Scope), (usize, usize)> =
             Default::default();
-        for key in &untestable {
-            groups.entry(*key).or_default().0 += 1;
+        for (t, s, ..) in &untestable {
+            groups.entry((*t, *s)).or_default().0 += 1;
         }
         for u in &units {
             groups.entry((u.test, u.scope)).or_default().1 += 1;
@@ -243,14 +256,14 @@ pub fn units(input: &CheckInput, config: &CheckConfig) -> (Vec<Unit>, u32, Vec<S
             parts.join(", ")
         ));
     }
-    (units, k, notes)
+    (units, k, notes, untestable)
 }
 
 /// Runs the four tests on `input`.
 pub fn check(input: &CheckInput, config: &CheckConfig) -> Report {
-    let (units, k, notes) = units(input, config);
+    let (units, k, notes, left_out) = units_and_left_out(input, config);
     let tails = suite::tails(input);
-    report::build(input, config, k, units, tails, notes)
+    report::build(input, config, k, units, tails, notes, &left_out)
 }
 
 /// The results folder of `spec`: `opts.out` or `results/<name>`, reused

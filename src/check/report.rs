@@ -91,6 +91,24 @@ pub struct Report {
     /// signed like m − I*, N(0,1) under the null.
     pub z_scores: BTreeMap<String, Vec<f64>>,
     pub z_layout: String,
+    /// CLT guard threshold on the relative standard error.
+    pub max_rel_se: f64,
+    /// Per (test, scope, subject): pixel-channel comparisons the CLT guard
+    /// left out and those tested.
+    pub left_out: Vec<LeftOut>,
+    /// Test 1 blocks `[x, y, w, h]` of each estimator where the guard left
+    /// at least one channel out (the bias maps hatch them).
+    pub guard_blocks: BTreeMap<String, Vec<[u32; 4]>>,
+}
+
+/// What the CLT guard left out of one (test, scope, subject).
+#[derive(Clone, Debug, Serialize)]
+pub struct LeftOut {
+    pub test: String,
+    pub scope: String,
+    pub subject: String,
+    pub left_out: usize,
+    pub tested: usize,
 }
 
 const CHANNELS: [&str; 3] = ["R", "G", "B"];
@@ -102,6 +120,7 @@ pub(super) fn build(
     units: Vec<Unit>,
     tails: Vec<TailFigure>,
     notes: Vec<String>,
+    left_out: &[super::LeftOutUnit],
 ) -> Report {
     let alpha = config.alpha;
     let mut counts: BTreeMap<(Test, Scope), usize> = BTreeMap::new();
@@ -228,7 +247,43 @@ pub(super) fn build(
             .or_default()
             .push(u.result.z);
     }
+    let scope_label = |s: Scope| match s {
+        Scope::Image => "image".to_string(),
+        Scope::Block => format!("{k}x{k}"),
+    };
+    let mut tally: BTreeMap<(Test, Scope, String), (usize, usize)> = BTreeMap::new();
+    for (t, s, subject, _) in left_out {
+        tally.entry((*t, *s, subject.clone())).or_default().0 += 1;
+    }
+    for u in &units {
+        tally
+            .entry((u.test, u.scope, u.subject.clone()))
+            .or_default()
+            .1 += 1;
+    }
+    let mut guard_blocks: BTreeMap<String, Vec<[u32; 4]>> = BTreeMap::new();
+    for (t, s, subject, b) in left_out {
+        if *t == Test::Reference && *s == Scope::Block {
+            let list = guard_blocks.entry(subject.clone()).or_default();
+            let r = [b.x, b.y, b.w, b.h];
+            if list.last() != Some(&r) {
+                list.push(r);
+            }
+        }
+    }
     Report {
+        max_rel_se: config.max_rel_se,
+        left_out: tally
+            .into_iter()
+            .map(|((t, s, subject), (out, tested))| LeftOut {
+                test: t.label().into(),
+                scope: scope_label(s),
+                subject,
+                left_out: out,
+                tested,
+            })
+            .collect(),
+        guard_blocks,
         experiment: input.experiment.clone(),
         scene: input.scene.clone(),
         pass,

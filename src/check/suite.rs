@@ -26,9 +26,9 @@ fn clt_ok(m: &Moment, oracle: Option<f64>, dof: f64, max_rel_se: f64) -> bool {
 /// Where comparisons go.
 pub struct Sink<'a> {
     pub units: &'a mut Vec<Unit>,
-    /// Comparisons left out by the CLT guard.
-    /// Comparisons left out by the CLT guard, by test and scope.
-    pub untestable: &'a mut Vec<(Test, Scope)>,
+    /// Comparisons left out by the CLT guard: test, scope, subject and
+    /// block of each left-out pixel-channel unit.
+    pub untestable: &'a mut Vec<(Test, Scope, String, Block)>,
     pub max_rel_se: f64,
 }
 
@@ -74,7 +74,7 @@ fn compare(
                     && clt_ok(&my, oy, y.dof, max_rel_se))
                 {
                     if mx != my {
-                        untestable.push((test, scope));
+                        untestable.push((test, scope, subject.to_string(), *b));
                     }
                     continue;
                 }

@@ -5,6 +5,7 @@
 //! summary.json, spec.json
 //! reference/{mean,variance}.exr          I*_p and the variance of that mean
 //! estimators/<slug>/{mean,variance,mse,relmse,bias,max_sample}.exr
+//! estimators/<slug>/run0.exr             the first run's image alone
 //! pyramid/<C[i,j]>/{unweighted,weighted}/{mean,variance}.exr, pyramid/<C[i,j]>/weight.exr
 //! pyramid/<C[i,j]>/unweighted/second_moment.exr
 //! ```
@@ -45,7 +46,8 @@ pub struct Timing {
     pub min_s: f64,
     pub max_s: f64,
     pub per_run_s: Vec<f64>,
-    /// True when the time is that of a pass shared with other outputs.
+    /// True when the time is that of a pass shared with other outputs
+    /// (stores before the pyramid pass was timed apart).
     pub shared_pass: bool,
 }
 
@@ -57,6 +59,14 @@ pub struct ConvergencePoint {
     pub time_s: f64,
     pub mse: f64,
     pub rel_mse: f64,
+    /// Every run's MSE, relMSE and time at this point (the spread bands
+    /// of the convergence chart; empty in older stores).
+    #[serde(default)]
+    pub runs_mse: Vec<f64>,
+    #[serde(default)]
+    pub runs_rel_mse: Vec<f64>,
+    #[serde(default)]
+    pub runs_time_s: Vec<f64>,
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
@@ -111,6 +121,11 @@ pub struct PyramidSummary {
     /// `check`) was written for every strategy.
     #[serde(default)]
     pub oracle: bool,
+    /// Seconds of each run's pyramid pass (the estimator with every
+    /// strategy's accumulation), timed apart from the estimator's own run
+    /// (empty in older stores, where the estimator's time included it).
+    #[serde(default)]
+    pub pass_per_run_s: Vec<f64>,
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]

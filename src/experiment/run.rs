@@ -144,6 +144,17 @@ pub(crate) struct Header {
     pub level_times: Vec<Vec<f64>>,
     pub level_mse: Vec<f64>,
     pub level_rel_mse: Vec<f64>,
+    /// Per level, every run's MSE and relMSE (the spread bands of the
+    /// convergence chart, the bootstrap of the efficiency chart).
+    #[serde(default)]
+    pub level_mse_runs: Vec<Vec<f64>>,
+    #[serde(default)]
+    pub level_rel_mse_runs: Vec<Vec<f64>>,
+    /// Per run of the pyramid owner, the time of its pyramid pass (the
+    /// estimator plus the accumulation of every strategy), timed apart
+    /// from the estimator's own run in `times`.
+    #[serde(default)]
+    pub pyramid_times: Vec<f64>,
     pub rays: u64,
     pub nonfinite: u64,
     pub notes: Vec<String>,
@@ -170,6 +181,9 @@ impl Accum {
                 level_times: vec![Vec::new(); nlevels],
                 level_mse: vec![0.0; nlevels],
                 level_rel_mse: vec![0.0; nlevels],
+                level_mse_runs: vec![Vec::new(); nlevels],
+                level_rel_mse_runs: vec![Vec::new(); nlevels],
+                pyramid_times: Vec::new(),
                 rays: 0,
                 nonfinite: 0,
                 notes: Vec::new(),
@@ -381,13 +395,39 @@ pub fn run(spec: &Spec, spec_dir: Option<&Path>, opts: &RunOptions) -> Result<Pa
             let r = acc.header.runs_done;
             let seed = hash_key(&[spec.seed, hash_str(&name), r as u64]);
             let mut st = RenderSettings::new(spec.spp, max_vertices, seed);
-            st.pyramid = nstrat > 0;
-            st.oracle = nstrat > 0;
             st.snapshots = lv.clone();
             st.defect = opts.defect;
+            // The estimator's own run, timed alone (its image and
+            // snapshots are those of the pyramid pass below, same seed).
             let t0 = Instant::now();
-            let output = render(&scene, est, &st, &|_| {});
+            let mut output = render(&scene, est, &st, &|_| {});
             let dt = t0.elapsed().as_secs_f64();
+            if nstrat > 0 {
+                // The pyramid pass: same seed, so the same image, plus every
+                // strategy's contribution; timed apart so the estimator's
+                // efficiency is that of the estimator alone.
+                let snapshot_times: Vec<f64> = output.snapshots.iter().map(|s| s.2).collect();
+                st.pyramid = true;
+                st.oracle = true;
+                let t1 = Instant::now();
+                output = render(&scene, est, &st, &|_| {});
+                acc.header.pyramid_times.push(t1.elapsed().as_secs_f64());
+                for (s, t) in output.snapshots.iter_mut().zip(snapshot_times) {
+                    s.2 = t;
+                }
+            }
+            if r == 0 {
+                // The first run's image, for the report's viewer.
+                let first = partial
+                    .join("estimators")
+                    .join(slug(&name))
+                    .join("run0.exr");
+                if let Some(d) = first.parent() {
+                    std::fs::create_dir_all(d)
+                        .with_context(|| format!("cannot create {}", d.display()))?;
+                }
+                crate::image::write_exr(&first, &output.image)?;
+            }
             update(&mut acc, &output, &reference, spec.epsilon, dt);
             acc.save(&ckpt)?;
             runs_this_call += 1;
@@ -463,6 +503,12 @@ fn update(
         let n = (img.data.len() * 3) as f64;
         h.level_mse[l] += mse / n;
         h.level_rel_mse[l] += rel / n;
+        if h.level_mse_runs.len() <= l {
+            h.level_mse_runs.resize(l + 1, Vec::new());
+            h.level_rel_mse_runs.resize(l + 1, Vec::new());
+        }
+        h.level_mse_runs[l].push(mse / n);
+        h.level_rel_mse_runs[l].push(rel / n);
         h.level_times[l].push(*t);
     }
     h.times.push(dt);

@@ -125,6 +125,19 @@ pub(crate) fn write_store(
                 time_s: median(&acc.header.level_times[l]),
                 mse: acc.header.level_mse[l] / r,
                 rel_mse: acc.header.level_rel_mse[l] / r,
+                runs_mse: acc
+                    .header
+                    .level_mse_runs
+                    .get(l)
+                    .cloned()
+                    .unwrap_or_default(),
+                runs_rel_mse: acc
+                    .header
+                    .level_rel_mse_runs
+                    .get(l)
+                    .cloned()
+                    .unwrap_or_default(),
+                runs_time_s: acc.header.level_times[l].clone(),
             })
             .collect();
         summaries.push(EstimatorSummary {
@@ -141,7 +154,7 @@ pub(crate) fn write_store(
                 min_s: t.iter().cloned().fold(f64::INFINITY, f64::min),
                 max_s: t.iter().cloned().fold(0.0, f64::max),
                 per_run_s: t.clone(),
-                shared_pass: acc.pyramid.len() > 0,
+                shared_pass: false,
             },
             efficiency: 1.0 / (rel_mse * median(t)),
             efficiency_mse: 1.0 / (mean_of(&mse) * median(t)),
@@ -202,12 +215,13 @@ pub(crate) fn write_store(
                 estimator: ests[k].name(),
                 strategies: list,
                 oracle: acc.oracle.len() == strategies.len(),
+                pass_per_run_s: acc.header.pyramid_times.clone(),
             })
         }
     };
     let timings_note = match owner {
         Some(k) => format!(
-            "timings are wall-clock seconds per run of one estimator alone; the runs of '{}' also accumulated the strategy pyramid (a shared pass), so its time includes that cost",
+            "timings are wall-clock seconds per run of one estimator alone; the strategy pyramid rides on '{}' in a second pass of the same seed, timed apart (pyramid.pass_per_run_s), so its time is that of the estimator alone",
             ests[k].name()
         ),
         None => "timings are wall-clock seconds per run of one estimator alone".into(),

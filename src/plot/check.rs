@@ -1,27 +1,109 @@
-//! Check diagnostics: `check.json` (written by the check helper) holds
-//! `"z_scores": {"<estimator>": [f64, ...]}`, per-pixel z-scores that are
-//! N(0, 1) for an unbiased estimator. Drawn as a histogram against the
-//! N(0, 1) density and as a normal Q–Q plot. Absent file: no charts.
+//! Check diagnostics from `check.json` (written by `mislab check`,
+//! `check::Report`): the test 1 block z-scores per estimator, N(0, 1) for
+//! an unbiased estimator, drawn as a histogram against the N(0, 1) density
+//! (a strip of points below [`MIN_DENSITY_N`] values) and as a normal Q–Q
+//! plot; the verdict rows, the CLT guard's left-out counts and blocks for
+//! the report and the bias maps. Absent file: no charts.
 
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use anyhow::{anyhow, Context, Result};
 use plotters::coord::Shift;
 use plotters::prelude::*;
+use serde::Deserialize;
 use statrs::distribution::{ContinuousCDF, Normal};
 
-use super::{palette, pe, save, Figure, SANS};
+use super::{pe, save, Figure, SANS};
 use crate::experiment::Results;
 
-/// The parts of `check.json` the plots use, estimators sorted by name.
-#[derive(Clone, Debug, PartialEq)]
-pub struct CheckData {
-    pub z_scores: Vec<(String, Vec<f64>)>,
+/// Fewer values than this are drawn as points, not as a density.
+pub const MIN_DENSITY_N: usize = 30;
+
+/// One verdict row of `check.json` (`check::Row`, the fields shown).
+#[derive(Clone, Debug, Default, PartialEq, Deserialize)]
+#[serde(default)]
+pub struct CheckRow {
+    pub subject: String,
+    pub test: String,
+    pub scope: String,
+    pub status: String,
+    pub p_value: Option<f64>,
+    pub worst: String,
 }
 
-/// Reads `dir/check.json` if present. A file that is not JSON, or whose
-/// `z_scores` is not an object of number arrays, is an error naming it;
-/// a file without `z_scores` gives no data.
+/// What the CLT guard left out of one (test, scope, subject)
+/// (`check::report::LeftOut`).
+#[derive(Clone, Debug, Default, PartialEq, Deserialize)]
+#[serde(default)]
+pub struct LeftOut {
+    pub test: String,
+    pub scope: String,
+    pub subject: String,
+    pub left_out: usize,
+    pub tested: usize,
+}
+
+/// The parts of `check.json` the plots and the report use (every field
+/// optional, so that older files still draw what they have).
+#[derive(Clone, Debug, Default, PartialEq, Deserialize)]
+#[serde(default)]
+pub struct CheckData {
+    pub pass: Option<bool>,
+    pub alpha: f64,
+    /// Block side k of test 1 and 2's block scope.
+    pub block: u32,
+    pub max_rel_se: f64,
+    pub rows: Vec<CheckRow>,
+    pub left_out: Vec<LeftOut>,
+    /// Per estimator, test 1 blocks [x, y, w, h] the CLT guard left out.
+    pub guard_blocks: BTreeMap<String, Vec<[u32; 4]>>,
+    /// Test 1 block z-scores per estimator (serde_json writes NaN as null).
+    #[serde(deserialize_with = "finite_z")]
+    pub z_scores: BTreeMap<String, Vec<f64>>,
+    pub notes: Vec<String>,
+}
+
+fn finite_z<'de, D: serde::Deserializer<'de>>(
+    d: D,
+) -> Result<BTreeMap<String, Vec<f64>>, D::Error> {
+    let raw: BTreeMap<String, Vec<Option<f64>>> = BTreeMap::deserialize(d)?;
+    Ok(raw
+        .into_iter()
+        .map(|(k, v)| {
+            (
+                k,
+                v.into_iter().flatten().filter(|x| x.is_finite()).collect(),
+            )
+        })
+        .collect())
+}
+
+impl CheckData {
+    /// The verdict of `estimator` over its test 1 rows (None: not tested).
+    pub fn verdict(&self, estimator: &str) -> Option<bool> {
+        let rows: Vec<&CheckRow> = self
+            .rows
+            .iter()
+            .filter(|r| r.subject == estimator && r.test.starts_with('1'))
+            .collect();
+        (!rows.is_empty()).then(|| rows.iter().all(|r| r.status != "fail"))
+    }
+    /// Whether pixel (x, y) lies in a test 1 block of `estimator` that the
+    /// CLT guard left out.
+    pub fn guarded(&self, estimator: &str) -> impl Fn(u32, u32) -> bool + '_ {
+        let blocks = self.guard_blocks.get(estimator);
+        move |x, y| {
+            blocks.is_some_and(|b| {
+                b.iter()
+                    .any(|&[bx, by, w, h]| x >= bx && x < bx + w && y >= by && y < by + h)
+            })
+        }
+    }
+}
+
+/// Reads `dir/check.json` if present; a file that does not parse is an
+/// error naming it.
 pub fn read_check(dir: &Path) -> Result<Option<CheckData>> {
     let path = dir.join("check.json");
     if !path.exists() {
@@ -29,7 +111,7 @@ pub fn read_check(dir: &Path) -> Result<Option<CheckData>> {
     }
     let text = std::fs::read_to_string(&path)
         .with_context(|| format!("cannot read {}", path.display()))?;
-    let v: serde_json::Value = serde_json::from_str(&text).map_err(|e| {
+    let c: CheckData = serde_json::from_str(&text).map_err(|e| {
         anyhow!(
             "{}:{}:{}: corrupt check file: {e}",
             path.display(),
@@ -37,26 +119,7 @@ pub fn read_check(dir: &Path) -> Result<Option<CheckData>> {
             e.column()
         )
     })?;
-    let Some(z) = v.get("z_scores") else {
-        return Ok(None);
-    };
-    let obj = z
-        .as_object()
-        .ok_or_else(|| anyhow!("{}: \"z_scores\" is not an object", path.display()))?;
-    let mut out = Vec::new();
-    for (name, arr) in obj {
-        let arr = arr
-            .as_array()
-            .ok_or_else(|| anyhow!("{}: z_scores.{name} is not an array", path.display()))?;
-        // serde_json writes NaN/Inf as null: skip those.
-        let zs: Vec<f64> = arr
-            .iter()
-            .filter_map(|x| x.as_f64())
-            .filter(|x| x.is_finite())
-            .collect();
-        out.push((name.clone(), zs));
-    }
-    Ok(Some(CheckData { z_scores: out }))
+    Ok(Some(c))
 }
 
 /// N(0,1) density φ(z) = exp(−z²/2) / √(2π).
@@ -67,11 +130,40 @@ fn phi(z: f64) -> f64 {
 const RANGE: f64 = 5.0;
 const BIN: f64 = 0.25;
 
-struct Histograms<'a>(&'a CheckData, &'a str);
+/// The z-scores to draw, in the spec's order, with each one's colour.
+fn series<'a>(c: &'a CheckData, res: &Results) -> Vec<(&'a str, &'a [f64], RGBColor)> {
+    let s = &res.summary;
+    let mut out: Vec<_> = c
+        .z_scores
+        .iter()
+        .map(|(n, z)| (n.as_str(), z.as_slice(), super::estimator_colour(s, n)))
+        .collect();
+    let rank = |n: &str| {
+        s.estimators
+            .iter()
+            .position(|e| e.name == n)
+            .unwrap_or(usize::MAX)
+    };
+    out.sort_by_key(|(n, ..)| rank(n));
+    out
+}
+
+/// What the z-scores are, for titles.
+fn what(c: &CheckData) -> String {
+    format!(
+        "test 1 z-scores of {k}×{k} blocks × channels (those the CLT guard kept)",
+        k = c.block
+    )
+}
+
+struct Histograms<'a> {
+    check: &'a CheckData,
+    res: &'a Results,
+}
 
 impl Histograms<'_> {
     fn grid(&self) -> (usize, usize) {
-        let n = self.0.z_scores.len().max(1);
+        let n = self.check.z_scores.len().max(1);
         let cols = n.min(3);
         (n.div_ceil(cols), cols)
     }
@@ -85,14 +177,18 @@ impl Figure for Histograms<'_> {
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<()> {
         let root = root
             .titled(
-                &format!("{}: per-pixel z-scores against N(0,1)", self.1),
-                (SANS, 24),
+                &format!(
+                    "{}: {} against N(0,1)",
+                    self.res.summary.experiment,
+                    what(self.check)
+                ),
+                (SANS, 22),
             )
             .map_err(pe)?;
         let (rows, cols) = self.grid();
         let areas = root.split_evenly((rows, cols));
         let nbins = (2.0 * RANGE / BIN).round() as usize;
-        for (k, (name, zs)) in self.0.z_scores.iter().enumerate() {
+        for (k, (name, zs, c)) in series(self.check, self.res).into_iter().enumerate() {
             let mut counts = vec![0usize; nbins];
             let mut outside = 0usize;
             for &z in zs {
@@ -104,16 +200,26 @@ impl Figure for Histograms<'_> {
                 }
             }
             let n = zs.len().max(1) as f64;
+            let dense = zs.len() >= MIN_DENSITY_N;
             let dens: Vec<f64> = counts.iter().map(|&c| c as f64 / (n * BIN)).collect();
-            let ymax = dens.iter().copied().fold(0.45, f64::max) * 1.1;
+            let ymax = if dense {
+                dens.iter().copied().fold(0.45, f64::max) * 1.1
+            } else {
+                0.45
+            };
             let mean = zs.iter().sum::<f64>() / n;
             let sd =
                 (zs.iter().map(|z| (z - mean).powi(2)).sum::<f64>() / (n - 1.0).max(1.0)).sqrt();
-            let mut chart = ChartBuilder::on(&areas[k])
-                .caption(
-                    format!("{name}: mean {mean:.2}, sd {sd:.2}, |z|>{RANGE}: {outside}"),
-                    (SANS, 17),
+            let caption = if dense {
+                format!(
+                    "{name}: n = {}, mean {mean:.2}, sd {sd:.2}, |z|>{RANGE}: {outside}",
+                    zs.len()
                 )
+            } else {
+                format!("{name}: n = {} (too few for a density: points)", zs.len())
+            };
+            let mut chart = ChartBuilder::on(&areas[k])
+                .caption(caption, (SANS, 16))
                 .margin(10)
                 .x_label_area_size(46)
                 .y_label_area_size(60)
@@ -121,22 +227,31 @@ impl Figure for Histograms<'_> {
                 .map_err(pe)?;
             chart
                 .configure_mesh()
-                .x_desc("z (bias / standard error)")
+                .x_desc("z (Φ⁻¹ of the block's Welch p, signed)")
                 .y_desc("density")
                 .label_style((SANS, 15))
                 .x_label_formatter(&|v| super::fmt_num(*v))
                 .y_label_formatter(&|v| super::fmt_num(*v))
                 .light_line_style(RGBColor(242, 242, 242))
-                .axis_desc_style((SANS, 16))
+                .axis_desc_style((SANS, 15))
                 .draw()
                 .map_err(pe)?;
-            let c = palette(k);
-            chart
-                .draw_series(dens.iter().enumerate().map(|(b, &d)| {
-                    let x = -RANGE + b as f64 * BIN;
-                    Rectangle::new([(x, 0.0), (x + BIN, d)], c.mix(0.6).filled())
-                }))
-                .map_err(pe)?;
+            if dense {
+                chart
+                    .draw_series(dens.iter().enumerate().map(|(b, &d)| {
+                        let x = -RANGE + b as f64 * BIN;
+                        Rectangle::new([(x, 0.0), (x + BIN, d)], c.mix(0.6).filled())
+                    }))
+                    .map_err(pe)?;
+            } else {
+                // A rug: one tick per value, stacked where they coincide.
+                chart
+                    .draw_series(zs.iter().enumerate().map(|(i, &z)| {
+                        let y = 0.02 + 0.012 * (i % 3) as f64;
+                        Circle::new((z.clamp(-RANGE, RANGE), y), 5, c.filled())
+                    }))
+                    .map_err(pe)?;
+            }
             chart
                 .draw_series(LineSeries::new(
                     (0..=200).map(|i| {
@@ -151,19 +266,26 @@ impl Figure for Histograms<'_> {
     }
 }
 
-struct QQ<'a>(&'a CheckData, &'a str);
+struct QQ<'a> {
+    check: &'a CheckData,
+    res: &'a Results,
+}
 
 impl Figure for QQ<'_> {
     fn size(&self) -> (u32, u32) {
-        (900, 860)
+        (1000, 900)
     }
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<()> {
         let normal = Normal::standard();
         let lim = 6.0;
         let mut chart = ChartBuilder::on(root)
             .caption(
-                format!("{}: normal Q–Q plot of z-scores", self.1),
-                (SANS, 24),
+                format!(
+                    "{}: normal Q–Q plot, {}",
+                    self.res.summary.experiment,
+                    what(self.check)
+                ),
+                (SANS, 19),
             )
             .margin(18)
             .x_label_area_size(56)
@@ -191,8 +313,8 @@ impl Figure for QQ<'_> {
             .map_err(pe)?
             .label("y = x")
             .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], BLACK.stroke_width(2)));
-        for (k, (name, zs)) in self.0.z_scores.iter().enumerate() {
-            let mut v = zs.clone();
+        for (name, zs, c) in series(self.check, self.res) {
+            let mut v = zs.to_vec();
             v.sort_by(f64::total_cmp);
             let n = v.len();
             if n == 0 {
@@ -207,14 +329,22 @@ impl Figure for QQ<'_> {
                     (q, v[i].clamp(-lim, lim))
                 })
                 .collect();
-            let c = palette(k);
-            chart
-                .draw_series(LineSeries::new(pts, c.stroke_width(2)))
-                .map_err(pe)?
-                .label(name.clone())
-                .legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 24, y)], c.stroke_width(3))
-                });
+            let label = format!("{name} (n = {n})");
+            if n >= MIN_DENSITY_N {
+                chart
+                    .draw_series(LineSeries::new(pts, c.stroke_width(2)))
+                    .map_err(pe)?
+                    .label(label)
+                    .legend(move |(x, y)| {
+                        PathElement::new(vec![(x, y), (x + 24, y)], c.stroke_width(3))
+                    });
+            } else {
+                chart
+                    .draw_series(pts.into_iter().map(|p| Circle::new(p, 5, c.filled())))
+                    .map_err(pe)?
+                    .label(label)
+                    .legend(move |(x, y)| Circle::new((x + 12, y), 5, c.filled()));
+            }
         }
         chart
             .configure_series_labels()
@@ -229,8 +359,7 @@ impl Figure for QQ<'_> {
 }
 
 pub fn charts(res: &Results, c: &CheckData, plots: &Path) -> Result<Vec<PathBuf>> {
-    let name = &res.summary.experiment;
-    let mut files = save(plots, "zscore-hist", &Histograms(c, name))?;
-    files.extend(save(plots, "zscore-qq", &QQ(c, name))?);
+    let mut files = save(plots, "zscore-hist", &Histograms { check: c, res })?;
+    files.extend(save(plots, "zscore-qq", &QQ { check: c, res })?);
     Ok(files)
 }

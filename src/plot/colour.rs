@@ -1,8 +1,8 @@
 //! Colour maps, tone mapping and resampling for the image sheets.
 //!
-//! - [`viridis`]: a perceptually ordered sequential map (piecewise linear
-//!   through nine samples of matplotlib's viridis), for weights and for
-//!   log-scaled variances/errors.
+//! - [`viridis`]: a perceptually ordered sequential map (matplotlib's
+//!   viridis from `colorous`), for weights and for log-scaled
+//!   variances/errors; values above a clipped scale get [`OVER`].
 //! - [`diverging`]: blue–white–red for signed quantities (bias / s.e.).
 //! - [`tonemap_stops`]: the exposure that maps the reference mean's
 //!   luminance to [`KEY`]; thumbnails are then `image::tonemap_srgb8`.
@@ -15,49 +15,37 @@ pub const KEY: f64 = 0.25;
 /// Colour of pixels without a value (no contribution, undefined ratio).
 pub const NO_DATA: [u8; 3] = [150, 150, 150];
 
-fn lerp_table(table: &[[u8; 3]], t: f64) -> [u8; 3] {
+/// Colour of values above the top of a clipped log scale (the colour
+/// bar shows it as an overflow box on top).
+pub const OVER: [u8; 3] = [215, 25, 28];
+
+/// Stripe colour of hatched pixels (e.g. where the CLT guard left the
+/// t statistic out, so the colour underneath is not evidence of bias).
+pub const HATCH: [u8; 3] = [110, 110, 110];
+
+/// Sequential map for t ∈ [0, 1] (clamped; NaN as 0): matplotlib's
+/// viridis, dark purple → teal → yellow (`colorous::VIRIDIS`, the exact
+/// 256-entry map, interpolated).
+pub fn viridis(t: f64) -> [u8; 3] {
     let t = if t.is_finite() {
         t.clamp(0.0, 1.0)
     } else {
         0.0
     };
-    let x = t * (table.len() - 1) as f64;
-    let k = (x.floor() as usize).min(table.len() - 2);
-    let f = x - k as f64;
-    let mut out = [0u8; 3];
-    for c in 0..3 {
-        let v = table[k][c] as f64 * (1.0 - f) + table[k + 1][c] as f64 * f;
-        out[c] = v.round().clamp(0.0, 255.0) as u8;
-    }
-    out
+    colorous::VIRIDIS.eval_continuous(t).into_array()
 }
 
-/// Sequential map for t ∈ [0, 1] (clamped): dark purple → teal → yellow.
-pub fn viridis(t: f64) -> [u8; 3] {
-    const V: [[u8; 3]; 9] = [
-        [68, 1, 84],
-        [71, 44, 122],
-        [59, 81, 139],
-        [44, 113, 142],
-        [33, 144, 141],
-        [39, 173, 129],
-        [92, 200, 99],
-        [170, 220, 50],
-        [253, 231, 37],
-    ];
-    lerp_table(&V, t)
-}
-
-/// Diverging map for t ∈ [−1, 1] (clamped): blue (−1) → white (0) → red (+1).
+/// Diverging map for t ∈ [−1, 1] (clamped): blue (−1) → white (0) → red
+/// (+1), ColorBrewer's RdBu (`colorous::RED_BLUE`, which runs red → blue).
 pub fn diverging(t: f64) -> [u8; 3] {
-    const D: [[u8; 3]; 5] = [
-        [33, 102, 172],
-        [103, 169, 207],
-        [247, 247, 247],
-        [239, 138, 98],
-        [178, 24, 43],
-    ];
-    lerp_table(&D, (t + 1.0) / 2.0)
+    let t = if t.is_finite() {
+        t.clamp(-1.0, 1.0)
+    } else {
+        0.0
+    };
+    colorous::RED_BLUE
+        .eval_continuous((1.0 - t) / 2.0)
+        .into_array()
 }
 
 /// Rec. 709 luminance Y = 0.2126 R + 0.7152 G + 0.0722 B.
@@ -226,8 +214,14 @@ impl Scale {
             _ => viridis(t),
         }
     }
+    /// The colour of value `v`; on a log scale a value above `hi` is
+    /// [`OVER`] (not the top colour, so clipping is visible).
     pub fn colour(&self, v: f64) -> [u8; 3] {
-        self.colour_at(self.t(v))
+        let t = self.t(v);
+        if matches!(self, Scale::Log { .. }) && t > 1.0 + 1e-9 {
+            return OVER;
+        }
+        self.colour_at(t)
     }
 }
 
@@ -239,6 +233,27 @@ pub fn false_colour(f: &Field, scale: Scale, target: u32) -> (u32, u32, Vec<u8>)
         rgb.extend_from_slice(&scale.colour(v));
     }
     (tw, th, resample_rgb8(&rgb, f.width, f.height, tw, th))
+}
+
+/// Hatches a thumbnail `rgb` (tw × th) of a `w × h` field: where
+/// `masked(pixel index)` holds, every other diagonal stripe (4 px wide)
+/// becomes [`HATCH`].
+pub fn hatch(
+    rgb: &mut [u8],
+    (tw, th): (u32, u32),
+    (w, h): (u32, u32),
+    masked: impl Fn(usize) -> bool,
+) {
+    for y in 0..th {
+        let sy = ((y as u64 * h as u64) / th as u64) as u32;
+        for x in 0..tw {
+            let sx = ((x as u64 * w as u64) / tw as u64) as u32;
+            if (x + y) % 8 < 3 && masked((sy * w + sx) as usize) {
+                let i = ((y * tw + x) * 3) as usize;
+                rgb[i..i + 3].copy_from_slice(&HATCH);
+            }
+        }
+    }
 }
 
 /// The `q`-quantile (0..1) of the finite values (None if there are none).
@@ -261,8 +276,10 @@ mod tests {
         assert_eq!(viridis(0.0), [68, 1, 84]);
         assert_eq!(viridis(1.0), [253, 231, 37]);
         assert_eq!(viridis(f64::NAN), [68, 1, 84]);
-        assert_eq!(diverging(0.0), [247, 247, 247]);
-        assert_eq!(diverging(-5.0), [33, 102, 172]);
+        let white = diverging(0.0);
+        assert!(white.iter().all(|&c| c > 240), "{white:?}");
+        let blue = diverging(-5.0);
+        assert!(blue[2] > blue[0], "{blue:?}");
         assert_eq!(thumb_size(64, 48, 192), (192, 144));
         assert_eq!(thumb_size(640, 360, 192), (160, 90));
         assert!((tonemap_stops([0.25, 0.25, 0.25])).abs() < 1e-6);

@@ -3,9 +3,10 @@
 //!
 //! [`plot_all`] writes into `results/<experiment>/plots/`:
 //! - `convergence.{png,svg}`: log-log relMSE and MSE versus spp and versus
-//!   time, one line per estimator, with a dashed ∝ 1/N guide;
-//! - `efficiency.{png,svg}`: 1/(relMSE·T) relative to the best, labelled
-//!   with the factor;
+//!   time, one line per estimator with its 10–90 % band over the runs, a
+//!   dashed ∝ 1/N guide, one shared legend;
+//! - `efficiency.{png,svg}`: 1/(relMSE·T) relative to the best, dots with
+//!   95 % bootstrap intervals over the runs, labelled with the factor;
 //! - `reference.png`, `estimators-mean.png`: tone-mapped images;
 //! - `errors-relmse.png`, `errors-zbias.png`: per estimator, per-pixel
 //!   relMSE (log false colour) and (m_p − I*_p)/s.e. (diverging false colour);
@@ -13,8 +14,9 @@
 //!   (Veach's thesis fig. 10.3 layout) and `variance-by-length.{png,svg}`;
 //! - with `check.json`: `zscore-hist.{png,svg}` and `zscore-qq.{png,svg}`;
 //!
-//! then `report.html` and `report.md` beside `summary.json`, and
-//! `../index.html` listing every experiment of the parent folder.
+//! then `report.html` (with an interactive image viewer, `viewer`) and
+//! `report.md` beside `summary.json`, and `../index.html` listing every
+//! experiment of the parent folder.
 //!
 //! Image sheets are PNG only: their content is raster, and plotters' SVG
 //! backend (without its `bitmap_encoder` feature) would write one `<rect>`
@@ -24,8 +26,12 @@
 mod charts;
 mod check;
 mod colour;
+mod estimators;
+mod pyramid;
 mod report;
 mod sheet;
+mod spread;
+mod viewer;
 
 use std::path::{Path, PathBuf};
 use std::sync::Once;
@@ -147,9 +153,10 @@ pub fn plot_all(results_dir: &Path) -> Result<Vec<PathBuf>> {
     let mut files = Vec::new();
     files.extend(charts::convergence(&res, &plots)?);
     files.extend(charts::efficiency(&res, &plots)?);
-    files.extend(sheet::images(&res, &plots)?);
+    let (sheets, relmse_scale) = estimators::images(&res, check.as_ref(), &plots)?;
+    files.extend(sheets);
     if res.summary.pyramid.is_some() {
-        files.extend(sheet::pyramid(&res, &plots)?);
+        files.extend(pyramid::pyramid(&res, &plots)?);
         files.extend(charts::variance_by_length(&res, &plots)?);
     }
     if let Some(c) = &check {
@@ -161,7 +168,9 @@ pub fn plot_all(results_dir: &Path) -> Result<Vec<PathBuf>> {
             std::fs::remove_file(&p).with_context(|| format!("cannot remove {}", p.display()))?;
         }
     }
-    files.extend(report::write(&res, check.as_ref(), &files)?);
+    let stops = colour::tonemap_stops(res.summary.reference.mean);
+    let viewer = viewer::collect(&res, stops, relmse_scale)?;
+    files.extend(report::write(&res, check.as_ref(), &files, &viewer)?);
     if let Some(parent) = results_dir.parent() {
         let parent = if parent.as_os_str().is_empty() {
             Path::new(".")
@@ -189,6 +198,15 @@ pub(crate) fn palette(k: usize) -> RGBColor {
     ];
     let (r, g, b) = P[k % P.len()];
     RGBColor(r, g, b)
+}
+
+/// The colour of estimator `name` in every chart of experiment `s`: its
+/// position in the spec's list (grey for a name not in it).
+pub(crate) fn estimator_colour(s: &crate::experiment::results::Summary, name: &str) -> RGBColor {
+    match s.estimators.iter().position(|e| e.name == name) {
+        Some(k) => palette(k),
+        None => RGBColor(127, 127, 127),
+    }
 }
 
 /// `10ᵏ` with Unicode superscripts.

@@ -1,51 +1,51 @@
-//! The static report of one experiment (`report.html`, `report.md`, no
-//! network, no JavaScript) and the index of all experiments
-//! (`<results>/index.html`, one row per folder with a `summary.json`).
+//! The report of one experiment (`report.html`, `report.md`) and the
+//! index of all experiments (`<results>/index.html`, one row per folder
+//! with a `summary.json`), rendered with minijinja from the templates in
+//! `assets/report/` (HTML auto-escaped). `report.html` is self-contained:
+//! CSS, the viewer script (`viewer.js`) and its image data are inline, no
+//! network, so it works opened from disk.
 
-use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use anyhow::{anyhow, Context, Result};
+use minijinja::{context, Environment, Value};
+use serde::Serialize;
 
-use super::{fmt_num, CheckData};
+use super::check::CheckData;
+use super::fmt_num;
+use super::viewer::ViewerData;
 use crate::experiment::results::{EstimatorSummary, Summary};
 use crate::experiment::Results;
 use crate::image::write_bytes_atomically;
 
-/// Escapes text for HTML element content and attribute values.
-pub fn esc(s: &str) -> String {
-    let mut o = String::with_capacity(s.len());
-    for c in s.chars() {
-        match c {
-            '&' => o.push_str("&amp;"),
-            '<' => o.push_str("&lt;"),
-            '>' => o.push_str("&gt;"),
-            '"' => o.push_str("&quot;"),
-            '\'' => o.push_str("&#39;"),
-            c => o.push(c),
-        }
-    }
-    o
+const CSS: &str = include_str!("../../assets/report/report.css");
+const VIEWER_JS: &str = include_str!("../../assets/report/viewer.js");
+
+/// The template environment (templates compiled in).
+fn env() -> Result<Environment<'static>> {
+    let mut env = Environment::new();
+    env.add_template(
+        "report.html",
+        include_str!("../../assets/report/report.html.j2"),
+    )?;
+    env.add_template(
+        "report.md",
+        include_str!("../../assets/report/report.md.j2"),
+    )?;
+    env.add_template(
+        "index.html",
+        include_str!("../../assets/report/index.html.j2"),
+    )?;
+    // A Markdown table cell: `|` escaped.
+    env.add_filter("cell", |s: String| s.replace('|', "\\|"));
+    Ok(env)
 }
 
-/// Percent-encodes a path segment for an href (keeps `A-Za-z0-9._-`).
-fn url_seg(s: &str) -> String {
-    let mut o = String::new();
-    for b in s.bytes() {
-        if b.is_ascii_alphanumeric() || b"._-".contains(&b) {
-            o.push(b as char);
-        } else {
-            let _ = write!(o, "%{b:02X}");
-        }
-    }
-    o
+/// JSON for inside `<script>`: `</` cannot close the element.
+fn script_json<T: Serialize>(v: &T) -> Result<Value> {
+    let text = serde_json::to_string(v)?.replace("</", "<\\/");
+    Ok(Value::from_safe_string(text))
 }
-
-const CSS: &str = "body{font-family:'DejaVu Sans',Verdana,sans-serif;max-width:1400px;margin:24px auto;padding:0 16px;color:#222;line-height:1.4}\
-table{border-collapse:collapse;margin:12px 0;font-size:15px}th,td{border:1px solid #bbb;padding:4px 9px;text-align:right}td{white-space:nowrap}\
-th{background:#eee}td:first-child,th:first-child{text-align:left}figure{margin:18px 0}img{max-width:100%;border:1px solid #ccc}\
-img.px{image-rendering:pixelated}figcaption{color:#555;font-size:14px}pre{background:#f6f6f6;padding:10px;overflow:auto;font-size:13px}\
-.warn{color:#a40}";
 
 /// One table row of an estimator: the cells as text.
 fn row(e: &EstimatorSummary) -> Vec<String> {
@@ -115,18 +115,18 @@ fn meta_lines(s: &Summary) -> Vec<String> {
 /// Caption of a plot file by its stem.
 fn caption(stem: &str) -> &'static str {
     match stem {
-        "convergence" => "Convergence, log-log: relMSE and MSE (mean over pixels and channels, over the runs) against samples per pixel and time; dashed: ∝ 1/N.",
-        "efficiency" => "Efficiency 1/(relMSE·T), T the median time of one run, relative to the best estimator.",
+        "convergence" => "Convergence, log-log: relMSE and MSE (mean over pixels and channels, over the runs) against samples per pixel and time; bands and whiskers: 10–90 % of the runs; dashed: ∝ 1/N.",
+        "efficiency" => "Efficiency 1/(relMSE·T), T the median time of one run, relative to the best estimator, with 95 % bootstrap intervals over the runs.",
         "estimators-mean" => "Reference and the mean image of every estimator over the runs.",
         "errors-relmse" => "Per-pixel relMSE of every estimator (log false colour, one scale).",
-        "errors-zbias" => "Per-pixel signed bias over its standard error (diverging false colour).",
+        "errors-zbias" => "Per-pixel signed bias over its standard error (diverging false colour); hatched: blocks the CLT guard of check left out.",
         "pyramid-unweighted" => "Every strategy C[i,j] alone, unweighted (rows: path length n, columns: s).",
         "pyramid-weighted" => "Every strategy's contribution with its MIS weight; each row sums to that path length's image.",
         "pyramid-weights" => "The effective MIS weight of each strategy per pixel (0..1).",
         "pyramid-relvar" => "Per-pixel relative variance of each strategy alone (log false colour).",
         "variance-by-length" => "Per path length, each strategy's share of the summed weighted variance.",
-        "zscore-hist" => "Histogram of per-pixel z-scores (from check.json) against the N(0,1) density.",
-        "zscore-qq" => "Normal Q–Q plot of the per-pixel z-scores (from check.json).",
+        "zscore-hist" => "Histogram of test 1's block z-scores (k×k blocks × channels that the CLT guard kept, from check.json) against the N(0,1) density; points below 30 values.",
+        "zscore-qq" => "Normal Q–Q plot of test 1's block z-scores (from check.json), n per estimator in the legend.",
         _ => "",
     }
 }
@@ -156,8 +156,136 @@ fn charts(plots: &[PathBuf]) -> Vec<(String, bool)> {
     out
 }
 
-/// Writes `report.html` and `report.md` for `res`, showing `plots`.
-pub fn write(res: &Results, check: Option<&CheckData>, plots: &[PathBuf]) -> Result<Vec<PathBuf>> {
+/// One estimator's verdict line of the check section.
+#[derive(Serialize)]
+struct Verdict {
+    name: String,
+    verdict: String,
+    class: &'static str,
+    p: String,
+    worst: String,
+    left_out: String,
+}
+
+/// Left-out counts of one (test, scope), over its subjects.
+#[derive(Serialize)]
+struct LeftOutRow {
+    test: String,
+    scope: String,
+    tested: usize,
+    left_out: usize,
+    share: String,
+}
+
+fn percent(part: usize, total: usize) -> String {
+    if total == 0 {
+        "–".into()
+    } else {
+        format!("{:.1} %", 100.0 * part as f64 / total as f64)
+    }
+}
+
+/// The check section's context: verdicts per estimator, what the CLT
+/// guard left out per test, and what that means for power.
+fn check_context(s: &Summary, c: &CheckData) -> Value {
+    let verdicts: Vec<Verdict> = s
+        .estimators
+        .iter()
+        .map(|e| {
+            let rows: Vec<_> = c
+                .rows
+                .iter()
+                .filter(|r| r.subject == e.name && r.test.starts_with('1'))
+                .collect();
+            let worst = rows.iter().filter(|r| r.p_value.is_some()).min_by(|a, b| {
+                a.p_value
+                    .unwrap_or(1.0)
+                    .total_cmp(&b.p_value.unwrap_or(1.0))
+            });
+            let (out, tested) = c
+                .left_out
+                .iter()
+                .filter(|l| l.subject == e.name && l.test.starts_with('1') && l.scope != "image")
+                .fold((0, 0), |(a, b), l| (a + l.left_out, b + l.tested));
+            let (verdict, class) = match c.verdict(&e.name) {
+                Some(true) => ("PASS", "pass"),
+                Some(false) => ("FAIL", "fail"),
+                None => ("not tested", "warn"),
+            };
+            Verdict {
+                name: e.name.clone(),
+                verdict: verdict.into(),
+                class,
+                p: worst
+                    .and_then(|r| r.p_value)
+                    .map(fmt_num)
+                    .unwrap_or_else(|| "–".into()),
+                worst: worst.map(|r| r.worst.clone()).unwrap_or_default(),
+                left_out: if out + tested > 0 {
+                    format!("{out} of {} ({})", out + tested, percent(out, out + tested))
+                } else {
+                    "–".into()
+                },
+            }
+        })
+        .collect();
+    let mut groups: Vec<LeftOutRow> = Vec::new();
+    for l in &c.left_out {
+        match groups
+            .iter_mut()
+            .find(|g| g.test == l.test && g.scope == l.scope)
+        {
+            Some(g) => {
+                g.tested += l.tested;
+                g.left_out += l.left_out;
+            }
+            None => groups.push(LeftOutRow {
+                test: l.test.clone(),
+                scope: l.scope.clone(),
+                tested: l.tested,
+                left_out: l.left_out,
+                share: String::new(),
+            }),
+        }
+    }
+    for g in groups.iter_mut() {
+        g.share = percent(g.left_out, g.left_out + g.tested);
+    }
+    let power = format!(
+        "Counts are pixel-channel comparisons (units). A unit is left out where the CLT guard (relative standard error > {}) says Student's t would be meaningless; \
+         no p-value is computed there, so a bias confined to left-out blocks cannot be detected: the power of the test there is zero, \
+         and the more an estimator loses, the less its PASS says. The tested units keep the stated family-wise α.",
+        c.max_rel_se
+    );
+    let zsum: Vec<Value> = s
+        .estimators
+        .iter()
+        .filter_map(|e| c.z_scores.get(&e.name).map(|z| (e, z)))
+        .map(|(e, z)| {
+            let k = z.len().max(1) as f64;
+            let m = z.iter().sum::<f64>() / k;
+            let sd = (z.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (k - 1.0).max(1.0)).sqrt();
+            context! { name => e.name, n => z.len(), mean => format!("{m:+.3}"), sd => format!("{sd:.3}") }
+        })
+        .collect();
+    context! {
+        pass => c.pass.unwrap_or(c.rows.iter().all(|r| r.status != "fail")),
+        alpha => c.alpha,
+        verdicts => verdicts,
+        left_out => groups,
+        power => power,
+        zsum => zsum,
+    }
+}
+
+/// Writes `report.html` and `report.md` for `res`, showing `plots` and
+/// the image viewer with `viewer`.
+pub fn write(
+    res: &Results,
+    check: Option<&CheckData>,
+    plots: &[PathBuf],
+    viewer: &ViewerData,
+) -> Result<Vec<PathBuf>> {
     let s = &res.summary;
     let spec_path = res.dir.join("spec.json");
     let spec = if spec_path.exists() {
@@ -175,7 +303,10 @@ pub fn write(res: &Results, check: Option<&CheckData>, plots: &[PathBuf]) -> Res
     } else {
         None
     };
-    let charts = charts(plots);
+    let charts: Vec<Value> = charts(plots)
+        .into_iter()
+        .map(|(stem, svg)| context! { caption => caption(&stem), stem => stem, svg => svg })
+        .collect();
     let rows: Vec<Vec<String>> = s.estimators.iter().map(row).collect();
     let warnings: Vec<String> = s
         .estimators
@@ -188,168 +319,55 @@ pub fn write(res: &Results, check: Option<&CheckData>, plots: &[PathBuf]) -> Res
             w
         })
         .collect();
-    let zsum: Vec<(String, usize, f64, f64)> = check
-        .map(|c| {
-            c.z_scores
-                .iter()
-                .map(|(n, z)| {
-                    let k = z.len().max(1) as f64;
-                    let m = z.iter().sum::<f64>() / k;
-                    let sd = (z.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (k - 1.0).max(1.0))
-                        .sqrt();
-                    (n.clone(), z.len(), m, sd)
-                })
-                .collect()
-        })
-        .unwrap_or_default();
-
-    // HTML.
-    let mut h = String::new();
-    let _ = write!(
-        h,
-        "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">\n<title>mislab: {0}</title>\n<style>{CSS}</style></head>\n<body>\n<p><a href=\"../index.html\">all experiments</a></p>\n<h1>{0}</h1>\n",
-        esc(&s.experiment)
-    );
-    for l in meta_lines(s) {
-        let _ = writeln!(h, "<p>{}</p>", esc(&l));
-    }
-    h.push_str("<h2>Summary</h2>\n<table>\n<tr>");
-    for c in HEADER {
-        let _ = write!(h, "<th>{}</th>", esc(c));
-    }
-    h.push_str("</tr>\n");
-    for r in &rows {
-        h.push_str("<tr>");
-        for c in r {
-            let _ = write!(h, "<td>{}</td>", esc(c));
-        }
-        h.push_str("</tr>\n");
-    }
-    h.push_str("</table>\n<p>relMSE, MSE and bias: means over pixels and channels; z = bias / s.e.; relative = efficiency / best.</p>\n");
-    for w in &warnings {
-        let _ = writeln!(h, "<p class=\"warn\">{}</p>", esc(w));
-    }
-    if !zsum.is_empty() {
-        h.push_str("<h2>Check: per-pixel z-scores</h2>\n<table><tr><th>estimator</th><th>pixels</th><th>mean z</th><th>sd z</th></tr>\n");
-        for (n, k, m, sd) in &zsum {
-            let _ = writeln!(
-                h,
-                "<tr><td>{}</td><td>{k}</td><td>{m:+.3}</td><td>{sd:.3}</td></tr>",
-                esc(n)
-            );
-        }
-        h.push_str("</table>\n");
-    }
-    let scale = (512 / s.width.max(1)).max(1) * s.width;
-    let _ = write!(
-        h,
-        "<h2>Reference image</h2>\n<figure><img class=\"px\" src=\"plots/reference.png\" width=\"{scale}\" alt=\"reference\"><figcaption>Reference ({} spp, {}), tone mapped: exposure to its mean, sRGB.</figcaption></figure>\n<h2>Charts</h2>\n",
-        s.reference.spp,
-        esc(&s.reference.estimator)
-    );
-    for (stem, svg) in &charts {
-        let img = format!("<img src=\"plots/{0}.png\" alt=\"{0}\">", url_seg(stem));
-        let link = if *svg {
-            format!("<a href=\"plots/{}.svg\">{img}</a>", url_seg(stem))
-        } else {
-            img
-        };
-        let _ = writeln!(
-            h,
-            "<figure id=\"{}\">{link}<figcaption>{} ({}{})</figcaption></figure>",
-            esc(stem),
-            esc(caption(stem)),
-            esc(stem),
-            if *svg { ".png, click for SVG" } else { ".png" }
-        );
-    }
-    if let Some(p) = &s.pyramid {
-        let _ = write!(h, "<h2>Strategies (weights of {})</h2>\n<table><tr><th>strategy</th><th>(s,t)</th><th>n</th><th>unweighted mean Y</th><th>weighted mean Y</th><th>unweighted variance</th><th>weighted variance</th></tr>\n", esc(&p.estimator));
-        for st in &p.strategies {
-            let _ = writeln!(
-                h,
-                "<tr><td>{}</td><td>({},{})</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
-                esc(&st.name),
-                st.s,
-                st.t,
-                st.n,
-                esc(&fmt_num(super::colour::luminance(st.unweighted_mean))),
-                esc(&fmt_num(super::colour::luminance(st.weighted_mean))),
-                esc(&fmt_num(st.unweighted_variance_mean)),
-                esc(&fmt_num(st.weighted_variance_mean))
-            );
-        }
-        h.push_str("</table>\n");
-    }
-    h.push_str("<h2>Spec</h2>\n");
-    match &spec {
-        Some(t) => {
-            let _ = writeln!(h, "<pre>{}</pre>", esc(t));
-        }
-        None => h.push_str("<p class=\"warn\">spec.json is missing from the results folder.</p>\n"),
-    }
-    h.push_str("</body></html>\n");
-
-    // Markdown.
-    let mut m = String::new();
-    let _ = writeln!(m, "# {}\n", s.experiment);
-    for l in meta_lines(s) {
-        let _ = writeln!(m, "{l}  ");
-    }
-    m.push_str("\n## Summary\n\n|");
-    for c in HEADER {
-        let _ = write!(m, " {c} |");
-    }
-    m.push_str("\n|");
-    for (k, _) in HEADER.iter().enumerate() {
-        m.push_str(if k == 0 { "---|" } else { "---:|" });
-    }
-    m.push('\n');
-    for r in &rows {
-        m.push('|');
-        for c in r {
-            let _ = write!(m, " {} |", c.replace('|', "\\|"));
-        }
-        m.push('\n');
-    }
-    for w in &warnings {
-        let _ = writeln!(m, "\n> {w}");
-    }
-    if !zsum.is_empty() {
-        m.push_str("\n## Check: per-pixel z-scores\n\n| estimator | pixels | mean z | sd z |\n|---|---:|---:|---:|\n");
-        for (n, k, mz, sd) in &zsum {
-            let _ = writeln!(m, "| {n} | {k} | {mz:+.3} | {sd:.3} |");
-        }
-    }
-    m.push_str("\n## Reference image\n\n![reference](plots/reference.png)\n\n## Charts\n\n");
-    for (stem, _) in &charts {
-        let _ = writeln!(
-            m,
-            "![{stem}](plots/{}.png)  \n{}\n",
-            url_seg(stem),
-            caption(stem)
-        );
-    }
-    if let Some(p) = &s.pyramid {
-        let _ = writeln!(m, "## Strategies (weights of {})\n\n| strategy | (s,t) | n | weighted mean Y | unweighted variance | weighted variance |\n|---|---|---:|---:|---:|---:|", p.estimator);
-        for st in &p.strategies {
-            let _ = writeln!(
-                m,
-                "| {} | ({},{}) | {} | {} | {} | {} |",
-                st.name,
-                st.s,
-                st.t,
-                st.n,
-                fmt_num(super::colour::luminance(st.weighted_mean)),
-                fmt_num(st.unweighted_variance_mean),
-                fmt_num(st.weighted_variance_mean)
-            );
-        }
-    }
-    if let Some(t) = &spec {
-        let _ = writeln!(m, "\n## Spec\n\n```json\n{t}\n```");
-    }
-
+    let pyramid = s.pyramid.as_ref().map(|p| {
+        let lum = super::colour::luminance;
+        let strategies: Vec<Value> = p
+            .strategies
+            .iter()
+            .map(|st| {
+                context! {
+                    name => st.name, s => st.s, t => st.t, n => st.n,
+                    unweighted_mean => fmt_num(lum(st.unweighted_mean)),
+                    weighted_mean => fmt_num(lum(st.weighted_mean)),
+                    unweighted_variance => fmt_num(st.unweighted_variance_mean),
+                    weighted_variance => fmt_num(st.weighted_variance_mean),
+                }
+            })
+            .collect();
+        context! { estimator => p.estimator, strategies => strategies }
+    });
+    let viewer_json = script_json(viewer)?;
+    let viewer_bytes: usize = viewer.images.iter().map(|i| i.data.len()).sum();
+    // Canvas: the image scaled by an integer to about 512 px wide.
+    let k = (512 / s.width.max(1)).max(1);
+    let (cw, ch) = (s.width * k, s.height * k);
+    let ctx = context! {
+        experiment => s.experiment,
+        meta => meta_lines(s),
+        header => HEADER,
+        rows => rows,
+        warnings => warnings,
+        timing_note => s.timings_note,
+        check => check.map(|c| check_context(s, c)),
+        css => Value::from_safe_string(CSS.into()),
+        viewer_js => Value::from_safe_string(VIEWER_JS.replace("</", "<\\/")),
+        viewer_json => viewer_json,
+        viewer_mb => format!("{:.2}", viewer_bytes as f64 / 1e6),
+        viewer_left_out => viewer.left_out.join(", "),
+        canvas => cw,
+        canvas_h => ch,
+        ref_width => cw,
+        ref_caption => format!(
+            "Reference ({} spp, {}), tone mapped: exposure to its mean, sRGB.",
+            s.reference.spp, s.reference.estimator
+        ),
+        charts => charts,
+        pyramid => pyramid,
+        spec => spec,
+    };
+    let env = env()?;
+    let h = env.get_template("report.html")?.render(&ctx)?;
+    let m = env.get_template("report.md")?.render(&ctx)?;
     let html_path = res.dir.join("report.html");
     let md_path = res.dir.join("report.md");
     write_bytes_atomically(&html_path, h.as_bytes())?;
@@ -366,60 +384,39 @@ pub fn write_index(results: &Path) -> Result<PathBuf> {
         .filter(|p| p.join("summary.json").is_file())
         .collect();
     dirs.sort();
-    let mut h = String::new();
-    let _ = write!(
-        h,
-        "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">\n<title>mislab experiments</title>\n<style>{CSS}</style></head>\n<body>\n<h1>mislab experiments</h1>\n<table>\n<tr><th>experiment</th><th>scene</th><th>resolution</th><th>spp × runs</th><th>estimators</th><th>most efficient</th></tr>\n"
-    );
-    for d in &dirs {
-        let name = d
-            .file_name()
-            .map(|n| n.to_string_lossy().into_owned())
-            .unwrap_or_default();
-        let link = if d.join("report.html").is_file() {
-            format!(
-                "<a href=\"{}/report.html\">{}</a>",
-                url_seg(&name),
-                esc(&name)
-            )
-        } else {
-            format!(
-                "{} (no report yet: run <code>mislab plot</code>)",
-                esc(&name)
-            )
-        };
-        match Results::load(d) {
-            Ok(r) => {
-                let s = &r.summary;
-                let best = s
-                    .estimators
-                    .iter()
-                    .max_by(|a, b| a.relative_efficiency.total_cmp(&b.relative_efficiency))
-                    .map(|e| e.name.clone())
-                    .unwrap_or_default();
-                let names: Vec<&str> = s.estimators.iter().map(|e| e.name.as_str()).collect();
-                let _ = writeln!(
-                    h,
-                    "<tr><td>{link}</td><td>{}</td><td>{}×{}</td><td>{} × {}</td><td>{}</td><td>{}</td></tr>",
-                    esc(&s.scene),
-                    s.width,
-                    s.height,
-                    s.spp,
-                    s.runs,
-                    esc(&names.join(", ")),
-                    esc(&best)
-                );
+    let rows: Vec<Value> = dirs
+        .iter()
+        .map(|d| {
+            let name = d
+                .file_name()
+                .map(|n| n.to_string_lossy().into_owned())
+                .unwrap_or_default();
+            let report = d.join("report.html").is_file();
+            match Results::load(d) {
+                Ok(r) => {
+                    let s = &r.summary;
+                    let best = s
+                        .estimators
+                        .iter()
+                        .max_by(|a, b| a.relative_efficiency.total_cmp(&b.relative_efficiency))
+                        .map(|e| e.name.clone())
+                        .unwrap_or_default();
+                    let names: Vec<&str> = s.estimators.iter().map(|e| e.name.as_str()).collect();
+                    context! {
+                        name => name, report => report, scene => s.scene,
+                        resolution => format!("{}×{}", s.width, s.height),
+                        samples => format!("{} × {}", s.spp, s.runs),
+                        estimators => names.join(", "), best => best,
+                    }
+                }
+                Err(e) => context! { name => name, report => report, error => format!("{e:#}") },
             }
-            Err(e) => {
-                let _ = writeln!(
-                    h,
-                    "<tr><td>{link}</td><td colspan=\"5\" class=\"warn\">{}</td></tr>",
-                    esc(&format!("{e:#}"))
-                );
-            }
-        }
-    }
-    h.push_str("</table>\n</body></html>\n");
+        })
+        .collect();
+    let h = env()?.get_template("index.html")?.render(context! {
+        css => Value::from_safe_string(CSS.into()),
+        dirs => rows,
+    })?;
     let path = results.join("index.html");
     write_bytes_atomically(&path, h.as_bytes())?;
     Ok(path)

@@ -1,24 +1,15 @@
-//! Image sheets: grids of labelled thumbnails with an optional colour bar.
-//!
-//! - [`pyramid`]: the strategy pyramid in the layout of Veach's thesis,
-//!   fig. 10.3 — one row per path length n (vertices), one column per
-//!   strategy C[i,j] ordered by s = i + 1 light vertices, rows centred so
-//!   the sheet is a pyramid — for unweighted and weighted contributions,
-//!   the effective weights and the per-pixel relative variance.
-//! - [`images`]: the reference, every estimator's mean, and per estimator
-//!   the relMSE map and the bias map (m_p − I*_p) / s.e.
-
-use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
+//! Image sheets: grids of labelled thumbnails with an optional colour bar
+//! (with an overflow box for clipped log scales) and a legend of
+//! swatches (no data, hatched, impossible). The sheets themselves are
+//! drawn by `estimators` (means, relMSE and bias maps) and `pyramid`.
 
 use anyhow::Result;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
-use super::colour::{self, false_colour, quantile, thumbnail, Field, Scale};
-use super::{decade_range, fmt_num, pe, save, Figure, SANS};
-use crate::experiment::Results;
+use super::colour::{quantile, Scale, HATCH, NO_DATA, OVER};
+use super::{decade_range, fmt_num, pe, Figure, SANS};
 
 const MARGIN: i32 = 20;
 const TITLE_H: i32 = 78;
@@ -26,6 +17,10 @@ const GAP: i32 = 18;
 const LINE_H: i32 = 21;
 const BAR_W: i32 = 190;
 const NOTE_H: i32 = 34;
+const LEGEND_H: i32 = 34;
+
+/// Grey of the "impossible" marker: a strategy that cannot produce a path.
+pub const IMPOSSIBLE: [u8; 3] = [205, 205, 205];
 
 /// One thumbnail with the text lines drawn above it.
 pub struct Cell {
@@ -36,6 +31,32 @@ pub struct Cell {
     pub w: u32,
     pub h: u32,
     pub rgb: Vec<u8>,
+    /// Drawn as the "impossible" marker (grey, crossed) instead of `rgb`.
+    pub impossible: bool,
+}
+
+/// A legend entry: a swatch and its text.
+#[derive(Clone, Debug)]
+pub enum Swatch {
+    /// A plain colour.
+    Colour([u8; 3], String),
+    /// The hatching of `colour::hatch` over white.
+    Hatched(String),
+    /// The "impossible" marker.
+    Impossible(String),
+}
+
+impl Swatch {
+    pub fn no_data(text: &str) -> Swatch {
+        Swatch::Colour(NO_DATA, text.into())
+    }
+}
+
+/// Columns for `n` panels of one kind: at most six, rows as full as
+/// possible (5 → one row of 5, 7 → 4 + 3, 8 → 4 + 4).
+pub fn columns(n: usize) -> usize {
+    let n = n.max(1);
+    n.div_ceil(n.div_ceil(6))
 }
 
 /// A vertical colour bar: the scale, a caption, tick values.
@@ -53,6 +74,7 @@ pub struct Grid {
     pub row_labels: Vec<Vec<String>>,
     pub cells: Vec<Cell>,
     pub bar: Option<ColourBar>,
+    pub legend: Vec<Swatch>,
     pub note: String,
 }
 
@@ -94,7 +116,12 @@ impl Figure for Grid {
         let bar = if self.bar.is_some() { BAR_W } else { 0 };
         let w = 2 * MARGIN + self.row_label_w() + (self.cols() * cw as f64).ceil() as i32 + bar;
         let grid_h = self.rows() as i32 * ch;
-        let h = TITLE_H + grid_h.max(if self.bar.is_some() { 320 } else { 0 }) + NOTE_H + MARGIN;
+        let legend = if self.legend.is_empty() { 0 } else { LEGEND_H };
+        let h = TITLE_H
+            + grid_h.max(if self.bar.is_some() { 320 } else { 0 })
+            + legend
+            + NOTE_H
+            + MARGIN;
         (w.max(760) as u32, h as u32)
     }
     fn svg(&self) -> bool {
@@ -140,7 +167,10 @@ impl Figure for Grid {
             }
             let ix = cx - c.w as i32 / 2;
             let iy = top + LINE_H * self.label_lines() + 4 + (th - c.h as i32) / 2;
-            if let Some(el) = BitMapElement::with_owned_buffer((ix, iy), (c.w, c.h), c.rgb.clone())
+            if c.impossible {
+                impossible_marker(root, (ix, iy), (c.w as i32, c.h as i32))?;
+            } else if let Some(el) =
+                BitMapElement::with_owned_buffer((ix, iy), (c.w, c.h), c.rgb.clone())
             {
                 root.draw(&el).map_err(pe)?;
             }
@@ -156,10 +186,81 @@ impl Figure for Grid {
             let bottom = (h - NOTE_H - MARGIN - 10).min(top + 420);
             draw_bar(root, bar, bx, top, bottom)?;
         }
+        if !self.legend.is_empty() {
+            draw_legend(root, &self.legend, (MARGIN, h - NOTE_H - LEGEND_H + 4))?;
+        }
         root.draw(&Text::new(self.note.clone(), (MARGIN, h - NOTE_H), sub))
             .map_err(pe)?;
         Ok(())
     }
+}
+
+/// The "impossible" marker: a light grey box with a cross.
+fn impossible_marker<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    (x, y): (i32, i32),
+    (w, h): (i32, i32),
+) -> Result<()> {
+    let [r, g, b] = IMPOSSIBLE;
+    root.draw(&Rectangle::new(
+        [(x, y), (x + w, y + h)],
+        RGBColor(r, g, b).filled(),
+    ))
+    .map_err(pe)?;
+    let ink = RGBColor(120, 120, 120).stroke_width(2);
+    root.draw(&PathElement::new(vec![(x, y), (x + w, y + h)], ink))
+        .map_err(pe)?;
+    root.draw(&PathElement::new(vec![(x + w, y), (x, y + h)], ink))
+        .map_err(pe)?;
+    Ok(())
+}
+
+/// A row of legend swatches (22 px) with their texts, from `(x, y)`.
+fn draw_legend<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    legend: &[Swatch],
+    (mut x, y): (i32, i32),
+) -> Result<()> {
+    let style = TextStyle::from((SANS, 16).into_font())
+        .color(&BLACK)
+        .pos(Pos::new(HPos::Left, VPos::Center));
+    for s in legend {
+        let (x0, y0, x1, y1) = (x, y, x + 22, y + 22);
+        let text = match s {
+            Swatch::Colour([r, g, b], t) => {
+                root.draw(&Rectangle::new(
+                    [(x0, y0), (x1, y1)],
+                    RGBColor(*r, *g, *b).filled(),
+                ))
+                .map_err(pe)?;
+                t
+            }
+            Swatch::Hatched(t) => {
+                let [r, g, b] = HATCH;
+                for k in (-22..22).step_by(8) {
+                    let a = (x0 + k.max(0), y0 + (-k).max(0));
+                    let len = 22 - k.abs();
+                    root.draw(&PathElement::new(
+                        vec![a, (a.0 + len, a.1 + len)],
+                        RGBColor(r, g, b).stroke_width(3),
+                    ))
+                    .map_err(pe)?;
+                }
+                t
+            }
+            Swatch::Impossible(t) => {
+                impossible_marker(root, (x0, y0), (22, 22))?;
+                t
+            }
+        };
+        root.draw(&Rectangle::new([(x0, y0), (x1, y1)], BLACK.stroke_width(1)))
+            .map_err(pe)?;
+        root.draw(&Text::new(text.clone(), (x1 + 8, y + 11), style.clone()))
+            .map_err(pe)?;
+        let (tw, _) = root.estimate_text_size(text, &style).map_err(pe)?;
+        x = x1 + 8 + tw as i32 + 28;
+    }
+    Ok(())
 }
 
 /// Draws a vertical colour bar of width 26 from `top` to `bottom` (high
@@ -178,6 +279,33 @@ fn draw_bar<DB: DrawingBackend>(
         style.clone(),
     ))
     .map_err(pe)?;
+    if let Scale::Log { hi, .. } = bar.scale {
+        // Overflow box above the bar: the colour of values above the
+        // clipped top of the scale.
+        let [r, g, b] = OVER;
+        let (y0, y1) = (top, top + 20);
+        root.draw(&Rectangle::new(
+            [(x, y0), (x + 26, y1)],
+            RGBColor(r, g, b).filled(),
+        ))
+        .map_err(pe)?;
+        root.draw(&Rectangle::new(
+            [(x, y0), (x + 26, y1)],
+            BLACK.stroke_width(1),
+        ))
+        .map_err(pe)?;
+        root.draw(&Text::new(
+            format!("> {}", fmt_num(hi)),
+            (x + 36, (y0 + y1) / 2),
+            style.clone().pos(Pos::new(HPos::Left, VPos::Center)),
+        ))
+        .map_err(pe)?;
+    }
+    let top = if matches!(bar.scale, Scale::Log { .. }) {
+        top + 30
+    } else {
+        top
+    };
     let span = (bottom - top).max(1);
     for y in top..bottom {
         let t = 1.0 - (y - top) as f64 / span as f64;
@@ -209,7 +337,7 @@ fn draw_bar<DB: DrawingBackend>(
 }
 
 /// Decade ticks of a log scale (every other decade beyond eight).
-fn log_ticks(lo: f64, hi: f64) -> Vec<f64> {
+pub fn log_ticks(lo: f64, hi: f64) -> Vec<f64> {
     let (a, b) = (lo.log10().round() as i32, hi.log10().round() as i32);
     let step = if b - a > 8 { 2 } else { 1 };
     (a..=b).step_by(step).map(|k| 10f64.powi(k)).collect()
@@ -217,7 +345,7 @@ fn log_ticks(lo: f64, hi: f64) -> Vec<f64> {
 
 /// A log colour scale around the 1 %..99.5 % quantiles of the positive
 /// values, widened to whole decades (at least one).
-fn log_scale_of(values: impl IntoIterator<Item = f64> + Clone) -> Scale {
+pub fn log_scale_of(values: impl IntoIterator<Item = f64> + Clone) -> Scale {
     let pos = || {
         values
             .clone()
@@ -232,7 +360,7 @@ fn log_scale_of(values: impl IntoIterator<Item = f64> + Clone) -> Scale {
     }
 }
 
-fn bar_for(scale: Scale, caption: &str) -> ColourBar {
+pub fn bar_for(scale: Scale, caption: &str) -> ColourBar {
     let ticks = match scale {
         Scale::Log { lo, hi } => log_ticks(lo, hi),
         Scale::Linear { lo, hi } => (0..=4).map(|k| lo + (hi - lo) * k as f64 / 4.0).collect(),
@@ -243,302 +371,4 @@ fn bar_for(scale: Scale, caption: &str) -> ColourBar {
         caption: caption.into(),
         ticks,
     }
-}
-
-/// Thumbnail width the sheets aim at.
-const PYRAMID_THUMB: u32 = 176;
-const ESTIMATOR_THUMB: u32 = 256;
-
-/// The reference PNG and the estimator sheets (means, relMSE, bias/s.e.).
-pub fn images(res: &Results, plots: &Path) -> Result<Vec<PathBuf>> {
-    let s = &res.summary;
-    let stops = colour::tonemap_stops(s.reference.mean);
-    let reference = res.image("reference/mean.exr")?;
-    let refv = res.image("reference/variance.exr")?;
-    let mut files = Vec::new();
-    let path = plots.join("reference.png");
-    crate::image::write_png_preview(&path, &reference, stops)?;
-    files.push(path);
-
-    let per_row = 4usize;
-    let place = |k: usize| ((k % per_row) as f64, k / per_row);
-    let res_line = format!(
-        "{} · {}×{} · {} spp × {} runs · exposure {:+.1} EV (reference mean → {})",
-        s.scene,
-        s.width,
-        s.height,
-        s.spp,
-        s.runs,
-        stops,
-        colour::KEY
-    );
-    let short = format!(
-        "{} · {}×{} · {} spp × {} runs",
-        s.scene, s.width, s.height, s.spp, s.runs
-    );
-    // Means.
-    let (tw, th, rgb) = thumbnail(&reference, stops, ESTIMATOR_THUMB);
-    let mut cells = vec![Cell {
-        x: 0.0,
-        row: 0,
-        labels: vec!["reference".into(), format!("{} spp", s.reference.spp)],
-        w: tw,
-        h: th,
-        rgb,
-    }];
-    let mut relmse = Vec::new();
-    let mut zmaps = Vec::new();
-    for (k, e) in s.estimators.iter().enumerate() {
-        let mean = res.estimator_image(&e.name, "mean")?;
-        let (tw, th, rgb) = thumbnail(&mean, stops, ESTIMATOR_THUMB);
-        let (x, row) = place(k + 1);
-        cells.push(Cell {
-            x,
-            row,
-            labels: vec![e.name.clone(), format!("relMSE {}", fmt_num(e.rel_mse))],
-            w: tw,
-            h: th,
-            rgb,
-        });
-        relmse.push(Field::channel_mean(
-            &res.estimator_image(&e.name, "relmse")?,
-        ));
-        // z_p = mean_c(bias_c) / mean_c(se_c), se_c = sqrt(s²_c / R + var*_c):
-        // exact for perfectly correlated channels, conservative otherwise.
-        let bias = Field::channel_mean(&res.estimator_image(&e.name, "bias")?);
-        let var = res.estimator_image(&e.name, "variance")?;
-        let r = s.runs.max(1) as f64;
-        let se = Field {
-            width: var.width,
-            height: var.height,
-            data: var
-                .data
-                .iter()
-                .zip(&refv.data)
-                .map(|(v, rv)| {
-                    (0..3)
-                        .map(|c| (v[c].max(0.0) as f64 / r + rv[c].max(0.0) as f64).sqrt())
-                        .sum::<f64>()
-                        / 3.0
-                })
-                .collect(),
-        };
-        zmaps.push(bias.zip(&se, |b, d| if d > 0.0 { b / d } else { f64::NAN }));
-    }
-    let grid = Grid {
-        title: format!("{}: reference and estimator means", s.experiment),
-        subtitle: res_line.clone(),
-        row_labels: vec![],
-        cells,
-        bar: None,
-        note: "Tone mapping: exposure to the reference mean, clamp, sRGB; magenta = non-finite."
-            .into(),
-    };
-    files.extend(save(plots, "estimators-mean", &grid)?);
-
-    // relMSE maps, one shared log scale.
-    let scale = log_scale_of(relmse.iter().flat_map(|f| f.data.iter().copied()));
-    let cells = s
-        .estimators
-        .iter()
-        .zip(&relmse)
-        .enumerate()
-        .map(|(k, (e, f))| {
-            let (tw, th, rgb) = false_colour(f, scale, ESTIMATOR_THUMB);
-            let (x, row) = place(k);
-            Cell {
-                x,
-                row,
-                labels: vec![e.name.clone(), format!("mean {}", fmt_num(e.rel_mse))],
-                w: tw,
-                h: th,
-                rgb,
-            }
-        })
-        .collect();
-    let grid = Grid {
-        title: format!("{}: per-pixel relMSE", s.experiment),
-        subtitle: short.clone(),
-        row_labels: vec![],
-        cells,
-        bar: Some(bar_for(scale, "relMSE (log)")),
-        note: format!(
-            "relMSE_p = (1/R) Σ_r (I_p,r − I*_p)² / (I*_p² + ε), ε = {}, mean over channels; one scale; grey = no value.",
-            s.epsilon
-        ),
-    };
-    files.extend(save(plots, "errors-relmse", &grid)?);
-
-    // Bias / s.e. maps.
-    let scale = Scale::Signed { m: 4.0 };
-    let cells = s
-        .estimators
-        .iter()
-        .zip(&zmaps)
-        .enumerate()
-        .map(|(k, (e, f))| {
-            let (tw, th, rgb) = false_colour(f, scale, ESTIMATOR_THUMB);
-            let (x, row) = place(k);
-            let n = f.data.iter().filter(|v| v.is_finite()).count();
-            let big = f.data.iter().filter(|v| v.abs() > 3.0).count();
-            Cell {
-                x,
-                row,
-                labels: vec![e.name.clone(), format!("|z| > 3: {big} of {n} px")],
-                w: tw,
-                h: th,
-                rgb,
-            }
-        })
-        .collect();
-    let grid = Grid {
-        title: format!("{}: signed bias / standard error per pixel", s.experiment),
-        subtitle: format!(
-            "z_p = mean_c(m_p − I*_p) / mean_c(√(s²_p/R + Var I*_p)), R = {} runs, clamped to ±4 · {short}",
-            s.runs
-        ),
-        row_labels: vec![],
-        cells,
-        bar: Some(bar_for(scale, "z = bias / s.e.")),
-        note: "Blue: below the reference, red: above; if unbiased, |z| > 3 in ≈ 0.3 % of pixels; grey = no value.".into(),
-    };
-    files.extend(save(plots, "errors-zbias", &grid)?);
-    Ok(files)
-}
-
-/// The four pyramid sheets (fig. 10.3 of Veach's thesis, by layout).
-pub fn pyramid(res: &Results, plots: &Path) -> Result<Vec<PathBuf>> {
-    let s = &res.summary;
-    let Some(pyr) = &s.pyramid else {
-        return Ok(vec![]);
-    };
-    let stops = colour::tonemap_stops(s.reference.mean);
-    let y_ref = colour::luminance(s.reference.mean);
-    let by_n: BTreeMap<i32, Vec<_>> = pyr.strategies.iter().fold(BTreeMap::new(), |mut m, st| {
-        m.entry(st.n).or_insert_with(Vec::new).push(st);
-        m
-    });
-    let max_count = by_n.values().map(Vec::len).max().unwrap_or(1);
-    let mut rows = Vec::new();
-    let mut sheets: [Vec<Cell>; 4] = Default::default();
-    let mut relvars = Vec::new();
-    for (r, (&n, strategies)) in by_n.iter().enumerate() {
-        // Per row: exposure to the reference mean as if the row's total
-        // (sum of the weighted means) were the whole image, whole stops.
-        let y_row: f64 = strategies
-            .iter()
-            .map(|st| colour::luminance(st.weighted_mean))
-            .sum();
-        let boost = if y_row > 0.0 && y_ref > 0.0 {
-            (y_ref / y_row).log2().round().clamp(0.0, 10.0) + 0.0
-        } else {
-            0.0
-        };
-        rows.push(vec![
-            format!("n = {n}"),
-            format!("length {} · {:+.0} EV", n - 1, boost),
-        ]);
-        // Centred rows (a pyramid); within a row by s = i + 1.
-        let mut strategies = strategies.clone();
-        strategies.sort_by_key(|st| st.s);
-        let offset = (max_count - strategies.len()) as f64 / 2.0;
-        for (rank, st) in strategies.iter().enumerate() {
-            let labels = vec![st.name.clone(), format!("(s,t) = ({},{})", st.s, st.t)];
-            let x = offset + rank as f64;
-            let um = res.pyramid_image(&st.name, "unweighted", "mean")?;
-            let uv = res.pyramid_image(&st.name, "unweighted", "variance")?;
-            let wm = res.pyramid_image(&st.name, "weighted", "mean")?;
-            let wt = res.pyramid_image(&st.name, "weight", "")?;
-            let st_stops = stops + boost as f32;
-            let mut cell = |k: usize, (w, h, rgb): (u32, u32, Vec<u8>)| {
-                sheets[k].push(Cell {
-                    x,
-                    row: r,
-                    labels: labels.clone(),
-                    w,
-                    h,
-                    rgb,
-                })
-            };
-            cell(0, thumbnail(&um, st_stops, PYRAMID_THUMB));
-            cell(1, thumbnail(&wm, st_stops, PYRAMID_THUMB));
-            let m = Field::channel_mean(&um);
-            let weight =
-                Field::channel_mean(&wt).zip(&m, |w, m| if m > 0.0 { w } else { f64::NAN });
-            cell(
-                2,
-                false_colour(&weight, Scale::Linear { lo: 0.0, hi: 1.0 }, PYRAMID_THUMB),
-            );
-            // Relative variance of one run of the strategy alone: s²_p / m_p².
-            let rv = Field::channel_mean(&uv)
-                .zip(&m, |v, m| if m > 0.0 { v / (m * m) } else { f64::NAN });
-            relvars.push((x, r, labels.clone(), rv));
-        }
-    }
-    let rv_scale = log_scale_of(relvars.iter().flat_map(|(.., f)| f.data.iter().copied()));
-    for (x, row, labels, f) in &relvars {
-        let (w, h, rgb) = false_colour(f, rv_scale, PYRAMID_THUMB);
-        sheets[3].push(Cell {
-            x: *x,
-            row: *row,
-            labels: labels.clone(),
-            w,
-            h,
-            rgb,
-        });
-    }
-    let base = format!(
-        "{} · {}×{} · rows: path length (n vertices), columns: strategy C[i,j] = (s,t) = (i+1, j+1) light/eye vertices",
-        s.scene, s.width, s.height
-    );
-    let tm_note = format!(
-        "Exposure: reference mean → {} at {:+.1} EV, plus the per-row EV shown (the row total exposed like the reference); sRGB.",
-        colour::KEY,
-        stops
-    );
-    let specs = [
-        (
-            "pyramid-unweighted",
-            "strategy pyramid: unweighted contributions",
-            None,
-            tm_note.clone(),
-        ),
-        (
-            "pyramid-weighted",
-            "strategy pyramid: weighted contributions",
-            None,
-            format!("Weights of '{}'. {tm_note}", pyr.estimator),
-        ),
-        (
-            "pyramid-weights",
-            "strategy pyramid: effective MIS weights",
-            Some(bar_for(Scale::Linear { lo: 0.0, hi: 1.0 }, "weight")),
-            format!(
-                "Weight = mean weighted / mean unweighted ('{}'); grey: the strategy has no contribution.",
-                pyr.estimator
-            ),
-        ),
-        (
-            "pyramid-relvar",
-            "strategy pyramid: per-pixel relative variance",
-            Some(bar_for(rv_scale, "s²/m² (log)")),
-            format!(
-                "Variance of one run ({} spp) of the strategy alone over its squared mean; grey: no contribution.",
-                s.spp
-            ),
-        ),
-    ];
-    let mut files = Vec::new();
-    for ((stem, title, bar, note), cells) in specs.into_iter().zip(sheets) {
-        let grid = Grid {
-            title: format!("{}: {title}", s.experiment),
-            subtitle: base.clone(),
-            row_labels: rows.clone(),
-            cells,
-            bar,
-            note,
-        };
-        files.extend(save(plots, stem, &grid)?);
-    }
-    Ok(files)
 }
