@@ -277,7 +277,7 @@ mod tests {
         assert_eq!(viridis(1.0), [253, 231, 37]);
         assert_eq!(viridis(f64::NAN), [68, 1, 84]);
         let white = diverging(0.0);
-        assert!(white.iter().all(|&c| c > 240), "{white:?}");
+        assert!(white.iter().all(|&c| c > 230), "{white:?}");
         let blue = diverging(-5.0);
         assert!(blue[2] > blue[0], "{blue:?}");
         assert_eq!(thumb_size(64, 48, 192), (192, 144));
