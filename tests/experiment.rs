@@ -61,7 +61,11 @@ fn contents(dir: &Path) -> Vec<(String, Vec<u8>)> {
                         }
                         for c in e["convergence"].as_array_mut().unwrap() {
                             c["time_s"] = serde_json::Value::Null;
+                            c["runs_time_s"] = serde_json::Value::Null;
                         }
+                    }
+                    if v["pyramid"].is_object() {
+                        v["pyramid"]["pass_per_run_s"] = serde_json::Value::Null;
                     }
                     bytes = serde_json::to_vec(&v).unwrap();
                 }

@@ -347,7 +347,6 @@ pub fn write(
         header => HEADER,
         rows => rows,
         warnings => warnings,
-        timing_note => s.timings_note,
         check => check.map(|c| check_context(s, c)),
         css => Value::from_safe_string(CSS.into()),
         viewer_js => Value::from_safe_string(VIEWER_JS.replace("</", "<\\/")),
