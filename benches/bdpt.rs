@@ -8,7 +8,7 @@ use mislab::math::Rgb;
 use mislab::rng::Sampler;
 use mislab::scene::builtin::builtin;
 use mislab::transport::bdpt::{sample_pixel, Plan, Scratch, Sink};
-use mislab::transport::{render, Estimator, RenderSettings};
+use mislab::transport::{render, Estimator, RenderSettings, Strategy};
 use std::hint::black_box;
 
 /// Maximum number of path vertices of the benchmarks.
@@ -23,7 +23,7 @@ struct SumSink {
 }
 
 impl Sink for SumSink {
-    fn add(&mut self, _i: i32, _j: i32, _splat: Option<u32>, value: Rgb, weight: f64) {
+    fn add(&mut self, _st: Strategy, _splat: Option<u32>, value: Rgb, weight: f64) {
         self.sum += value * weight as f32;
     }
 }

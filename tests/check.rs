@@ -27,6 +27,7 @@ use mislab::experiment::{run, Results, RunOptions, Spec};
 use mislab::image::Image;
 use mislab::transport::bdpt::Defect;
 use mislab::transport::render::pyramid_strategies;
+use mislab::transport::Strategy;
 use mislab::transport::{render, Estimator, RenderSettings};
 use statrs::distribution::{Binomial, DiscreteCDF};
 
@@ -230,10 +231,10 @@ fn memory_input(scene_name: &str, size: Size, estimators: &[&str], seed: u64) ->
             }
         }
         if with_pyramid {
-            for (k, &(i, j)) in strategies.iter().enumerate() {
+            for (k, &st) in strategies.iter().enumerate() {
                 pyramid.push(StrategyData {
-                    i,
-                    j,
+                    i: st.i(),
+                    j: st.j(),
                     unweighted: un[k].estimate(),
                     weighted: Some(wt[k].estimate()),
                     second_moment: Some(m2[k].estimate().mean),
@@ -430,15 +431,14 @@ fn injected_defects_make_check_fail() {
             "(a) C[0,1] x 1.02",
             &cornell,
             Defect::ScaleStrategy {
-                i: 0,
-                j: 1,
+                st: Strategy::new(0, 1),
                 factor: 1.02,
             },
         ),
         (
             "(b) no cosine in C[1,1]",
             &cornell,
-            Defect::DropConnectionCosine { i: 1, j: 1 },
+            Defect::DropConnectionCosine(Strategy::new(1, 1)),
         ),
         (
             "(c) weights of n=4 sum to 0.98",
@@ -453,7 +453,7 @@ fn injected_defects_make_check_fail() {
         (
             "(b) furnace: no cosine in C[1,1]",
             &furnace,
-            Defect::DropConnectionCosine { i: 1, j: 1 },
+            Defect::DropConnectionCosine(Strategy::new(1, 1)),
         ),
         (
             "(c) furnace: weights of n=4 x 0.98",
@@ -499,8 +499,7 @@ fn smallest_detected_bias() {
     type MakeDefect = fn(f64) -> Defect;
     let defects: [(&str, MakeDefect); 2] = [
         ("C[0,1] x f", |f| Defect::ScaleStrategy {
-            i: 0,
-            j: 1,
+            st: Strategy::new(0, 1),
             factor: f as f32,
         }),
         ("weights n=4 x f", |f| Defect::ScaleWeights {

@@ -14,6 +14,7 @@ use common::{image_mean, sidak, t_test};
 use mislab::scene::builtin::furnace_with;
 use mislab::transport::bdpt::Defect;
 use mislab::transport::render::pyramid_strategies;
+use mislab::transport::Strategy;
 use mislab::transport::{render, Estimator, RenderSettings};
 
 const ALBEDO: f32 = 0.5;
@@ -40,7 +41,7 @@ fn total() -> f64 {
 /// Per-run image means of every pyramid strategy (unweighted), every
 /// per-length weighted sum, and the weighted image, for `est`.
 struct PyramidRuns {
-    strategies: Vec<(i32, i32)>,
+    strategies: Vec<Strategy>,
     unweighted: Vec<Vec<f64>>,
     per_length_weighted: Vec<Vec<f64>>,
     image: Vec<f64>,
@@ -64,9 +65,8 @@ fn pyramid_runs(est: &str, defect: Defect) -> PyramidRuns {
         assert_eq!(out.nonfinite, 0);
         let mut per_len = vec![0.0; NMAX as usize + 1];
         for (k, (_, u, w)) in out.pyramid.iter().enumerate() {
-            let (i, j) = r.strategies[k];
             r.unweighted[k].push(image_mean(u));
-            per_len[(i + j + 2) as usize] += image_mean(w);
+            per_len[r.strategies[k].n()] += image_mean(w);
         }
         for n in 2..=NMAX as usize {
             r.per_length_weighted[n].push(per_len[n]);
@@ -91,11 +91,11 @@ fn pyramid_failures(r: &PyramidRuns, level: f64, print: bool) -> Vec<String> {
             ));
         }
     };
-    for (k, &(i, j)) in r.strategies.iter().enumerate() {
+    for (k, &st) in r.strategies.iter().enumerate() {
         check(
-            format!("C[{i},{j}] unweighted"),
+            format!("{st} unweighted"),
             &r.unweighted[k],
-            expected((i + j + 2) as u32),
+            expected(st.n() as u32),
         );
     }
     for n in 2..=NMAX {
@@ -149,7 +149,7 @@ fn every_combination_matches_the_truncated_series() {
     for name in COMBINATIONS {
         let est = Estimator::parse(name).unwrap();
         let expect = match est {
-            Estimator::Strategy { i, j } => expected((i + j + 2) as u32),
+            Estimator::Strategy(st) => expected(st.n() as u32),
             _ => total(),
         };
         let means: Vec<f64> = (0..RUNS)
@@ -180,7 +180,7 @@ fn every_combination_matches_the_truncated_series() {
 #[test]
 fn negative_control_dropped_cosine_is_detected() {
     let level = sidak(ALPHA, tests_in_file());
-    let r = pyramid_runs("balance", Defect::DropConnectionCosine { i: 1, j: 1 });
+    let r = pyramid_runs("balance", Defect::DropConnectionCosine(Strategy::new(1, 1)));
     let fails = pyramid_failures(&r, level, false);
     assert!(
         fails.iter().any(|f| f.starts_with("C[1,1] unweighted")),

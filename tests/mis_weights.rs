@@ -16,9 +16,9 @@ use mislab::math::{Rgb, Vec3};
 use mislab::rng::Sampler;
 use mislab::scene::{Emission, Scene, SceneBuilder, SceneDefaults};
 use mislab::transport::bdpt::{sample_pixel, Plan, Scratch, Sink};
-use mislab::transport::mis::{can_produce, strategy_densities, weight, Combination};
-use mislab::transport::vertex::{cos_at, pdf_area, Kind, Vertex};
-use mislab::transport::Estimator;
+use mislab::transport::mis::{can_produce, strategy_densities, weight, Combination, PathDensities};
+use mislab::transport::vertex::{cos_at, pdf_area, Vertex};
+use mislab::transport::{Estimator, Strategy};
 
 /// A closed box with random materials, a random sphere or two, a quad
 /// light and a sphere light.
@@ -145,11 +145,7 @@ fn densities_from_scratch(scene: &Scene, z: &[Vertex], lens_factor: f64) -> (Vec
     let n = z.len();
     let mut fwd = vec![0.0; n];
     let mut rev = vec![0.0; n];
-    let light = if z[0].kind == Kind::Light {
-        z[0].id
-    } else {
-        z[0].light
-    };
+    let light = z[0].light;
     fwd[0] = scene.lights.pdf_point(light) as f64;
     let d01 = z[1].p - z[0].p;
     let w01 = d01.normalize();
@@ -191,13 +187,15 @@ struct Audit<'a> {
 }
 
 impl Sink for Audit<'_> {
-    fn add(&mut self, _: i32, _: i32, _: Option<u32>, _: Rgb, _: f64) {}
-    fn audit(&mut self, z: &[Vertex], fwd: &[f64], rev: &[f64], delta: &[bool], s: usize) {
+    fn add(&mut self, _: Strategy, _: Option<u32>, _: Rgb, _: f64) {}
+    fn audit(&mut self, z: &[Vertex], d: &PathDensities, st: Strategy) {
         let scene = self.scene.unwrap();
         let n = z.len();
+        let s = st.s();
+        assert_eq!((d.len(), st.n()), (n, n));
         self.paths += 1;
         self.lengths[n.min(7)] += 1;
-        if delta.iter().any(|&d| d) {
+        if d.has_delta() {
             self.delta_paths += 1;
         }
         if s == n {
@@ -205,14 +203,13 @@ impl Sink for Audit<'_> {
         }
         let (f2, r2) = densities_from_scratch(scene, z, self.lens_factor);
         for k in 0..n {
-            for (a, b) in [(fwd[k], f2[k]), (rev[k], r2[k])] {
+            for (a, b) in [(d[k].fwd, f2[k]), (d[k].rev, r2[k])] {
                 let rel = (a - b).abs() / a.abs().max(b.abs()).max(1e-30);
                 self.worst_density = self.worst_density.max(rel);
                 if rel > 1e-3 {
                     if self.density_mismatches < 3 {
-                        let kinds: Vec<_> =
-                            z.iter().map(|v| format!("{:?}{}", v.kind, v.id)).collect();
-                        eprintln!("mismatch n={n} s={s} k={k}: incremental {a:e} scratch {b:e}; fwd {fwd:?} vs {f2:?}; rev {rev:?} vs {r2:?}; {kinds:?}");
+                        let kinds: Vec<_> = z.iter().map(|v| format!("{:?}", v.kind)).collect();
+                        eprintln!("mismatch n={n} s={s} k={k}: incremental {a:e} scratch {b:e}; {d:?} vs fwd {f2:?}, rev {r2:?}; {kinds:?}");
                     }
                     self.density_mismatches += 1;
                 }
@@ -220,8 +217,8 @@ impl Sink for Audit<'_> {
         }
         let mut p = vec![0.0; n + 1];
         let mut ok = vec![false; n + 1];
-        strategy_densities(fwd, rev, &mut p);
-        can_produce(&p, delta, !scene.camera.is_pinhole(), &mut ok);
+        strategy_densities(d, &mut p);
+        can_produce(&p, d, !scene.camera.is_pinhole(), &mut ok);
         if !ok[s] {
             self.weight_failures.push(format!(
                 "strategy {s} produced a path it cannot produce (n = {n})"

@@ -43,10 +43,9 @@ fn oracle_vs_observed(defect: Defect) -> Vec<(String, f64, f64, f64)> {
         st.defect = defect;
         let out = render(&scene, &est, &st, &|_| {});
         assert_eq!(out.oracle.len(), strategies.len());
-        for (k, &(i, j)) in strategies.iter().enumerate() {
-            let n = i + j + 2;
-            let value = (ALBEDO as f64).powi(n - 2);
-            let c = if j <= 0 { 1.0 - 1.0 / lights } else { 0.0 };
+        for (k, &s) in strategies.iter().enumerate() {
+            let value = (ALBEDO as f64).powi(s.n() as i32 - 2);
+            let c = if s.j() <= 0 { 1.0 - 1.0 / lights } else { 0.0 };
             let x = &out.pyramid[k].1;
             let (mut sum, mut msum) = (0.0, 0.0);
             for (px, o) in x.data.iter().zip(&out.oracle[k].data) {
@@ -64,10 +63,10 @@ fn oracle_vs_observed(defect: Defect) -> Vec<(String, f64, f64, f64)> {
     strategies
         .iter()
         .enumerate()
-        .map(|(k, &(i, j))| {
+        .map(|(k, st)| {
             let (_, p) = t_test(&d[k], 0.0);
             let mean = d[k].iter().sum::<f64>() / d[k].len() as f64;
-            (format!("C[{i},{j}]"), p, mean, m[k])
+            (st.to_string(), p, mean, m[k])
         })
         .collect()
 }

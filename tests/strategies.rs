@@ -12,6 +12,7 @@ use common::{image_mean, sidak, t_test};
 use mislab::scene::builtin::builtin;
 use mislab::transport::bdpt::Defect;
 use mislab::transport::render::pyramid_strategies;
+use mislab::transport::Strategy;
 use mislab::transport::{render, Estimator, RenderSettings};
 
 const NMAX: u32 = 5;
@@ -33,34 +34,32 @@ fn disagreements(defect: Defect, print: bool) -> Vec<String> {
         let out = render(&scene, &est, &st, &|_| {});
         let mut per_len = vec![0.0; NMAX as usize + 1];
         for (k, (_, _, w)) in out.pyramid.iter().enumerate() {
-            let (i, j) = strategies[k];
-            per_len[(i + j + 2) as usize] += image_mean(w);
+            per_len[strategies[k].n()] += image_mean(w);
         }
         for (k, (_, u, _)) in out.pyramid.iter().enumerate() {
-            let (i, j) = strategies[k];
             let m = image_mean(u);
             means[k] += m / RUNS as f64;
-            diffs[k].push(m - per_len[(i + j + 2) as usize]);
+            diffs[k].push(m - per_len[strategies[k].n()]);
         }
     }
     // pinhole camera: C[i,-1] cannot produce anything and is left out
     let tested: Vec<usize> = (0..strategies.len())
-        .filter(|&k| strategies[k].1 != -1)
+        .filter(|&k| strategies[k].j() != -1)
         .collect();
     let level = sidak(ALPHA, tested.len());
     let mut fails = Vec::new();
     for &k in &tested {
-        let (i, j) = strategies[k];
+        let st = strategies[k];
         let (t, p) = t_test(&diffs[k], 0.0);
         if print {
             println!(
-                "C[{i},{j}] (n = {}): image mean {:.5}, t = {t:+.2}, p = {p:.3}",
-                i + j + 2,
+                "{st} (n = {}): image mean {:.5}, t = {t:+.2}, p = {p:.3}",
+                st.n(),
                 means[k]
             );
         }
         if p < level {
-            fails.push(format!("C[{i},{j}]: t = {t:.2}, p = {p:.2e}"));
+            fails.push(format!("{st}: t = {t:.2}, p = {p:.2e}"));
         }
     }
     fails
@@ -74,7 +73,7 @@ fn strategies_of_one_length_agree_on_the_cornell_box() {
 
 #[test]
 fn negative_control_dropped_cosine_disagrees() {
-    let fails = disagreements(Defect::DropConnectionCosine { i: 1, j: 1 }, false);
+    let fails = disagreements(Defect::DropConnectionCosine(Strategy::new(1, 1)), false);
     assert!(
         fails.iter().any(|f| f.starts_with("C[1,1]")),
         "dropped cosine not detected: {fails:?}"

@@ -7,7 +7,7 @@ use super::stats::Estimate;
 use crate::experiment::Results;
 use crate::image::Image;
 use crate::scene::builtin::{FURNACE_ALBEDO, FURNACE_LE};
-use crate::transport::Estimator;
+use crate::transport::{Estimator, Strategy};
 
 /// One estimator of the experiment.
 #[derive(Clone, Debug)]
@@ -33,11 +33,11 @@ pub struct StrategyData {
 
 impl StrategyData {
     pub fn name(&self) -> String {
-        format!("C[{},{}]", self.i, self.j)
+        Strategy::new(self.i, self.j).to_string()
     }
     /// Number of path vertices n = i + j + 2.
     pub fn n(&self) -> u32 {
-        (self.i + self.j + 2) as u32
+        Strategy::new(self.i, self.j).n() as u32
     }
 }
 
@@ -88,9 +88,9 @@ pub fn covered_lengths(estimator: &str, pinhole: bool, max_vertices: u32) -> Opt
     Some(
         (2..=max_vertices)
             .filter(|&n| match e {
-                Estimator::Strategy { i, j } => (i + j + 2) as u32 == n && !(pinhole && j == -1),
+                Estimator::Strategy(st) => st.n() as u32 == n && !(pinhole && st.j() == -1),
                 Estimator::Combined(_) => true,
-                _ => !(pinhole && e.chosen(n as usize) == Some(n as usize)),
+                _ => !(pinhole && e.chosen(n as usize).is_some_and(|st| st.j() == -1)),
             })
             .collect(),
     )
@@ -100,9 +100,7 @@ pub fn covered_lengths(estimator: &str, pinhole: bool, max_vertices: u32) -> Opt
 /// (`pt`, `nee`, a family, a lone C[i,j]); None for combinations and
 /// names that do not parse.
 fn single_technique(name: &str) -> Option<Estimator> {
-    Estimator::parse(name)
-        .ok()
-        .filter(|e| e.rule() == crate::transport::mis::Combination::Single)
+    Estimator::parse(name).ok().filter(|e| e.rule().is_none())
 }
 
 /// Does `estimator` cover every path (so that it estimates the same image
@@ -287,11 +285,10 @@ impl CheckInput {
             };
             let mut sum = vec![[0.0f64; 3]; e.estimate.var_mean.data.len()];
             for n in 2..=self.max_vertices {
-                let Some(s) = est.chosen(n as usize) else {
+                let Some(st) = est.chosen(n as usize) else {
                     continue;
                 };
-                let i = s as i32 - 1;
-                if let Some(k) = index(i, n as i32 - 2 - i) {
+                if let Some(k) = index(st.i(), st.j()) {
                     for (a, b) in sum.iter_mut().zip(&oracle[k]) {
                         for c in 0..3 {
                             a[c] += b[c];

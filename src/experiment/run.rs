@@ -26,6 +26,7 @@ use crate::image::write_bytes_atomically;
 use crate::rng::{hash_key, hash_str};
 use crate::scene::{load_scene, Scene};
 use crate::stats::accum::{from_bytes, to_bytes, ErrorStats, PixelStats};
+#[cfg(feature = "negative-controls")]
 use crate::transport::bdpt::Defect;
 use crate::transport::mis::Combination;
 use crate::transport::render::pyramid_strategies;
@@ -48,7 +49,7 @@ pub struct RunOptions {
     #[doc(hidden)]
     pub stop_after_runs: Option<u32>,
     /// Test-only injected defect (negative controls); never from a spec.
-    #[doc(hidden)]
+    #[cfg(feature = "negative-controls")]
     pub defect: Defect,
 }
 
@@ -130,8 +131,8 @@ fn levels(spp: u32) -> Vec<u32> {
 /// first combination in the list, else the first estimator.
 fn pyramid_owner(ests: &[Estimator]) -> usize {
     ests.iter()
-        .position(|e| e.rule() == Combination::Balance)
-        .or_else(|| ests.iter().position(|e| e.rule() != Combination::Single))
+        .position(|e| e.rule() == Some(Combination::Balance))
+        .or_else(|| ests.iter().position(|e| e.rule().is_some()))
         .unwrap_or(0)
 }
 
@@ -326,10 +327,14 @@ pub fn run(spec: &Spec, spec_dir: Option<&Path>, opts: &RunOptions) -> Result<Pa
         }
     }
     let spec_json = serde_json::to_string_pretty(spec)?;
+    // The defect's name ends the key ("None" without the feature, as with it).
+    #[cfg(feature = "negative-controls")]
+    let defect = format!("{:?}", opts.defect);
+    #[cfg(not(feature = "negative-controls"))]
+    let defect = "None";
     let spec_hash = format!(
-        "{:016x}|{:?}",
+        "{:016x}|{defect}",
         hash_key(&[hash_str(&spec_json), hash_str(&scene_id)]),
-        opts.defect
     );
     if partial.exists() && !opts.resume {
         std::fs::remove_dir_all(&partial)
@@ -384,7 +389,10 @@ pub fn run(spec: &Spec, spec_dir: Option<&Path>, opts: &RunOptions) -> Result<Pa
             st.pyramid = nstrat > 0;
             st.oracle = nstrat > 0;
             st.snapshots = lv.clone();
-            st.defect = opts.defect;
+            #[cfg(feature = "negative-controls")]
+            {
+                st.defect = opts.defect;
+            }
             let t0 = Instant::now();
             let output = render(&scene, est, &st, &|_| {});
             let dt = t0.elapsed().as_secs_f64();

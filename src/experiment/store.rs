@@ -15,7 +15,7 @@ use super::Spec;
 use crate::image::Image;
 use crate::scene::Scene;
 use crate::stats::accum::to_image;
-use crate::transport::Estimator;
+use crate::transport::{Estimator, Strategy};
 
 /// Writes an EXR, creating its folder.
 fn write_exr(path: &Path, img: &Image) -> Result<()> {
@@ -59,7 +59,7 @@ pub(crate) fn write_store(
     max_vertices: u32,
     ests: &[Estimator],
     owner: Option<usize>,
-    strategies: &[(i32, i32)],
+    strategies: &[Strategy],
     accums: &[Accum],
     reference: &Reference,
     levels: &[u32],
@@ -166,8 +166,8 @@ pub(crate) fn write_store(
         Some(k) => {
             let acc = &accums[k];
             let mut list = Vec::new();
-            for (m, &(i, j)) in strategies.iter().enumerate() {
-                let name = format!("C[{i},{j}]");
+            for (m, &st) in strategies.iter().enumerate() {
+                let name = st.to_string();
                 let base = dir.join("pyramid").join(&name);
                 let (u, wt) = &acc.pyramid[m];
                 let (uv, wv) = (u.variance(), wt.variance());
@@ -187,11 +187,11 @@ pub(crate) fn write_store(
                 }
                 list.push(StrategySummary {
                     name,
-                    i,
-                    j,
-                    s: i + 1,
-                    t: j + 1,
-                    n: i + j + 2,
+                    i: st.i(),
+                    j: st.j(),
+                    s: st.s() as i32,
+                    t: st.t() as i32,
+                    n: st.n() as i32,
                     unweighted_mean: channel_means(&u.mean),
                     weighted_mean: channel_means(&wt.mean),
                     unweighted_variance_mean: mean_of(&uv),

@@ -22,8 +22,11 @@ use crate::math::{Frame, Rgb, Vec3};
 use crate::rng::Sampler;
 use crate::scene::{Scene, NO_LIGHT};
 
-use super::mis::{can_produce, strategy_densities, weight, weight_ratio, Combination};
-pub use super::plan::{Defect, Plan, Sink};
+#[cfg(feature = "negative-controls")]
+pub use super::defect::Defect;
+use super::mis::{can_produce, strategy_densities, weight, weight_ratio, PathDensities};
+pub use super::plan::{Plan, Sink};
+use super::strategy::Strategy;
 use super::vertex::{continuation, cos_at, pdf_area, pdf_area_framed, pdf_area_own, Kind, Vertex};
 
 /// A light-walk ray that crossed the lens: C_{i,−1} with x_i = `p`.
@@ -43,13 +46,11 @@ pub struct Scratch {
     mis: Densities,
 }
 
-/// The per-vertex densities of the path of one contribution, z_0..z_{n−1}
-/// (`fwd` = p→, `rev` = p←), and buffers for the generic weight rules.
+/// The per-vertex densities of the path of one contribution, z_0..z_{n−1},
+/// and buffers for the generic weight rules (p_s and producibility).
 #[derive(Default)]
 struct Densities {
-    fwd: Vec<f64>,
-    rev: Vec<f64>,
-    delta: Vec<bool>,
+    path: PathDensities,
     p: Vec<f64>,
     ok: Vec<bool>,
 }
@@ -84,7 +85,6 @@ pub fn sample_pixel(
             ns: n,
             wo: Vec3::ZERO,
             beta: Rgb::splat(1.0 / ls.pdf_area),
-            id: ls.light,
             light: ls.light,
             delta: false,
             delta_prob: 0.0,
@@ -113,7 +113,7 @@ pub fn sample_pixel(
                     beta,
                     Mode::Importance,
                     plan.light_len,
-                    plan.defect == Defect::DropRussianRoulette,
+                    plan.divides_by_continuation(),
                 );
             }
         }
@@ -136,7 +136,6 @@ pub fn sample_pixel(
             // 1/p(y_0) = A_pe: with W_e cos/p_ω = 1/A_pe the eye walk then
             // starts with throughput exactly 1 at y_1.
             beta: Rgb::splat(1.0 / camera.lens_pdf_area()),
-            id: 0,
             light: NO_LIGHT,
             delta: false,
             delta_prob: 0.0,
@@ -154,28 +153,28 @@ pub fn sample_pixel(
                 Rgb::ONE,
                 Mode::Radiance,
                 plan.eye_len,
-                plan.defect == Defect::DropRussianRoulette,
+                plan.divides_by_continuation(),
             );
         }
     }
 
     // C_{−1,j}: the eye walk itself reached an emitter at y_j.
     for j in 1..sc.eye.len() {
-        if sc.eye[j].light != NO_LIGHT && plan.needs(-1, j as i32) {
+        if sc.eye[j].light != NO_LIGHT && plan.needs(Strategy::new(-1, j as i32)) {
             eye_hits_light(plan, sc, j, sink);
         }
     }
     // C_{i,−1}: the light walk crossed the lens.
     for h in 0..sc.lens_hits.len() {
         let hit = sc.lens_hits[h];
-        if plan.needs(hit.i as i32, -1) {
+        if plan.needs(Strategy::new(hit.i as i32, -1)) {
             light_hits_lens(plan, sc, hit, sink);
         }
     }
     // C_{i,j}, i, j ≥ 0: one deterministic edge x_i — y_j.
     for i in 0..sc.light.len() {
         for j in 0..sc.eye.len() {
-            if plan.needs(i as i32, j as i32) {
+            if plan.needs(Strategy::new(i as i32, j as i32)) {
                 rays += connect(plan, sc, i, j, sink);
             }
         }
@@ -200,7 +199,7 @@ fn walk(
     mut beta: Rgb,
     mode: Mode,
     max_len: usize,
-    drop_rr: bool,
+    divide_by_rr: bool,
 ) -> u64 {
     let mut rays = 0;
     // Shading frame and local wo of the previous vertex when it is a
@@ -242,13 +241,14 @@ fn walk(
             None => pdf_area_own(scene, prev, sp.p, sp.ng),
         } as f32;
         path.push(Vertex {
-            kind: Kind::Surface,
+            kind: Kind::Surface {
+                material: prim.material,
+            },
             p: sp.p,
             ng: sp.ng,
             ns: sp.ns,
             wo,
             beta,
-            id: prim.material,
             light: prim.light,
             delta: bsdf.is_delta(),
             delta_prob: 0.0,
@@ -282,7 +282,7 @@ fn walk(
             break;
         }
         let wi = frame.to_world(bs.wi);
-        let rr = if drop_rr { 1.0 } else { p_cont };
+        let rr = if divide_by_rr { p_cont } else { 1.0 };
         let mut factor = bs.f * (bs.wi.z.abs() / (bs.pdf * rr));
         if mode == Mode::Importance {
             factor *= shading_correction(sp.ng, sp.ns, wo, wi);
@@ -312,78 +312,70 @@ fn shading_correction(ng: Vec3, ns: Vec3, wo: Vec3, wi: Vec3) -> f32 {
     }
 }
 
-/// Weight of strategy s for the path whose densities are in `d`: the
-/// one-pass ratio form (`mis::weight_ratio`) for uniform, balance and
-/// power, else the strategy densities p_s and `mis::weight`.
-fn weigh(plan: &Plan, d: &mut Densities, s: usize) -> f64 {
-    let n = d.fwd.len();
-    if plan.rule == Combination::Single {
-        return if plan.estimator.chosen(n) == Some(s) {
+/// Weight of strategy `st` for the path whose densities are in `d`: 1 or
+/// 0 for single-technique estimators, the one-pass ratio form
+/// (`mis::weight_ratio`) for uniform, balance and power, else the strategy
+/// densities p_s and `mis::weight`.
+fn weigh(plan: &Plan, d: &mut Densities, st: Strategy) -> f64 {
+    let Some(rule) = plan.rule else {
+        return if plan.estimator.chosen(st.n()) == Some(st) {
             1.0
         } else {
             0.0
         };
-    }
-    if let Some(w) = weight_ratio(plan.rule, s, &d.fwd, &d.rev, &d.delta, plan.lens_hittable) {
+    };
+    if let Some(w) = weight_ratio(rule, st.s(), &d.path, plan.lens_hittable) {
         return w;
     }
     all_strategies(plan, d);
-    weight(plan.rule, s, &d.p, &d.ok)
+    weight(rule, st.s(), &d.p, &d.ok)
 }
 
 /// Fills `d.p` with p_s for s = 0..=n and `d.ok` with which strategies
 /// can produce the path (`mis::strategy_densities`, `mis::can_produce`).
 fn all_strategies(plan: &Plan, d: &mut Densities) {
-    let n = d.fwd.len();
+    let n = d.path.len();
     d.p.resize(n + 1, 0.0);
     d.ok.resize(n + 1, false);
-    strategy_densities(&d.fwd, &d.rev, &mut d.p);
-    can_produce(&d.p, &d.delta, plan.lens_hittable, &mut d.ok);
+    strategy_densities(&d.path, &mut d.p);
+    can_produce(&d.p, &d.path, plan.lens_hittable, &mut d.ok);
 }
 
-/// Hands one contribution of C_{i,j} (strategy s, densities in `d`, the
-/// subpaths in `light` and `eye`) to the sink: weight, injected defects
-/// (tests), audit (tests).
+/// Hands one contribution of C_{i,j} (densities in `d`, the subpaths in
+/// `light` and `eye`, `lens`: the lens vertex of a light walk that crossed
+/// it) to the sink: weight, injected defects and audit (tests), oracle.
 #[allow(clippy::too_many_arguments)]
 fn emit(
     plan: &Plan,
     d: &mut Densities,
-    light: &[Vertex],
-    eye: &[Vertex],
-    i: i32,
-    j: i32,
+    _light: &[Vertex],
+    _eye: &[Vertex],
+    st: Strategy,
     splat: Option<u32>,
-    mut value: Rgb,
-    lens: Option<Vertex>,
+    value: Rgb,
+    _lens: Option<Vertex>,
     sink: &mut impl Sink,
 ) {
-    let s = (i + 1) as usize;
-    let n = d.fwd.len();
-    let mut w = weigh(plan, d, s);
-    match plan.defect {
-        Defect::ScaleStrategy {
-            i: di,
-            j: dj,
-            factor,
-        } if (di, dj) == (i, j) => value *= factor,
-        Defect::ScaleWeights { n: dn, factor } if dn == n => w *= factor,
-        _ => {}
-    }
+    let w = weigh(plan, d, st);
+    let (value, w) = plan.injected(st, value, w);
+    #[cfg(feature = "negative-controls")]
     if plan.audit {
-        let mut z: Vec<Vertex> = Vec::with_capacity(n);
+        let mut z: Vec<Vertex> = Vec::with_capacity(st.n());
         // a lens hit is x_i itself: the light vertices are x_0..x_{i-1}
-        let light_count = if lens.is_some() { i } else { i + 1 };
-        z.extend_from_slice(&light[..light_count.max(0) as usize]);
-        z.extend(lens);
-        if j >= 0 {
-            z.extend(eye[..=j as usize].iter().rev());
-        }
-        sink.audit(&z, &d.fwd, &d.rev, &d.delta, s);
+        let light_count = if _lens.is_some() {
+            st.i()
+        } else {
+            st.s() as i32
+        };
+        z.extend_from_slice(&_light[..light_count.max(0) as usize]);
+        z.extend(_lens);
+        z.extend(_eye[..st.t()].iter().rev());
+        sink.audit(&z, &d.path, st);
     }
     if plan.oracle {
-        oracle_terms(plan, d, s, splat, value, sink);
+        oracle_terms(plan, d, st.s(), splat, value, sink);
     }
-    sink.add(i, j, splat, value, w);
+    sink.add(st, splat, value, w);
 }
 
 /// The variance oracle of `check` (src/check/mod.rs): the sample x_t of
@@ -405,7 +397,7 @@ fn oracle_terms(
     value: Rgb,
     sink: &mut impl Sink,
 ) {
-    let n = d.fwd.len();
+    let n = d.path.len();
     all_strategies(plan, d);
     if !d.ok[t] {
         return;
@@ -420,27 +412,25 @@ fn oracle_terms(
     }
     let sum: f64 = (0..=n).filter(|&m| d.ok[m]).map(|m| d.p[m]).sum();
     let share = d.p[t] / sum;
+    let ratio = plan.oracle_keeps_ratio();
     for m in (0..=n).filter(|&m| d.ok[m]) {
-        let k = if plan.defect == Defect::OracleWithoutRatio {
-            share
-        } else {
+        let k = if ratio {
             share * (d.p[t] / d.p[m])
+        } else {
+            share
         };
         if !k.is_finite() {
             continue;
         }
-        let i = m as i32 - 1;
-        let j = n as i32 - 2 - i;
-        sink.second_moment(i, j, splat, [f2[0] * k, f2[1] * k, f2[2] * k]);
+        let m2 = [f2[0] * k, f2[1] * k, f2[2] * k];
+        sink.second_moment(Strategy::from_s(m, n), splat, m2);
     }
 }
 
 /// Sizes the density buffers for a path of n vertices. The entries keep
 /// stale values: every caller writes all n of them.
 fn reset(d: &mut Densities, n: usize) {
-    d.fwd.resize(n, 0.0);
-    d.rev.resize(n, 0.0);
-    d.delta.resize(n, false);
+    d.path.resize(n);
 }
 
 /// Copies the light vertices x_0..x_i to z_0..z_i and the eye vertices
@@ -452,16 +442,17 @@ fn copy_subpaths(
     i: Option<usize>,
     j: Option<usize>,
 ) {
-    let n = d.fwd.len();
+    let z = &mut d.path;
+    let n = z.len();
     if let Some(i) = i {
         for (k, v) in light[..=i].iter().enumerate() {
-            (d.fwd[k], d.rev[k], d.delta[k]) = (v.pdf_fwd as f64, v.pdf_rev as f64, v.delta);
+            (z[k].fwd, z[k].rev, z[k].delta) = (v.pdf_fwd as f64, v.pdf_rev as f64, v.delta);
         }
     }
     if let Some(j) = j {
         for (m, v) in eye[..=j].iter().enumerate() {
-            let z = n - 1 - m;
-            (d.fwd[z], d.rev[z], d.delta[z]) = (v.pdf_rev as f64, v.pdf_fwd as f64, v.delta);
+            let k = n - 1 - m;
+            (z[k].fwd, z[k].rev, z[k].delta) = (v.pdf_rev as f64, v.pdf_fwd as f64, v.delta);
         }
     }
 }
@@ -480,14 +471,14 @@ fn eye_hits_light(plan: &Plan, sc: &mut Scratch, j: usize, sink: &mut impl Sink)
     copy_subpaths(d, &sc.light, &sc.eye, None, Some(j));
     // y_j as the light endpoint: p(y) and the emission density towards y_{j−1}.
     let prev = &sc.eye[j - 1];
-    d.fwd[0] = scene.lights.pdf_point(y.light) as f64;
-    d.delta[0] = false;
+    let z = &mut d.path;
+    z[0].fwd = scene.lights.pdf_point(y.light) as f64;
+    z[0].delta = false;
     let d2 = (prev.p - y.p).length_squared() as f64;
-    d.fwd[1] =
+    z[1].fwd =
         scene.lights.pdf_direction(y.light, y.ng, y.wo) as f64 * cos_at(prev.ng, y.wo) as f64 / d2;
-    emit(
-        plan, d, &sc.light, &sc.eye, -1, j as i32, None, value, None, sink,
-    );
+    let st = Strategy::new(-1, j as i32);
+    emit(plan, d, &sc.light, &sc.eye, st, None, value, None, sink);
 }
 
 /// C_{i,−1}: the light walk crossed the lens at x_i = `hit.p`, n = i + 1.
@@ -511,37 +502,32 @@ fn light_hits_lens(plan: &Plan, sc: &mut Scratch, hit: LensHit, sink: &mut impl 
         ng: camera.forward,
         ns: camera.forward,
         wo: Vec3::ZERO,
+        light: NO_LIGHT,
+        delta: false,
         ..prev
     };
-    d.fwd[i] = pdf_area_own(scene, &prev, hit.p, camera.forward);
-    d.rev[i] = camera.lens_pdf_area() as f64;
-    d.delta[i] = false;
-    d.rev[i - 1] = pdf_area(scene, &lens, Vec3::ZERO, prev.p, prev.ng);
+    let z = &mut d.path;
+    z[i].fwd = pdf_area_own(scene, &prev, hit.p, camera.forward);
+    z[i].rev = camera.lens_pdf_area() as f64;
+    z[i].delta = false;
+    z[i - 1].rev = pdf_area(scene, &lens, Vec3::ZERO, prev.p, prev.ng);
     if i >= 2 {
         let pp = &sc.light[i - 2];
-        d.rev[i - 2] = pdf_area(scene, &prev, -to_prev, pp.p, pp.ng);
+        z[i - 2].rev = pdf_area(scene, &prev, -to_prev, pp.p, pp.ng);
     }
     let px = Some(camera.pixel_index(raster) as u32);
-    emit(
-        plan,
-        d,
-        &sc.light,
-        &sc.eye,
-        i as i32,
-        -1,
-        px,
-        value,
-        Some(lens),
-        sink,
-    );
+    let st = Strategy::new(i as i32, -1);
+    emit(plan, d, &sc.light, &sc.eye, st, px, value, Some(lens), sink);
 }
 
 /// C_{i,j}, i, j ≥ 0: connect x_i and y_j with one deterministic edge.
 fn connect(plan: &Plan, sc: &mut Scratch, i: usize, j: usize, sink: &mut impl Sink) -> u64 {
     let scene = plan.scene;
     let camera = &scene.camera;
+    let st = Strategy::new(i as i32, j as i32);
     let (x, y) = (&sc.light[i], &sc.eye[j]);
-    if (x.kind == Kind::Surface && x.delta) || (y.kind == Kind::Surface && y.delta) {
+    // Only surface vertices scatter, so only they can be delta.
+    if x.delta || y.delta {
         return 0;
     }
     let d = y.p - x.p;
@@ -551,9 +537,15 @@ fn connect(plan: &Plan, sc: &mut Scratch, i: usize, j: usize, sink: &mut impl Si
     }
     let w = d / d2.sqrt(); // from x_i towards y_j
 
-    // The eye end: W_e at the lens (j = 0, splatted) or f at y_j. `ly`, `lx`:
-    // a surface end's shading frame and local wo, wi (reused below).
-    let (fy, cos_y, splat, ly) = if j == 0 {
+    // The eye end: f at a surface y_j, or W_e at the lens y_0 (splatted).
+    // `ly`, `lx`: a surface end's shading frame and local wo, wi (reused
+    // below).
+    let (fy, cos_y, splat, ly) = if let Kind::Surface { material } = y.kind {
+        let frame = Frame::from_normal(y.ns);
+        let (wo, wi) = (frame.to_local(y.wo), frame.to_local(-w));
+        let f = scene.materials[material as usize].eval(wo, wi, Mode::Radiance);
+        (f, wi.z.abs(), None, Some((frame, wo, wi)))
+    } else {
         let Some(r) = camera.raster_of(y.p, -w) else {
             return 0;
         };
@@ -564,33 +556,26 @@ fn connect(plan: &Plan, sc: &mut Scratch, i: usize, j: usize, sink: &mut impl Si
             Some(camera.pixel_index(r) as u32),
             None,
         )
-    } else {
-        let frame = Frame::from_normal(y.ns);
-        let (wo, wi) = (frame.to_local(y.wo), frame.to_local(-w));
-        let f = scene.materials[y.id as usize].eval(wo, wi, Mode::Radiance);
-        (f, wi.z.abs(), None, Some((frame, wo, wi)))
     };
-    // The light end: L_e at x_0 or f at x_i (with the adjoint correction).
-    let (fx, cos_x, lx) = if i == 0 {
-        (
-            scene.lights.radiance(x.id, x.ng, w),
-            x.ng.dot(w).abs(),
-            None,
-        )
-    } else {
+    // The light end: f at a surface x_i (with the adjoint correction), or
+    // L_e at x_0.
+    let (fx, cos_x, lx) = if let Kind::Surface { material } = x.kind {
         let frame = Frame::from_normal(x.ns);
         let (wo, wi) = (frame.to_local(x.wo), frame.to_local(w));
-        let f = scene.materials[x.id as usize].eval(wo, wi, Mode::Importance);
+        let f = scene.materials[material as usize].eval(wo, wi, Mode::Importance);
         (
             f * shading_correction(x.ng, x.ns, x.wo, w),
             wi.z.abs(),
             Some((frame, wo, wi)),
         )
+    } else {
+        (
+            scene.lights.radiance(x.light, x.ng, w),
+            x.ng.dot(w).abs(),
+            None,
+        )
     };
-    let cos_y = match plan.defect {
-        Defect::DropConnectionCosine { i: di, j: dj } if (di, dj) == (i as i32, j as i32) => 1.0,
-        _ => cos_y,
-    };
+    let cos_y = plan.connection_cosine(st, cos_y);
     let value = x.beta * fx * fy * y.beta * (cos_x * cos_y / d2);
     if !(value.max_element() > 0.0) {
         return 0;
@@ -598,32 +583,28 @@ fn connect(plan: &Plan, sc: &mut Scratch, i: usize, j: usize, sink: &mut impl Si
     if !scene.visible(x.p, x.ng, y.p, y.ng) {
         return 1;
     }
-    let n = i + j + 2;
     let d = &mut sc.mis;
-    reset(d, n);
+    reset(d, st.n());
     copy_subpaths(d, &sc.light, &sc.eye, Some(i), Some(j));
     // Densities around the new edge (`pdf_area` / `pdf_area_own` with the
     // frames at hand).
-    match &ly {
-        Some((frame, wo, _)) => {
-            d.rev[i] = pdf_area_framed(scene, y, frame, *wo, Some(y.cont), x.p, x.ng)
-        }
-        None => d.rev[i] = pdf_area_own(scene, y, x.p, x.ng),
-    }
+    let z = &mut d.path;
+    z[i].rev = match &ly {
+        Some((frame, wo, _)) => pdf_area_framed(scene, y, frame, *wo, Some(y.cont), x.p, x.ng),
+        None => pdf_area_own(scene, y, x.p, x.ng),
+    };
     match &lx {
         Some((frame, wo, wi)) => {
             let xp = &sc.light[i - 1];
-            d.rev[i - 1] = pdf_area_framed(scene, x, frame, *wi, None, xp.p, xp.ng);
-            d.fwd[i + 1] = pdf_area_framed(scene, x, frame, *wo, Some(x.cont), y.p, y.ng);
+            z[i - 1].rev = pdf_area_framed(scene, x, frame, *wi, None, xp.p, xp.ng);
+            z[i + 1].fwd = pdf_area_framed(scene, x, frame, *wo, Some(x.cont), y.p, y.ng);
         }
-        None => d.fwd[i + 1] = pdf_area_own(scene, x, y.p, y.ng),
+        None => z[i + 1].fwd = pdf_area_own(scene, x, y.p, y.ng),
     }
     if let Some((frame, _, wi)) = &ly {
         let yp = &sc.eye[j - 1];
-        d.fwd[i + 2] = pdf_area_framed(scene, y, frame, *wi, None, yp.p, yp.ng);
+        z[i + 2].fwd = pdf_area_framed(scene, y, frame, *wi, None, yp.p, yp.ng);
     }
-    emit(
-        plan, d, &sc.light, &sc.eye, i as i32, j as i32, splat, value, None, sink,
-    );
+    emit(plan, d, &sc.light, &sc.eye, st, splat, value, None, sink);
     1
 }

@@ -8,9 +8,10 @@
 //! (= `family:j=-1`), `lt-nee` (= `family:j=0`), `uniform`, `balance`
 //! (alias `bdpt`), `power` / `power:β` (default β = 2), `max`, `cutoff:α`.
 
-use anyhow::{bail, Result};
+use anyhow::{anyhow, bail, Result};
 
-use super::mis::{strategy_s, Combination};
+use super::mis::Combination;
+use super::strategy::Strategy;
 
 /// The valid name forms, for error messages and `mislab list`.
 pub const ESTIMATOR_FORMS: &[(&str, &str)] = &[
@@ -58,7 +59,7 @@ pub const ESTIMATOR_FORMS: &[(&str, &str)] = &[
 #[derive(Clone, Debug, PartialEq)]
 pub enum Estimator {
     /// C_{i,j} alone, unweighted.
-    Strategy { i: i32, j: i32 },
+    Strategy(Strategy),
     /// `family:i=K`.
     FamilyI(i32),
     /// `family:j=K`.
@@ -98,15 +99,11 @@ impl Estimator {
             "power" => Estimator::Combined(Combination::Power(2.0)),
             "max" => Estimator::Combined(Combination::Maximum),
             _ => {
-                if let Some(rest) = n.strip_prefix("C[").and_then(|r| r.strip_suffix(']')) {
-                    let parts: Vec<&str> = rest.split(',').collect();
-                    if parts.len() != 2 {
-                        bail!("estimator '{n}': expected C[i,j]");
-                    }
-                    Estimator::Strategy {
-                        i: parse_index(parts[0], n)?,
-                        j: parse_index(parts[1], n)?,
-                    }
+                if n.starts_with("C[") {
+                    let st = n
+                        .parse::<Strategy>()
+                        .map_err(|e| anyhow!("estimator {e}"))?;
+                    Estimator::Strategy(st)
                 } else if let Some(k) = n.strip_prefix("family:i=") {
                     Estimator::FamilyI(parse_index(k, n)?)
                 } else if let Some(k) = n.strip_prefix("family:j=") {
@@ -136,7 +133,7 @@ impl Estimator {
     /// The canonical name (parses back to the same estimator).
     pub fn name(&self) -> String {
         match self {
-            Estimator::Strategy { i, j } => format!("C[{i},{j}]"),
+            Estimator::Strategy(st) => st.to_string(),
             Estimator::FamilyI(-1) => "pt".into(),
             Estimator::FamilyJ(-1) => "lt".into(),
             Estimator::FamilyJ(0) => "lt-nee".into(),
@@ -148,37 +145,38 @@ impl Estimator {
             Estimator::Combined(Combination::Power(b)) => format!("power:{b}"),
             Estimator::Combined(Combination::Maximum) => "max".into(),
             Estimator::Combined(Combination::Cutoff(a)) => format!("cutoff:{a}"),
-            Estimator::Combined(Combination::Single) => unreachable!(),
         }
     }
 
-    /// For single-technique estimators: the one strategy s used for paths
-    /// of n vertices (None: this estimator uses no strategy for that length).
-    pub fn chosen(&self, n: usize) -> Option<usize> {
-        let n = n as i32;
-        let s_of_i = |i: i32| Some(strategy_s(i));
+    /// For single-technique estimators: the one strategy used for paths
+    /// of n vertices (None: this estimator uses no strategy for that
+    /// length, or it combines strategies).
+    pub fn chosen(&self, n: usize) -> Option<Strategy> {
+        // C[i, n−2−i] with i clamped to the path: i ∈ −1..=n−1.
+        let with_i = |i: i32| Some(Strategy::new(i, n as i32 - 2 - i));
         match *self {
-            Estimator::Strategy { i, j } => (i + j + 2 == n).then(|| strategy_s(i)),
-            Estimator::FamilyI(k) => s_of_i(k.min(n - 1)),
-            Estimator::FamilyJ(k) => s_of_i(n - 2 - k.min(n - 1)),
-            Estimator::Nee => s_of_i(if n == 2 { -1 } else { 0 }),
+            Estimator::Strategy(st) => (st.n() == n).then_some(st),
+            Estimator::FamilyI(k) => with_i(k.min(n as i32 - 1)),
+            Estimator::FamilyJ(k) => with_i(n as i32 - 2 - k.min(n as i32 - 1)),
+            Estimator::Nee => with_i(if n == 2 { -1 } else { 0 }),
             Estimator::Combined(_) => None,
         }
     }
 
-    /// The combination rule (Single for one-strategy-per-length estimators).
-    pub fn rule(&self) -> Combination {
+    /// The combination rule; None for the single-technique estimators
+    /// (one strategy per path length, weight 1: [`Estimator::chosen`]).
+    pub fn rule(&self) -> Option<Combination> {
         match self {
-            Estimator::Combined(c) => *c,
-            _ => Combination::Single,
+            Estimator::Combined(c) => Some(*c),
+            _ => None,
         }
     }
 
     /// Does this estimator give C_{i,j} a (possibly) non-zero weight?
-    pub fn uses(&self, i: i32, j: i32) -> bool {
+    pub fn uses(&self, st: Strategy) -> bool {
         match self {
             Estimator::Combined(_) => true,
-            _ => self.chosen((i + j + 2) as usize) == Some(strategy_s(i)),
+            _ => self.chosen(st.n()) == Some(st),
         }
     }
 
@@ -187,13 +185,13 @@ impl Estimator {
     /// covers every path).
     pub fn coverage_notes(&self, pinhole: bool, has_delta: bool, max_vertices: u32) -> Vec<String> {
         let mut notes = Vec::new();
-        if self.rule() != Combination::Single {
+        if self.rule().is_some() {
             return notes;
         }
         let name = self.name();
         if pinhole {
             let missed: Vec<String> = (2..=max_vertices as usize)
-                .filter(|&n| self.chosen(n) == Some(n))
+                .filter(|&n| self.chosen(n).is_some_and(|st| st.j() == -1))
                 .map(|n| n.to_string())
                 .collect();
             if !missed.is_empty() {
@@ -203,15 +201,15 @@ impl Estimator {
                 ));
             }
         }
-        if let Estimator::Strategy { i, j } = *self {
+        if let Estimator::Strategy(st) = *self {
             notes.push(format!(
                 "{name}: a single strategy estimates only the paths of {} vertices",
-                i + j + 2
+                st.n()
             ));
         }
         if has_delta {
             let uses_connection = (2..=max_vertices as usize)
-                .any(|n| matches!(self.chosen(n), Some(s) if s > 0 && s < n));
+                .any(|n| self.chosen(n).is_some_and(|st| st.i() >= 0 && st.j() >= 0));
             if uses_connection {
                 notes.push(format!(
                     "{name}: the scene has delta materials (mirror/glass); paths whose chosen connection touches a delta vertex are missed"
@@ -257,26 +255,33 @@ mod tests {
             "{err}"
         );
         assert!(Estimator::parse("C[-2,1]").is_err());
+        let err = Estimator::parse("C[-2,1]").unwrap_err().to_string();
+        assert!(
+            err.contains("estimator 'C[-2,1]'") && err.contains(">= -1"),
+            "{err}"
+        );
         assert!(Estimator::parse("cutoff:2").is_err());
     }
 
     #[test]
     fn families_follow_notation_md() {
+        let s = |e: &Estimator, n: usize| e.chosen(n).map(Strategy::s);
         // pt: C[-1,n-1], i.e. s = 0
-        assert_eq!(Estimator::parse("pt").unwrap().chosen(5), Some(0));
+        assert_eq!(s(&Estimator::parse("pt").unwrap(), 5), Some(0));
         // nee: C[-1,1] for n = 2, C[0,n-2] else
         let nee = Estimator::parse("nee").unwrap();
-        assert_eq!((nee.chosen(2), nee.chosen(4)), (Some(0), Some(1)));
+        assert_eq!((s(&nee, 2), s(&nee, 4)), (Some(0), Some(1)));
         // lt: C[n-1,-1] = s = n; lt-nee: C[n-2,0] = s = n-1
-        assert_eq!(Estimator::parse("lt").unwrap().chosen(4), Some(4));
-        assert_eq!(Estimator::parse("lt-nee").unwrap().chosen(4), Some(3));
+        assert_eq!(s(&Estimator::parse("lt").unwrap(), 4), Some(4));
+        assert_eq!(s(&Estimator::parse("lt-nee").unwrap(), 4), Some(3));
         // family:i=2 falls back for short paths: n = 2 -> i = 1 (s = 2)
         let f = Estimator::parse("family:i=2").unwrap();
-        assert_eq!(
-            (f.chosen(2), f.chosen(3), f.chosen(6)),
-            (Some(2), Some(3), Some(3))
-        );
+        assert_eq!((s(&f, 2), s(&f, 3), s(&f, 6)), (Some(2), Some(3), Some(3)));
         let g = Estimator::parse("family:j=1").unwrap();
-        assert_eq!((g.chosen(2), g.chosen(5)), (Some(0), Some(3)));
+        assert_eq!((s(&g, 2), s(&g, 5)), (Some(0), Some(3)));
+        assert_eq!(
+            Estimator::parse("C[1,2]").unwrap().chosen(5),
+            Some(Strategy::new(1, 2))
+        );
     }
 }

@@ -20,60 +20,138 @@
 /// as tied.
 const TIE: f64 = 1e-4;
 
-/// The strategy index s of C_{i,j}.
-#[inline]
-pub fn strategy_s(i: i32) -> usize {
-    (i + 1) as usize
+/// p→(z_k), p←(z_k) and the delta flag of one path vertex z_k.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct VertexDensity {
+    /// p→(z_k): area density of z_k sampled from the light side.
+    pub fwd: f64,
+    /// p←(z_k): area density of z_k sampled from the eye side.
+    pub rev: f64,
+    /// z_k scattered with a delta lobe (its densities are the lobe
+    /// probability with the geometric factors).
+    pub delta: bool,
 }
 
-/// p_s for s = 0..=n from the per-vertex densities (`fwd` = p→, `rev` =
-/// p←, both of length n), written to `out` (length n + 1).
-pub fn strategy_densities(fwd: &[f64], rev: &[f64], out: &mut [f64]) {
-    let n = fwd.len();
-    debug_assert!(rev.len() == n && out.len() == n + 1);
+/// The per-vertex densities of one path z_0..z_{n−1}: what every weight
+/// rule needs, one [`VertexDensity`] per vertex.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct PathDensities {
+    z: Vec<VertexDensity>,
+}
+
+impl PathDensities {
+    /// From the three per-vertex sequences p→, p←, delta (equal lengths).
+    pub fn new(fwd: &[f64], rev: &[f64], delta: &[bool]) -> PathDensities {
+        assert!(fwd.len() == rev.len() && rev.len() == delta.len());
+        let z = (fwd.iter().zip(rev).zip(delta))
+            .map(|((&fwd, &rev), &delta)| VertexDensity { fwd, rev, delta })
+            .collect();
+        PathDensities { z }
+    }
+
+    /// n, the number of path vertices.
+    #[inline]
+    pub fn len(&self) -> usize {
+        self.z.len()
+    }
+
+    #[inline]
+    pub fn is_empty(&self) -> bool {
+        self.z.is_empty()
+    }
+
+    /// Sizes the path to n vertices; entries already present keep their
+    /// (stale) values, so a caller writes all n of them.
+    #[inline]
+    pub fn resize(&mut self, n: usize) {
+        self.z.resize(n, VertexDensity::default());
+    }
+
+    /// The vertices z_0..z_{n−1}.
+    #[inline]
+    pub fn vertices(&self) -> &[VertexDensity] {
+        &self.z
+    }
+
+    /// p→(z_k) for k = 0..n.
+    pub fn fwd(&self) -> impl Iterator<Item = f64> + '_ {
+        self.z.iter().map(|v| v.fwd)
+    }
+
+    /// p←(z_k) for k = 0..n.
+    pub fn rev(&self) -> impl Iterator<Item = f64> + '_ {
+        self.z.iter().map(|v| v.rev)
+    }
+
+    /// Does the path have a delta vertex?
+    pub fn has_delta(&self) -> bool {
+        self.z.iter().any(|v| v.delta)
+    }
+}
+
+impl std::ops::Index<usize> for PathDensities {
+    type Output = VertexDensity;
+    #[inline]
+    fn index(&self, k: usize) -> &VertexDensity {
+        &self.z[k]
+    }
+}
+
+impl std::ops::IndexMut<usize> for PathDensities {
+    #[inline]
+    fn index_mut(&mut self, k: usize) -> &mut VertexDensity {
+        &mut self.z[k]
+    }
+}
+
+/// p_s for s = 0..=n from the per-vertex densities, written to `out`
+/// (length n + 1).
+pub fn strategy_densities(d: &PathDensities, out: &mut [f64]) {
+    let z = d.vertices();
+    let n = z.len();
+    debug_assert!(out.len() == n + 1);
     // out[s] = prefix_fwd(s) * suffix_rev(s)
     let mut suffix = 1.0;
     out[n] = 1.0;
     for s in (0..n).rev() {
-        suffix *= rev[s];
+        suffix *= z[s].rev;
         out[s] = suffix;
     }
     let mut prefix = 1.0;
     for s in 0..=n {
         out[s] *= prefix;
         if s < n {
-            prefix *= fwd[s];
+            prefix *= z[s].fwd;
         }
     }
 }
 
-/// Structural validity of strategy s for a path with the given delta flags
-/// (see the module doc).
+/// Structural validity of strategy s for a path with the delta flags of
+/// `d` (see the module doc).
 #[inline]
-pub fn structurally_valid(s: usize, delta: &[bool], lens_hittable: bool) -> bool {
-    let n = delta.len();
+pub fn structurally_valid(s: usize, d: &PathDensities, lens_hittable: bool) -> bool {
+    let n = d.len();
     if s == 0 {
         true
     } else if s == n {
         lens_hittable
     } else {
-        !delta[s - 1] && !delta[s]
+        !d[s - 1].delta && !d[s].delta
     }
 }
 
 /// Which strategies can produce the path: structurally valid and p_s > 0.
-pub fn can_produce(p: &[f64], delta: &[bool], lens_hittable: bool, out: &mut [bool]) {
+pub fn can_produce(p: &[f64], d: &PathDensities, lens_hittable: bool, out: &mut [bool]) {
     for s in 0..p.len() {
-        out[s] = p[s] > 0.0 && p[s].is_finite() && structurally_valid(s, delta, lens_hittable);
+        out[s] = p[s] > 0.0 && p[s].is_finite() && structurally_valid(s, d, lens_hittable);
     }
 }
 
 /// A combination rule: the weight of strategy `s` for a path whose
 /// strategy densities are `p` and producibility `ok` (both length n + 1).
+/// (The single-technique estimators have no rule: `Estimator::chosen`.)
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Combination {
-    /// One strategy per path length, chosen by `choose(n)`; weight 1.
-    Single,
     /// w = 1 / #{strategies able to produce the path}.
     Uniform,
     /// w_s = p_s / Σ p_m.
@@ -87,16 +165,13 @@ pub enum Combination {
     Cutoff(f64),
 }
 
-/// Weight of strategy `s` under a multi-strategy rule (not `Single`).
+/// Weight of strategy `s` under `rule`.
 pub fn weight(rule: Combination, s: usize, p: &[f64], ok: &[bool]) -> f64 {
     if !ok[s] {
         return 0.0;
     }
     let ps = p[s];
     match rule {
-        Combination::Single => {
-            unreachable!("single-technique weights come from the estimator's choice")
-        }
         Combination::Uniform => 1.0 / ok.iter().filter(|&&b| b).count() as f64,
         Combination::Balance => {
             // Σ (p_m / p_s) is better conditioned than dividing sums.
@@ -154,18 +229,14 @@ pub fn weight(rule: Combination, s: usize, p: &[f64], ok: &[bool]) -> f64 {
 pub fn weight_ratio(
     rule: Combination,
     t: usize,
-    fwd: &[f64],
-    rev: &[f64],
-    delta: &[bool],
+    d: &PathDensities,
     lens_hittable: bool,
 ) -> Option<f64> {
     match rule {
-        Combination::Uniform => Some(ratio_sum(t, fwd, rev, delta, lens_hittable, |_| 1.0)),
-        Combination::Balance => Some(ratio_sum(t, fwd, rev, delta, lens_hittable, |r| r)),
-        Combination::Power(b) if b == 2.0 => {
-            Some(ratio_sum(t, fwd, rev, delta, lens_hittable, |r| r * r))
-        }
-        Combination::Power(b) => Some(ratio_sum(t, fwd, rev, delta, lens_hittable, |r| r.powf(b))),
+        Combination::Uniform => Some(ratio_sum(t, d, lens_hittable, |_| 1.0)),
+        Combination::Balance => Some(ratio_sum(t, d, lens_hittable, |r| r)),
+        Combination::Power(b) if b == 2.0 => Some(ratio_sum(t, d, lens_hittable, |r| r * r)),
+        Combination::Power(b) => Some(ratio_sum(t, d, lens_hittable, |r| r.powf(b))),
         _ => None,
     }
 }
@@ -174,33 +245,28 @@ pub fn weight_ratio(
 /// Π_{k≥t} p←(z_k) is not positive and finite. Otherwise each of those
 /// factors, which are exactly the divisors of the two passes, is.
 #[inline(always)]
-fn ratio_sum(
-    t: usize,
-    fwd: &[f64],
-    rev: &[f64],
-    delta: &[bool],
-    lens_hittable: bool,
-    term: impl Fn(f64) -> f64,
-) -> f64 {
-    let n = fwd.len();
-    assert!(rev.len() == n && delta.len() == n && t <= n);
+fn ratio_sum(t: usize, d: &PathDensities, lens_hittable: bool, term: impl Fn(f64) -> f64) -> f64 {
+    let z = d.vertices();
+    let n = z.len();
+    assert!(t <= n);
     // 0 < x < ∞ (false for NaN).
     let usable = |x: f64| x > 0.0 && x < f64::INFINITY;
     // Strategy s is structurally valid iff s = 0, or s = n and the lens is
     // hittable, or z_{s−1}, z_s are both non-delta.
-    let pt = fwd[..t].iter().product::<f64>() * rev[t..].iter().product::<f64>();
-    if !usable(pt) || !structurally_valid(t, delta, lens_hittable) {
+    let pt = z[..t].iter().map(|v| v.fwd).product::<f64>()
+        * z[t..].iter().map(|v| v.rev).product::<f64>();
+    if !usable(pt) || !structurally_valid(t, d, lens_hittable) {
         return 0.0;
     }
     let mut sum = term(1.0);
     // Upwards: s = k + 1 for k = t..n−1.
     let mut r = 1.0;
     for k in t..n {
-        r *= fwd[k] / rev[k];
+        r *= z[k].fwd / z[k].rev;
         let valid = if k + 1 == n {
             lens_hittable
         } else {
-            !(delta[k] | delta[k + 1])
+            !(z[k].delta | z[k + 1].delta)
         };
         if valid && usable(r) {
             sum += term(r);
@@ -209,8 +275,8 @@ fn ratio_sum(
     // Downwards: s = k for k = t−1..0.
     r = 1.0;
     for k in (0..t).rev() {
-        r *= rev[k] / fwd[k];
-        let valid = k == 0 || !(delta[k - 1] | delta[k]);
+        r *= z[k].rev / z[k].fwd;
+        let valid = k == 0 || !(z[k - 1].delta | z[k].delta);
         if valid && usable(r) {
             sum += term(r);
         }
@@ -224,10 +290,9 @@ mod tests {
 
     #[test]
     fn densities_are_prefix_times_suffix() {
-        let fwd = [2.0, 3.0, 5.0];
-        let rev = [7.0, 11.0, 13.0];
+        let d = PathDensities::new(&[2.0, 3.0, 5.0], &[7.0, 11.0, 13.0], &[false; 3]);
         let mut p = [0.0; 4];
-        strategy_densities(&fwd, &rev, &mut p);
+        strategy_densities(&d, &mut p);
         assert_eq!(
             p,
             [
@@ -242,12 +307,10 @@ mod tests {
     #[test]
     fn validity_excludes_delta_connections_and_pinhole() {
         // z_0 light, z_1 mirror, z_2 diffuse, z_3 lens
-        let delta = [false, true, false, false];
-        let v: Vec<bool> = (0..=4)
-            .map(|s| structurally_valid(s, &delta, false))
-            .collect();
+        let d = PathDensities::new(&[1.0; 4], &[1.0; 4], &[false, true, false, false]);
+        let v: Vec<bool> = (0..=4).map(|s| structurally_valid(s, &d, false)).collect();
         assert_eq!(v, vec![true, false, false, true, false]);
-        assert!(structurally_valid(4, &delta, true));
+        assert!(structurally_valid(4, &d, true));
     }
 
     #[test]
@@ -281,17 +344,18 @@ mod tests {
             let rev: Vec<f64> = (0..n).map(|_| dens()).collect();
             let delta: Vec<bool> = (0..n).map(|k| k > 0 && next() < 0.15).collect();
             let lens = next() < 0.5;
+            let d = PathDensities::new(&fwd, &rev, &delta);
             let mut p = vec![0.0; n + 1];
             let mut ok = vec![false; n + 1];
-            strategy_densities(&fwd, &rev, &mut p);
-            can_produce(&p, &delta, lens, &mut ok);
+            strategy_densities(&d, &mut p);
+            can_produce(&p, &d, lens, &mut ok);
             for rule in rules {
                 for t in 0..=n {
                     let a = weight(rule, t, &p, &ok);
-                    let b = weight_ratio(rule, t, &fwd, &rev, &delta, lens).unwrap();
+                    let b = weight_ratio(rule, t, &d, lens).unwrap();
                     assert!(
                         (a - b).abs() <= 1e-9 * a.abs().max(1e-300),
-                        "{rule:?} t={t}: {a} vs {b} (fwd {fwd:?}, rev {rev:?}, delta {delta:?})"
+                        "{rule:?} t={t}: {a} vs {b} ({d:?})"
                     );
                     checked += (a > 0.0) as usize;
                 }
@@ -301,9 +365,7 @@ mod tests {
             checked > 1000,
             "too few positive weights compared: {checked}"
         );
-        assert_eq!(
-            weight_ratio(Combination::Maximum, 0, &[1.0], &[1.0], &[false], false),
-            None
-        );
+        let one = PathDensities::new(&[1.0], &[1.0], &[false]);
+        assert_eq!(weight_ratio(Combination::Maximum, 0, &one, false), None);
     }
 }

@@ -1,18 +1,23 @@
 //! Light transport: the two random walks (eye subpath y_0..y_k, light
 //! subpath x_0..x_{k*}) with the lecture's Russian roulette, the strategies
 //! C_{i,j} that join them (`bdpt`), the MIS weights that combine them
-//! (`mis`), the estimator names (`estimator`), what a render asks of the
-//! strategies (`plan`) and the render loop with its film (`render`).
+//! (`mis`), the strategy type C_{i,j} (`strategy`), the estimator names
+//! (`estimator`), what a render asks of the strategies (`plan`), the render
+//! loop with its film (`render`) and the fault injection of the negative
+//! controls (`defect`, feature `negative-controls`).
 
 pub mod bdpt;
+pub mod defect;
 pub mod estimator;
 pub mod mis;
 pub mod plan;
 pub mod render;
+pub mod strategy;
 pub mod vertex;
 
 pub use estimator::Estimator;
 pub use render::{render, RenderOutput, RenderSettings};
+pub use strategy::Strategy;
 
 /// Version of what the transport code estimates. Bump it whenever a change
 /// can alter rendered values: cached references are keyed by it.

@@ -27,7 +27,10 @@ use crate::math::Rgb;
 use crate::rng::Sampler;
 use crate::scene::Scene;
 
-use super::bdpt::{sample_pixel, Defect, Plan, Scratch, Sink};
+#[cfg(feature = "negative-controls")]
+use super::bdpt::Defect;
+use super::bdpt::{sample_pixel, Plan, Scratch, Sink};
+use super::strategy::Strategy;
 use super::Estimator;
 
 mod pyramid;
@@ -52,9 +55,9 @@ pub struct RenderSettings {
     /// curves: the image after k passes is an independent-run estimate
     /// with k spp). Counts above `spp` are ignored.
     pub snapshots: Vec<u32>,
-    /// A deliberate defect for negative-control tests; `Defect::None`
-    /// everywhere else (no spec or flag can set it).
-    #[doc(hidden)]
+    /// A deliberate defect for negative-control tests (feature
+    /// `negative-controls`); no spec or flag can set it.
+    #[cfg(feature = "negative-controls")]
     pub defect: Defect,
 }
 
@@ -67,6 +70,7 @@ impl RenderSettings {
             pyramid: false,
             oracle: false,
             snapshots: Vec::new(),
+            #[cfg(feature = "negative-controls")]
             defect: Defect::None,
         }
     }
@@ -90,22 +94,10 @@ pub struct RenderOutput {
     pub snapshots: Vec<(u32, Image, f64)>,
 }
 
-/// The strategies of the pyramid in a fixed order: n = 2..=max, s = 0..=n.
-pub fn pyramid_strategies(max_vertices: u32) -> Vec<(i32, i32)> {
-    let mut v = Vec::new();
-    for n in 2..=max_vertices as i32 {
-        for i in -1..n {
-            v.push((i, n - 2 - i));
-        }
-    }
-    v
-}
-
-#[inline]
-fn pyramid_index(i: i32, j: i32) -> usize {
-    let n = (i + j + 2) as usize;
-    // strategies of lengths 2..n-1 come first: Σ_{m=2}^{n-1} (m+1) = (n−2)(n+3)/2
-    (n - 2) * (n + 3) / 2 + (i + 1) as usize
+/// The strategies of the pyramid in a fixed order: n = 2..=max, s = 0..=n
+/// (`Strategy::index` is the position in it).
+pub fn pyramid_strategies(max_vertices: u32) -> Vec<Strategy> {
+    Strategy::up_to(max_vertices as usize).collect()
 }
 
 /// A pyramid contribution of a light-side strategy (to a pixel of any
@@ -181,12 +173,12 @@ struct TileSink<'a> {
 }
 
 impl Sink for TileSink<'_> {
-    fn second_moment(&mut self, i: i32, j: i32, splat: Option<u32>, m2: [f64; 3]) {
+    fn second_moment(&mut self, st: Strategy, splat: Option<u32>, m2: [f64; 3]) {
         if !m2.iter().all(|x| x.is_finite()) {
             self.acc.nonfinite += 1;
             return;
         }
-        let slot = self.slot_of[pyramid_index(i, j)];
+        let slot = self.slot_of[st.index()];
         if slot == NO_SLOT || m2 == [0.0; 3] {
             return;
         }
@@ -205,7 +197,7 @@ impl Sink for TileSink<'_> {
 
     /// Exact zeros are not stored: adding ±0 to a sum that starts at +0
     /// and only receives finite values never changes its bits.
-    fn add(&mut self, i: i32, j: i32, splat: Option<u32>, value: Rgb, weight: f64) {
+    fn add(&mut self, st: Strategy, splat: Option<u32>, value: Rgb, weight: f64) {
         let weighted = value * weight as f32;
         if !value.is_finite() || !weighted.is_finite() {
             self.acc.nonfinite += 1;
@@ -219,7 +211,7 @@ impl Sink for TileSink<'_> {
             (p / self.tile_pixels, (p % self.tile_pixels) as u32)
         });
         if !self.pyramid.is_empty() {
-            let slot = self.slot_of[pyramid_index(i, j)];
+            let slot = self.slot_of[st.index()];
             let v = [value, weighted];
             match dest {
                 Some((t, pixel)) => self.acc.pyramid_splats[t].push(PyrSplat { slot, pixel, v }),
@@ -323,8 +315,8 @@ fn merge_into(
     }
 }
 
-/// What every tile of every pass shares.
-struct Frame<'a> {
+/// What every tile of every pass of one render shares.
+struct RenderContext<'a> {
     plan: &'a Plan<'a>,
     seed: u64,
     w: u32,
@@ -335,7 +327,7 @@ struct Frame<'a> {
     stride: usize,
 }
 
-impl Frame<'_> {
+impl RenderContext<'_> {
     /// Pass `pass` of tile `t`: every pixel's sample, eye-side sums into
     /// `work` and `pyramid` (the tile's pyramid sums), splats bucketed by
     /// destination. Not inlined, so that profiles name it.
@@ -385,7 +377,10 @@ pub fn render(
     let (w, h) = (cam.width, cam.height);
     let npix = cam.pixel_count();
     let mut plan = Plan::new(scene, estimator, settings.max_vertices, settings.pyramid);
-    plan.defect = settings.defect;
+    #[cfg(feature = "negative-controls")]
+    {
+        plan.defect = settings.defect;
+    }
     plan.oracle = settings.pyramid && settings.oracle;
     let strategies = if settings.pyramid {
         pyramid_strategies(settings.max_vertices)
@@ -400,7 +395,7 @@ pub fn render(
     let tile_pixels = (TILE_ROWS * w) as usize;
     let mut pyr = PyramidFilm::new(&plan, &strategies, w, h, plan.oracle);
     let (slots, stride) = (pyr.slots, pyr.stride);
-    let frame = Frame {
+    let ctx = RenderContext {
         plan: &plan,
         seed: settings.seed,
         w,
@@ -423,7 +418,7 @@ pub fn render(
             .zip(pyr.tiles.par_iter_mut())
             .enumerate()
             .with_max_len(1)
-            .for_each(|(t, (work, pyramid))| frame.render_tile(pass, t, work, pyramid));
+            .for_each(|(t, (work, pyramid))| ctx.render_tile(pass, t, work, pyramid));
         film.par_chunks_mut(tile_pixels)
             .zip(pyr.tiles.par_iter_mut())
             .enumerate()
@@ -504,8 +499,8 @@ mod tests {
 
     #[test]
     fn pyramid_index_matches_order() {
-        for (k, (i, j)) in pyramid_strategies(7).into_iter().enumerate() {
-            assert_eq!(pyramid_index(i, j), k);
+        for (k, st) in pyramid_strategies(7).into_iter().enumerate() {
+            assert_eq!(st.index(), k);
         }
     }
 }

@@ -19,10 +19,10 @@ use crate::scene::Scene;
 pub enum Kind {
     /// y_0, a point on the lens.
     Lens,
-    /// x_0, a point sampled on an emitter with p(y) = L(y)/L.
+    /// x_0, a point sampled on emitter `Vertex::light` with p(y) = L(y)/L.
     Light,
-    /// A scattering vertex on a surface.
-    Surface,
+    /// A scattering vertex on a surface of material `material`.
+    Surface { material: u32 },
 }
 
 #[derive(Clone, Copy, Debug)]
@@ -39,9 +39,8 @@ pub struct Vertex {
     /// the endpoint factor (1/p(y) for x_0; 1 for the eye side, see
     /// `camera`).
     pub beta: Rgb,
-    /// Material index (Surface) or emitter index (Light).
-    pub id: u32,
-    /// Emitter index of a Surface vertex, or `scene::NO_LIGHT`.
+    /// The emitter this vertex lies on (a Light vertex's own; a Surface
+    /// vertex's if it emits), or `scene::NO_LIGHT`.
     pub light: u32,
     /// The walk scattered here with a delta lobe.
     pub delta: bool,
@@ -148,9 +147,9 @@ fn pdf_area_with(
     let w = d / d2.sqrt();
     let pdf_dir = match v.kind {
         Kind::Lens => lens_pdf_dir(&scene.camera, v.ng, w),
-        Kind::Light => scene.lights.pdf_direction(v.id, v.ng, w) as f64,
-        Kind::Surface => {
-            let bsdf = scene.materials[v.id as usize].as_ref();
+        Kind::Light => scene.lights.pdf_direction(v.light, v.ng, w) as f64,
+        Kind::Surface { material } => {
+            let bsdf = scene.materials[material as usize].as_ref();
             let (frame, a) = local();
             let pd = if v.delta {
                 v.delta_prob

@@ -7,6 +7,7 @@ use rayon::prelude::*;
 use super::TILE_ROWS;
 use crate::image::Image;
 use crate::transport::bdpt::Plan;
+use crate::transport::strategy::Strategy;
 
 /// Where the pyramid of one render is accumulated. Strategies the plan
 /// never evaluates (C[i,−1] with a pinhole camera) get no slot and come
@@ -27,19 +28,13 @@ pub(super) const NO_SLOT: u16 = u16::MAX;
 
 impl PyramidFilm {
     /// Sums for the tiles of `TILE_ROWS` rows of a `w` × `h` image.
-    pub(super) fn new(
-        plan: &Plan,
-        strategies: &[(i32, i32)],
-        w: u32,
-        h: u32,
-        oracle: bool,
-    ) -> Self {
+    pub(super) fn new(plan: &Plan, strategies: &[Strategy], w: u32, h: u32, oracle: bool) -> Self {
         let stride = if oracle { 3 } else { 2 };
         let mut slots = 0;
         let slot_of = strategies
             .iter()
-            .map(|&(i, j)| {
-                if plan.needs(i, j) {
+            .map(|&st| {
+                if plan.needs(st) {
                     slots += 1;
                     (slots - 1) as u16
                 } else {
@@ -74,14 +69,14 @@ impl PyramidFilm {
     /// the images).
     pub(super) fn into_images(
         self,
-        strategies: &[(i32, i32)],
+        strategies: &[Strategy],
         w: u32,
         h: u32,
         scale: f64,
     ) -> (Vec<(String, Image, Image)>, Vec<Image>) {
         let mut imgs: Vec<(String, Image, Image)> = strategies
             .iter()
-            .map(|&(i, j)| (format!("C[{i},{j}]"), Image::new(w, h), Image::new(w, h)))
+            .map(|st| (st.to_string(), Image::new(w, h), Image::new(w, h)))
             .collect();
         let oracle = self.stride == 3;
         let mut m2: Vec<Image> = if oracle {

@@ -1,0 +1,76 @@
+//! Fault injection for the negative controls of the statistical tests: a
+//! test that cannot fail is a defect, so the tests render with deliberate
+//! errors ([`Defect`]) and assert that the checks catch them.
+//!
+//! All of it exists only with the cargo feature `negative-controls`, which
+//! the test suite enables (a dev-dependency of the crate on itself): the
+//! hooks below are the identity without it, so the shipped binary has no
+//! defect branches, and no spec or flag can set a defect.
+
+use crate::math::Rgb;
+
+use super::plan::Plan;
+use super::strategy::Strategy;
+
+/// Deliberate defects. Only Rust code can set them (`RenderSettings::defect`).
+#[cfg(feature = "negative-controls")]
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub enum Defect {
+    #[default]
+    None,
+    /// Multiply the contribution of C_{i,j} by `factor`.
+    ScaleStrategy { st: Strategy, factor: f32 },
+    /// Forget the eye-side cosine of the connection C_{i,j}.
+    DropConnectionCosine(Strategy),
+    /// Multiply every MIS weight of the paths with n vertices by `factor`.
+    ScaleWeights { n: usize, factor: f64 },
+    /// Forget to divide by the Russian-roulette probability P_j.
+    DropRussianRoulette,
+    /// Variance oracle without the density ratio p_t/p_m (`oracle_terms`).
+    OracleWithoutRatio,
+}
+
+impl Plan<'_> {
+    /// The contribution and weight of C_{i,j} as emitted
+    /// (`ScaleStrategy`, `ScaleWeights`).
+    #[inline(always)]
+    pub(super) fn injected(&self, _st: Strategy, value: Rgb, weight: f64) -> (Rgb, f64) {
+        #[cfg(feature = "negative-controls")]
+        match self.defect {
+            Defect::ScaleStrategy { st, factor } if st == _st => return (value * factor, weight),
+            Defect::ScaleWeights { n, factor } if n == _st.n() => return (value, weight * factor),
+            _ => {}
+        }
+        (value, weight)
+    }
+
+    /// The eye-side cosine of the connection C_{i,j} (`DropConnectionCosine`).
+    #[inline(always)]
+    pub(super) fn connection_cosine(&self, _st: Strategy, cos: f32) -> f32 {
+        #[cfg(feature = "negative-controls")]
+        if self.defect == Defect::DropConnectionCosine(_st) {
+            return 1.0;
+        }
+        cos
+    }
+
+    /// Do the walks divide by P_j (not under `DropRussianRoulette`)?
+    #[inline(always)]
+    pub(super) fn divides_by_continuation(&self) -> bool {
+        #[cfg(feature = "negative-controls")]
+        if self.defect == Defect::DropRussianRoulette {
+            return false;
+        }
+        true
+    }
+
+    /// Does the oracle keep the ratio p_t/p_m (not under `OracleWithoutRatio`)?
+    #[inline(always)]
+    pub(super) fn oracle_keeps_ratio(&self) -> bool {
+        #[cfg(feature = "negative-controls")]
+        if self.defect == Defect::OracleWithoutRatio {
+            return false;
+        }
+        true
+    }
+}
