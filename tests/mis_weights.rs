@@ -5,8 +5,13 @@
 //!   (relative 1e-3, the f32 storage of the vertices);
 //! - for every combination the weights sum to 1 (within 1e-6) over the
 //!   strategies able to produce the path and are 0 for the others;
-//! - negative control: a deliberately wrong density (the lens density
-//!   doubled) is caught by the from-scratch comparison.
+//! - the weights the renderer uses (balance and power: the O(1) recursive
+//!   form of src/transport/recursive.rs) equal the product-form weights
+//!   `mis::weight` of the same densities within 1e-9 relative;
+//! - negative controls: a deliberately wrong density (the lens density
+//!   doubled) is caught by the from-scratch comparison, and recursive
+//!   weights with a stale reverse density (`Defect::StaleReverseDensity`)
+//!   by the weight comparison.
 
 use mislab::camera::Camera;
 use mislab::material::{
@@ -15,7 +20,7 @@ use mislab::material::{
 use mislab::math::{Rgb, Vec3};
 use mislab::rng::Sampler;
 use mislab::scene::{Emission, Scene, SceneBuilder, SceneDefaults};
-use mislab::transport::bdpt::{sample_pixel, Plan, Scratch, Sink};
+use mislab::transport::bdpt::{sample_pixel, Defect, Plan, Scratch, Sink};
 use mislab::transport::mis::{can_produce, strategy_densities, weight, Combination, PathDensities};
 use mislab::transport::vertex::{cos_at, pdf_area, Vertex};
 use mislab::transport::{Estimator, Strategy};
@@ -34,6 +39,14 @@ fn random_scene(seed: u64, lens_radius: f32) -> Scene {
         "conductor",
         Box::new(Conductor::new(
             Microfacet::new(MicrofacetKind::Ggx, 0.3),
+            Rgb::new(0.2, 0.9, 1.1),
+            Rgb::new(3.9, 2.4, 2.1),
+        )),
+    ));
+    mats.push(b.material(
+        "beckmann",
+        Box::new(Conductor::new(
+            Microfacet::new(MicrofacetKind::Beckmann, 0.2),
             Rgb::new(0.2, 0.9, 1.1),
             Rgb::new(3.9, 2.4, 2.1),
         )),
@@ -173,10 +186,9 @@ const RULES: &[Combination] = &[
     Combination::Cutoff(0.1),
 ];
 
+/// What one audit found.
 #[derive(Default)]
-struct Audit<'a> {
-    scene: Option<&'a Scene>,
-    lens_factor: f64,
+struct Report {
     paths: usize,
     density_mismatches: usize,
     worst_density: f64,
@@ -184,34 +196,46 @@ struct Audit<'a> {
     lengths: [usize; 8],
     delta_paths: usize,
     lens_paths: usize,
+    /// The renderer's weights against the product form of its rule.
+    rule_weights: usize,
+    rule_mismatches: Vec<String>,
+    worst_rule: f64,
+}
+
+struct Audit<'a> {
+    scene: &'a Scene,
+    rule: Option<Combination>,
+    lens_factor: f64,
+    r: Report,
 }
 
 impl Sink for Audit<'_> {
     fn add(&mut self, _: Strategy, _: Option<u32>, _: Rgb, _: f64) {}
-    fn audit(&mut self, z: &[Vertex], d: &PathDensities, st: Strategy) {
-        let scene = self.scene.unwrap();
+    fn audit(&mut self, z: &[Vertex], d: &PathDensities, st: Strategy, w_used: f64) {
+        let scene = self.scene;
         let n = z.len();
         let s = st.s();
         assert_eq!((d.len(), st.n()), (n, n));
-        self.paths += 1;
-        self.lengths[n.min(7)] += 1;
+        let r = &mut self.r;
+        r.paths += 1;
+        r.lengths[n.min(7)] += 1;
         if d.has_delta() {
-            self.delta_paths += 1;
+            r.delta_paths += 1;
         }
         if s == n {
-            self.lens_paths += 1;
+            r.lens_paths += 1;
         }
         let (f2, r2) = densities_from_scratch(scene, z, self.lens_factor);
         for k in 0..n {
             for (a, b) in [(d[k].fwd, f2[k]), (d[k].rev, r2[k])] {
                 let rel = (a - b).abs() / a.abs().max(b.abs()).max(1e-30);
-                self.worst_density = self.worst_density.max(rel);
+                r.worst_density = r.worst_density.max(rel);
                 if rel > 1e-3 {
-                    if self.density_mismatches < 3 {
+                    if r.density_mismatches < 3 {
                         let kinds: Vec<_> = z.iter().map(|v| format!("{:?}", v.kind)).collect();
                         eprintln!("mismatch n={n} s={s} k={k}: incremental {a:e} scratch {b:e}; {d:?} vs fwd {f2:?}, rev {r2:?}; {kinds:?}");
                     }
-                    self.density_mismatches += 1;
+                    r.density_mismatches += 1;
                 }
             }
         }
@@ -220,7 +244,7 @@ impl Sink for Audit<'_> {
         strategy_densities(d, &mut p);
         can_produce(&p, d, !scene.camera.is_pinhole(), &mut ok);
         if !ok[s] {
-            self.weight_failures.push(format!(
+            r.weight_failures.push(format!(
                 "strategy {s} produced a path it cannot produce (n = {n})"
             ));
         }
@@ -228,35 +252,44 @@ impl Sink for Audit<'_> {
             let w: Vec<f64> = (0..=n).map(|m| weight(rule, m, &p, &ok)).collect();
             let sum: f64 = w.iter().sum();
             if (sum - 1.0).abs() > 1e-6 {
-                self.weight_failures.push(format!(
+                r.weight_failures.push(format!(
                     "{rule:?}: weights sum to {sum} (n = {n}, p = {p:?})"
                 ));
             }
             for m in 0..=n {
                 if !ok[m] && w[m] != 0.0 {
-                    self.weight_failures.push(format!(
+                    r.weight_failures.push(format!(
                         "{rule:?}: strategy {m} cannot produce the path but has weight {}",
                         w[m]
                     ));
                 }
             }
         }
+        if let Some(rule) = self.rule {
+            let want = weight(rule, s, &p, &ok);
+            let rel = (w_used - want).abs() / want.abs().max(1e-300);
+            r.rule_weights += 1;
+            r.worst_rule = r.worst_rule.max(if want == w_used { 0.0 } else { rel });
+            if !(rel <= 1e-9) && want != w_used {
+                r.rule_mismatches.push(format!(
+                    "{rule:?} {st}: renderer {w_used:e}, product form {want:e} ({d:?})"
+                ));
+            }
+        }
     }
 }
 
-fn audit_scene(
-    seed: u64,
-    lens: f32,
-    lens_factor: f64,
-) -> (usize, usize, f64, Vec<String>, [usize; 8], usize, usize) {
+fn audit_scene(seed: u64, lens: f32, lens_factor: f64, est: &str, defect: Defect) -> Report {
     let scene = random_scene(seed, lens);
-    let est = Estimator::parse("balance").unwrap();
+    let est = Estimator::parse(est).unwrap();
     let mut plan = Plan::new(&scene, &est, 7, true);
     plan.audit = true;
+    plan.defect = defect;
     let mut sink = Audit {
-        scene: Some(&scene),
+        scene: &scene,
+        rule: plan.rule,
         lens_factor,
-        ..Default::default()
+        r: Report::default(),
     };
     let mut scratch = Scratch::default();
     for pass in 0..4u64 {
@@ -267,35 +300,28 @@ fn audit_scene(
             }
         }
     }
-    (
-        sink.paths,
-        sink.density_mismatches,
-        sink.worst_density,
-        sink.weight_failures,
-        sink.lengths,
-        sink.delta_paths,
-        sink.lens_paths,
-    )
+    sink.r
 }
 
 #[test]
 fn incremental_densities_match_and_weights_sum_to_one() {
     for seed in 0..6u64 {
         for lens in [0.0f32, 0.25] {
-            let (paths, mism, worst, fails, lengths, deltas, lens_hits) =
-                audit_scene(seed, lens, 1.0);
-            println!("seed {seed} lens {lens}: {paths} paths (by length {lengths:?}, {deltas} through delta vertices, {lens_hits} light walks into the lens), worst relative density error {worst:.2e}");
-            assert!(paths > 500, "too few paths audited: {paths}");
-            assert!(lengths[2] > 0, "no path of 2 vertices audited");
+            let r = audit_scene(seed, lens, 1.0, "balance", Defect::None);
+            println!("seed {seed} lens {lens}: {} paths (by length {:?}, {} through delta vertices, {} light walks into the lens), worst relative density error {:.2e}", r.paths, r.lengths, r.delta_paths, r.lens_paths, r.worst_density);
+            assert!(r.paths > 500, "too few paths audited: {}", r.paths);
+            assert!(r.lengths[2] > 0, "no path of 2 vertices audited");
             assert_eq!(
-                lens_hits > 0,
+                r.lens_paths > 0,
                 lens > 0.0,
                 "lens hits only with a finite lens"
             );
             assert_eq!(
-                mism, 0,
-                "seed {seed} lens {lens}: {mism} density mismatches (worst {worst})"
+                r.density_mismatches, 0,
+                "seed {seed} lens {lens}: {} density mismatches (worst {})",
+                r.density_mismatches, r.worst_density
             );
+            let fails = &r.weight_failures;
             assert!(
                 fails.is_empty(),
                 "seed {seed} lens {lens}: {}",
@@ -307,6 +333,62 @@ fn incremental_densities_match_and_weights_sum_to_one() {
 
 #[test]
 fn negative_control_wrong_lens_density_is_caught() {
-    let (_, mism, _, _, _, _, _) = audit_scene(3, 0.25, 2.0);
-    assert!(mism > 0, "a doubled lens density went unnoticed");
+    let r = audit_scene(3, 0.25, 2.0, "balance", Defect::None);
+    assert!(
+        r.density_mismatches > 0,
+        "a doubled lens density went unnoticed"
+    );
+}
+
+/// The recursive balance and power weights (and the generic rules, which
+/// use the product form themselves) equal `mis::weight` on every path.
+#[test]
+fn renderer_weights_equal_product_form() {
+    for est in [
+        "balance",
+        "power",
+        "power:3.5",
+        "uniform",
+        "max",
+        "cutoff:0.1",
+    ] {
+        let mut total = Report::default();
+        for seed in 0..6u64 {
+            for lens in [0.0f32, 0.25] {
+                let r = audit_scene(seed, lens, 1.0, est, Defect::None);
+                total.rule_weights += r.rule_weights;
+                total.delta_paths += r.delta_paths;
+                total.lens_paths += r.lens_paths;
+                total.worst_rule = total.worst_rule.max(r.worst_rule);
+                total.rule_mismatches.extend(r.rule_mismatches);
+            }
+        }
+        println!(
+            "{est}: {} weights ({} paths through delta vertices, {} light walks into the lens), worst relative difference {:.2e}",
+            total.rule_weights, total.delta_paths, total.lens_paths, total.worst_rule
+        );
+        assert!(total.rule_weights > 10_000 && total.delta_paths > 0 && total.lens_paths > 0);
+        let m = &total.rule_mismatches;
+        assert!(
+            m.is_empty(),
+            "{est}: {} mismatches:\n{}",
+            m.len(),
+            m[..m.len().min(5)].join("\n")
+        );
+    }
+}
+
+/// Negative control: a recursive weight that keeps the walk's stale
+/// p←(x_{i−1}) instead of the connection's is caught.
+#[test]
+fn negative_control_stale_reverse_density_is_caught() {
+    let mut mismatches = 0;
+    for seed in 0..2u64 {
+        let r = audit_scene(seed, 0.25, 1.0, "balance", Defect::StaleReverseDensity);
+        mismatches += r.rule_mismatches.len();
+    }
+    assert!(
+        mismatches > 100,
+        "a stale reverse density went unnoticed: {mismatches}"
+    );
 }

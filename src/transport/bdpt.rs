@@ -16,26 +16,19 @@
 //! C_{i,−1} and goes on, so that eye-side and light-side strategies see
 //! the same scene.
 
-use crate::geometry::{offset_ray_origin, Ray};
 use crate::material::Mode;
 use crate::math::{Frame, Rgb, Vec3};
 use crate::rng::Sampler;
-use crate::scene::{Scene, NO_LIGHT};
+use crate::scene::NO_LIGHT;
 
 #[cfg(feature = "negative-controls")]
 pub use super::defect::Defect;
 use super::mis::{can_produce, strategy_densities, weight, weight_ratio, PathDensities};
 pub use super::plan::{Plan, Sink};
+use super::recursive::{self, step, Heuristic};
 use super::strategy::Strategy;
-use super::vertex::{continuation, cos_at, pdf_area, pdf_area_framed, pdf_area_own, Kind, Vertex};
-
-/// A light-walk ray that crossed the lens: C_{i,−1} with x_i = `p`.
-#[derive(Clone, Copy, Debug)]
-struct LensHit {
-    i: usize,
-    p: Vec3,
-    beta: Rgb,
-}
+use super::vertex::{cos_at, pdf_area, pdf_area_framed, pdf_area_own, Kind, Vertex};
+use super::walk::{shading_correction, walk, LensHit, WalkSpec};
 
 /// Reusable buffers of one worker.
 #[derive(Default)]
@@ -91,6 +84,7 @@ pub fn sample_pixel(
             pdf_fwd: ls.pdf_area,
             pdf_rev: 0.0,
             cont: 0.0,
+            ratio_sum: 0.0,
         });
         if plan.light_len > 1 {
             let (dir, pdf_dir) = scene
@@ -104,17 +98,13 @@ pub fn sample_pixel(
                 } else {
                     None
                 };
-                rays += walk(
-                    scene,
-                    sampler,
-                    &mut sc.light,
-                    hits,
-                    dir,
-                    beta,
-                    Mode::Importance,
-                    plan.light_len,
-                    plan.divides_by_continuation(),
-                );
+                let spec = WalkSpec {
+                    mode: Mode::Importance,
+                    max_len: plan.light_len,
+                    divide_by_rr: plan.divides_by_continuation(),
+                    ratio_sums: plan.heuristic.map(|h| (h, true)),
+                };
+                rays += walk(scene, sampler, &mut sc.light, hits, dir, beta, &spec);
             }
         }
     }
@@ -142,19 +132,16 @@ pub fn sample_pixel(
             pdf_fwd: camera.lens_pdf_area(),
             pdf_rev: 0.0,
             cont: 0.0,
+            ratio_sum: 0.0,
         });
         if plan.eye_len > 1 {
-            rays += walk(
-                scene,
-                sampler,
-                &mut sc.eye,
-                None,
-                dir,
-                Rgb::ONE,
-                Mode::Radiance,
-                plan.eye_len,
-                plan.divides_by_continuation(),
-            );
+            let spec = WalkSpec {
+                mode: Mode::Radiance,
+                max_len: plan.eye_len,
+                divide_by_rr: plan.divides_by_continuation(),
+                ratio_sums: plan.heuristic.map(|h| (h, plan.lens_hittable)),
+            };
+            rays += walk(scene, sampler, &mut sc.eye, None, dir, Rgb::ONE, &spec);
         }
     }
 
@@ -182,141 +169,15 @@ pub fn sample_pixel(
     rays
 }
 
-/// The random walk of either subpath, from its last vertex in direction
-/// `dir` (already sampled there) with subpath weight `beta`.
-///
-/// All MIS densities are computed from vertex positions (`pdf_area`), never
-/// from the sampled direction: the offset ray origins make the two differ
-/// slightly, and only a density that is a function of the path alone is
-/// the same whichever strategy produced the path (tests/mis_weights.rs).
-#[allow(clippy::too_many_arguments)]
-fn walk(
-    scene: &Scene,
-    sampler: &mut Sampler,
-    path: &mut Vec<Vertex>,
-    mut lens_hits: Option<&mut Vec<LensHit>>,
-    mut dir: Vec3,
-    mut beta: Rgb,
-    mode: Mode,
-    max_len: usize,
-    divide_by_rr: bool,
-) -> u64 {
-    let mut rays = 0;
-    // Shading frame and local wo of the previous vertex when it is a
-    // surface vertex (to reuse in its densities).
-    let mut prev_local: Option<(Frame, Vec3)> = None;
-    while path.len() < max_len {
-        let prev = path.last().expect("walk starts from an endpoint");
-        // The lens is no surface: an offset there would move the eye
-        // (7.8e-4 forward in the Cornell box, enough to shift the light's
-        // edge by 0.006 px against the connections to y_0; found by
-        // `mislab check`). Surfaces leave along their normal.
-        let origin = if prev.kind == Kind::Lens {
-            prev.p
-        } else {
-            offset_ray_origin(prev.p, prev.ng, dir)
-        };
-        let ray = Ray::new(origin, dir);
-        rays += 1;
-        let hit = scene.intersect(&ray);
-        if let Some(hits) = lens_hits.as_deref_mut() {
-            let t_max = hit.map_or(f32::INFINITY, |(h, _)| h.t);
-            if let Some((_, q)) = scene.camera.intersect_lens(&Ray { t_max, ..ray }) {
-                hits.push(LensHit {
-                    i: path.len(),
-                    p: q,
-                    beta,
-                });
-            }
-        }
-        let Some((h, sp)) = hit else { break };
-        let prim = scene.prims[h.prim as usize];
-        let bsdf = scene.materials[prim.material as usize].as_ref();
-        let wo = (prev.p - sp.p).try_normalize().unwrap_or(-dir);
-        let frame = Frame::from_normal(sp.ns);
-        let wo_local = frame.to_local(wo);
-        let p_cont = continuation(bsdf, wo_local);
-        let pdf_fwd = match &prev_local {
-            Some((f, wo)) => pdf_area_framed(scene, prev, f, *wo, Some(prev.cont), sp.p, sp.ng),
-            None => pdf_area_own(scene, prev, sp.p, sp.ng),
-        } as f32;
-        path.push(Vertex {
-            kind: Kind::Surface {
-                material: prim.material,
-            },
-            p: sp.p,
-            ng: sp.ng,
-            ns: sp.ns,
-            wo,
-            beta,
-            light: prim.light,
-            delta: bsdf.is_delta(),
-            delta_prob: 0.0,
-            pdf_fwd,
-            pdf_rev: 0.0,
-            cont: p_cont,
-        });
-        let k = path.len() - 1;
-        if k >= 2 {
-            // The density with which a walk coming the other way (from
-            // this vertex, through path[k-1]) samples path[k-2].
-            let (a, b) = (&path[k - 2], &path[k - 1]);
-            let rev = match &prev_local {
-                Some((f, _)) => pdf_area_framed(scene, b, f, f.to_local(-wo), None, a.p, a.ng),
-                None => pdf_area(scene, b, -wo, a.p, a.ng),
-            } as f32;
-            path[k - 2].pdf_rev = rev;
-        }
-        if path.len() >= max_len {
-            break;
-        }
-        // Russian roulette with P_j, then the material's direction.
-        if p_cont <= 0.0 || sampler.next_f32() >= p_cont {
-            break;
-        }
-        let uc = sampler.next_f32();
-        let Some(bs) = bsdf.sample(wo_local, uc, sampler.next_2d(), mode) else {
-            break;
-        };
-        if !(bs.pdf > 0.0) {
-            break;
-        }
-        let wi = frame.to_world(bs.wi);
-        let rr = if divide_by_rr { p_cont } else { 1.0 };
-        let mut factor = bs.f * (bs.wi.z.abs() / (bs.pdf * rr));
-        if mode == Mode::Importance {
-            factor *= shading_correction(sp.ng, sp.ns, wo, wi);
-        }
-        beta *= factor;
-        if bs.delta {
-            path[k].delta_prob = bs.pdf;
-        }
-        dir = wi;
-        prev_local = Some((frame, wo_local));
-        if !(beta.max_element() > 0.0) || !beta.is_finite() {
-            break;
-        }
+/// Weight of strategy `st` for the path whose densities are in `d`: the
+/// recursive weight `rec` of balance and power when given, 1 or 0 for
+/// single-technique estimators, the one-pass ratio form
+/// (`mis::weight_ratio`) for uniform, else the strategy densities p_s and
+/// `mis::weight`.
+fn weigh(plan: &Plan, d: &mut Densities, st: Strategy, rec: Option<f64>) -> f64 {
+    if let Some(w) = rec {
+        return w;
     }
-    rays
-}
-
-/// The adjoint correction for shading normals on the light side
-/// (Veach 1996): |wo·ns| |wi·ng| / (|wo·ng| |wi·ns|).
-#[inline]
-fn shading_correction(ng: Vec3, ns: Vec3, wo: Vec3, wi: Vec3) -> f32 {
-    let den = wo.dot(ng).abs() * wi.dot(ns).abs();
-    if den <= 0.0 {
-        0.0
-    } else {
-        wo.dot(ns).abs() * wi.dot(ng).abs() / den
-    }
-}
-
-/// Weight of strategy `st` for the path whose densities are in `d`: 1 or
-/// 0 for single-technique estimators, the one-pass ratio form
-/// (`mis::weight_ratio`) for uniform, balance and power, else the strategy
-/// densities p_s and `mis::weight`.
-fn weigh(plan: &Plan, d: &mut Densities, st: Strategy) -> f64 {
     let Some(rule) = plan.rule else {
         return if plan.estimator.chosen(st.n()) == Some(st) {
             1.0
@@ -341,13 +202,16 @@ fn all_strategies(plan: &Plan, d: &mut Densities) {
     can_produce(&d.p, &d.path, plan.lens_hittable, &mut d.ok);
 }
 
-/// Hands one contribution of C_{i,j} (densities in `d`, the subpaths in
-/// `light` and `eye`, `lens`: the lens vertex of a light walk that crossed
-/// it) to the sink: weight, injected defects and audit (tests), oracle.
+/// Hands one contribution of C_{i,j} (densities in `d` when
+/// `plan.needs_densities()`, the recursive weight `rec` when the plan has a
+/// heuristic, the subpaths in `light` and `eye`, `lens`: the lens vertex of
+/// a light walk that crossed it) to the sink: weight, injected defects and
+/// audit (tests), oracle.
 #[allow(clippy::too_many_arguments)]
 fn emit(
     plan: &Plan,
     d: &mut Densities,
+    rec: Option<f64>,
     _light: &[Vertex],
     _eye: &[Vertex],
     st: Strategy,
@@ -356,7 +220,7 @@ fn emit(
     _lens: Option<Vertex>,
     sink: &mut impl Sink,
 ) {
-    let w = weigh(plan, d, st);
+    let w = weigh(plan, d, st, rec);
     let (value, w) = plan.injected(st, value, w);
     #[cfg(feature = "negative-controls")]
     if plan.audit {
@@ -370,7 +234,7 @@ fn emit(
         z.extend_from_slice(&_light[..light_count.max(0) as usize]);
         z.extend(_lens);
         z.extend(_eye[..st.t()].iter().rev());
-        sink.audit(&z, &d.path, st);
+        sink.audit(&z, &d.path, st, w);
     }
     if plan.oracle {
         oracle_terms(plan, d, st.s(), splat, value, sink);
@@ -457,6 +321,19 @@ fn copy_subpaths(
     }
 }
 
+/// S_{c+1} = q(v_c)·(valid_c + S_c) of the subpath `path` at its own
+/// vertex v_c, with `other` = the other side's density of v_c
+/// (`recursive`); `valid_0` is that of the subpath's side.
+#[inline(always)]
+fn ratio_step(h: Heuristic, sum: f64, path: &[Vertex], c: usize, other: f64, valid_0: bool) -> f64 {
+    let valid = if c == 0 {
+        valid_0
+    } else {
+        !(path[c - 1].delta | path[c].delta)
+    };
+    step(sum, h.ratio(other, path[c].pdf_fwd as f64), valid)
+}
+
 /// C_{−1,j}: y_j lies on an emitter; the path is z_k = y_{j−k}, n = j + 1.
 fn eye_hits_light(plan: &Plan, sc: &mut Scratch, j: usize, sink: &mut impl Sink) {
     let scene = plan.scene;
@@ -465,20 +342,29 @@ fn eye_hits_light(plan: &Plan, sc: &mut Scratch, j: usize, sink: &mut impl Sink)
     if !(value.max_element() > 0.0) {
         return;
     }
-    let n = j + 1;
-    let d = &mut sc.mis;
-    reset(d, n);
-    copy_subpaths(d, &sc.light, &sc.eye, None, Some(j));
     // y_j as the light endpoint: p(y) and the emission density towards y_{j−1}.
     let prev = &sc.eye[j - 1];
-    let z = &mut d.path;
-    z[0].fwd = scene.lights.pdf_point(y.light) as f64;
-    z[0].delta = false;
+    let p_point = scene.lights.pdf_point(y.light) as f64;
     let d2 = (prev.p - y.p).length_squared() as f64;
-    z[1].fwd =
+    let p_emit =
         scene.lights.pdf_direction(y.light, y.ng, y.wo) as f64 * cos_at(prev.ng, y.wo) as f64 / d2;
+    // E from y_j's sum; y_j, as the light's point, counts as non-delta.
+    let rec = plan.heuristic.map(|h| {
+        let s = ratio_step(h, y.ratio_sum, &sc.eye, j - 1, p_emit, plan.lens_hittable);
+        let e = step(s, h.ratio(p_point, y.pdf_fwd as f64), !prev.delta);
+        recursive::weight(0.0, e)
+    });
+    let d = &mut sc.mis;
+    if plan.needs_densities() {
+        reset(d, j + 1);
+        copy_subpaths(d, &sc.light, &sc.eye, None, Some(j));
+        let z = &mut d.path;
+        (z[0].fwd, z[0].delta, z[1].fwd) = (p_point, false, p_emit);
+    }
     let st = Strategy::new(-1, j as i32);
-    emit(plan, d, &sc.light, &sc.eye, st, None, value, None, sink);
+    emit(
+        plan, d, rec, &sc.light, &sc.eye, st, None, value, None, sink,
+    );
 }
 
 /// C_{i,−1}: the light walk crossed the lens at x_i = `hit.p`, n = i + 1.
@@ -492,10 +378,6 @@ fn light_hits_lens(plan: &Plan, sc: &mut Scratch, hit: LensHit, sink: &mut impl 
         return;
     };
     let value = hit.beta * camera.importance(to_prev.dot(camera.forward));
-    let n = i + 1;
-    let d = &mut sc.mis;
-    reset(d, n);
-    copy_subpaths(d, &sc.light, &sc.eye, Some(i - 1), None);
     let lens = Vertex {
         kind: Kind::Lens,
         p: hit.p,
@@ -506,18 +388,50 @@ fn light_hits_lens(plan: &Plan, sc: &mut Scratch, hit: LensHit, sink: &mut impl 
         delta: false,
         ..prev
     };
-    let z = &mut d.path;
-    z[i].fwd = pdf_area_own(scene, &prev, hit.p, camera.forward);
-    z[i].rev = camera.lens_pdf_area() as f64;
-    z[i].delta = false;
-    z[i - 1].rev = pdf_area(scene, &lens, Vec3::ZERO, prev.p, prev.ng);
-    if i >= 2 {
+    // Densities the lens changes: the lens itself (p→ from x_{i−1}, p← the
+    // lens density), p←(x_{i−1}) from the lens, p←(x_{i−2}) from x_{i−1}.
+    let fwd_i = pdf_area_own(scene, &prev, hit.p, camera.forward);
+    let rev_i = camera.lens_pdf_area() as f64;
+    let rev_1 = pdf_area(scene, &lens, Vec3::ZERO, prev.p, prev.ng);
+    let rev_2 = (i >= 2).then(|| {
         let pp = &sc.light[i - 2];
-        z[i - 2].rev = pdf_area(scene, &prev, -to_prev, pp.p, pp.ng);
+        pdf_area(scene, &prev, -to_prev, pp.p, pp.ng)
+    });
+    let rec = plan.heuristic.map(|h| {
+        let light = &sc.light;
+        let s = match rev_2 {
+            Some(r) => ratio_step(h, prev.ratio_sum, light, i - 2, r, true),
+            None => 0.0,
+        };
+        let s = ratio_step(h, s, light, i - 1, rev_1, true);
+        let l = step(s, h.ratio(rev_i, fwd_i), !prev.delta);
+        recursive::weight(l, 0.0)
+    });
+    let d = &mut sc.mis;
+    if plan.needs_densities() {
+        reset(d, i + 1);
+        copy_subpaths(d, &sc.light, &sc.eye, Some(i - 1), None);
+        let z = &mut d.path;
+        (z[i].fwd, z[i].rev, z[i].delta) = (fwd_i, rev_i, false);
+        z[i - 1].rev = rev_1;
+        if let Some(r) = rev_2 {
+            z[i - 2].rev = r;
+        }
     }
     let px = Some(camera.pixel_index(raster) as u32);
     let st = Strategy::new(i as i32, -1);
-    emit(plan, d, &sc.light, &sc.eye, st, px, value, Some(lens), sink);
+    emit(
+        plan,
+        d,
+        rec,
+        &sc.light,
+        &sc.eye,
+        st,
+        px,
+        value,
+        Some(lens),
+        sink,
+    );
 }
 
 /// C_{i,j}, i, j ≥ 0: connect x_i and y_j with one deterministic edge.
@@ -583,28 +497,60 @@ fn connect(plan: &Plan, sc: &mut Scratch, i: usize, j: usize, sink: &mut impl Si
     if !scene.visible(x.p, x.ng, y.p, y.ng) {
         return 1;
     }
-    let d = &mut sc.mis;
-    reset(d, st.n());
-    copy_subpaths(d, &sc.light, &sc.eye, Some(i), Some(j));
-    // Densities around the new edge (`pdf_area` / `pdf_area_own` with the
-    // frames at hand).
-    let z = &mut d.path;
-    z[i].rev = match &ly {
+    // Densities the new edge changes (`pdf_area` / `pdf_area_own` with the
+    // frames at hand): p←(x_i) from y_j, p←(x_{i−1}) from x_i (i ≥ 1),
+    // p→(y_j) from x_i, p→(y_{j−1}) from y_j (j ≥ 1).
+    let rev_x = match &ly {
         Some((frame, wo, _)) => pdf_area_framed(scene, y, frame, *wo, Some(y.cont), x.p, x.ng),
         None => pdf_area_own(scene, y, x.p, x.ng),
     };
-    match &lx {
+    let (rev_x1, fwd_y) = match &lx {
         Some((frame, wo, wi)) => {
             let xp = &sc.light[i - 1];
-            z[i - 1].rev = pdf_area_framed(scene, x, frame, *wi, None, xp.p, xp.ng);
-            z[i + 1].fwd = pdf_area_framed(scene, x, frame, *wo, Some(x.cont), y.p, y.ng);
+            (
+                Some(pdf_area_framed(scene, x, frame, *wi, None, xp.p, xp.ng)),
+                pdf_area_framed(scene, x, frame, *wo, Some(x.cont), y.p, y.ng),
+            )
         }
-        None => z[i + 1].fwd = pdf_area_own(scene, x, y.p, y.ng),
-    }
-    if let Some((frame, _, wi)) = &ly {
+        None => (None, pdf_area_own(scene, x, y.p, y.ng)),
+    };
+    let fwd_y1 = ly.as_ref().map(|(frame, _, wi)| {
         let yp = &sc.eye[j - 1];
-        z[i + 2].fwd = pdf_area_framed(scene, y, frame, *wi, None, yp.p, yp.ng);
+        pdf_area_framed(scene, y, frame, *wi, None, yp.p, yp.ng)
+    });
+    let rec = plan.heuristic.map(|h| {
+        let (light, eye) = (&sc.light, &sc.eye);
+        let s = match rev_x1 {
+            Some(r) => {
+                let r = plan.reverse_density(r, light[i - 1].pdf_rev);
+                ratio_step(h, x.ratio_sum, light, i - 1, r, true)
+            }
+            None => 0.0,
+        };
+        let l = ratio_step(h, s, light, i, rev_x, true);
+        let s = match fwd_y1 {
+            Some(f) => ratio_step(h, y.ratio_sum, eye, j - 1, f, plan.lens_hittable),
+            None => 0.0,
+        };
+        let e = ratio_step(h, s, eye, j, fwd_y, plan.lens_hittable);
+        recursive::weight(l, e)
+    });
+    let d = &mut sc.mis;
+    if plan.needs_densities() {
+        reset(d, st.n());
+        copy_subpaths(d, &sc.light, &sc.eye, Some(i), Some(j));
+        let z = &mut d.path;
+        z[i].rev = rev_x;
+        if let Some(r) = rev_x1 {
+            z[i - 1].rev = r;
+        }
+        z[i + 1].fwd = fwd_y;
+        if let Some(f) = fwd_y1 {
+            z[i + 2].fwd = f;
+        }
     }
-    emit(plan, d, &sc.light, &sc.eye, st, splat, value, None, sink);
+    emit(
+        plan, d, rec, &sc.light, &sc.eye, st, splat, value, None, sink,
+    );
     1
 }

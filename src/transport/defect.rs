@@ -28,6 +28,9 @@ pub enum Defect {
     DropRussianRoulette,
     /// Variance oracle without the density ratio p_t/p_m (`oracle_terms`).
     OracleWithoutRatio,
+    /// Recursive weights of C_{i,j}, i ≥ 1, with the walk's stale p←(x_{i−1})
+    /// instead of the one the connection to y_j gives (`recursive`).
+    StaleReverseDensity,
 }
 
 impl Plan<'_> {
@@ -62,6 +65,17 @@ impl Plan<'_> {
             return false;
         }
         true
+    }
+
+    /// p←(x_{i−1}) in the recursive weight of a connection: `fresh`, or the
+    /// walk's `stale` one under `StaleReverseDensity`.
+    #[inline(always)]
+    pub(super) fn reverse_density(&self, fresh: f64, _stale: f32) -> f64 {
+        #[cfg(feature = "negative-controls")]
+        if self.defect == Defect::StaleReverseDensity {
+            return _stale as f64;
+        }
+        fresh
     }
 
     /// Does the oracle keep the ratio p_t/p_m (not under `OracleWithoutRatio`)?

@@ -225,7 +225,8 @@ pub fn weight(rule: Combination, s: usize, p: &[f64], ok: &[bool]) -> f64 {
 /// balance is w_t = 1 / Σ_m r_m and power w_t = 1 / Σ_m r_m^β over the
 /// strategies m that can produce the path (structurally valid and
 /// 0 < r_m < ∞, i.e. p_m > 0); uniform counts them. Equal to [`weight`]
-/// up to rounding. `None` for the other rules.
+/// up to rounding. `None` for the other rules. The renderer uses it for
+/// uniform; balance and power take the O(1) form of `recursive`.
 pub fn weight_ratio(
     rule: Combination,
     t: usize,
@@ -284,6 +285,28 @@ fn ratio_sum(t: usize, d: &PathDensities, lens_hittable: bool, term: impl Fn(f64
     1.0 / sum
 }
 
+/// A deterministic stream of uniform numbers in [0, 1) (xorshift64) for
+/// the unit tests of the weights.
+#[cfg(test)]
+pub(crate) fn uniform_stream(mut state: u64) -> impl FnMut() -> f64 {
+    move || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        (state >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
+/// p_s and producibility of every strategy s = 0..=n, for the unit tests.
+#[cfg(test)]
+pub(crate) fn product_form(d: &PathDensities, lens_hittable: bool) -> (Vec<f64>, Vec<bool>) {
+    let n = d.len();
+    let (mut p, mut ok) = (vec![0.0; n + 1], vec![false; n + 1]);
+    strategy_densities(d, &mut p);
+    can_produce(&p, d, lens_hittable, &mut ok);
+    (p, ok)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -316,13 +339,7 @@ mod tests {
     #[test]
     fn ratio_weights_match_product_weights() {
         // Deterministic pseudo-random densities with zeros and delta flags.
-        let mut state = 0x9e37_79b9_7f4a_7c15u64;
-        let mut next = || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            (state >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut next = uniform_stream(0x9e37_79b9_7f4a_7c15);
         let rules = [
             Combination::Uniform,
             Combination::Balance,
@@ -345,10 +362,7 @@ mod tests {
             let delta: Vec<bool> = (0..n).map(|k| k > 0 && next() < 0.15).collect();
             let lens = next() < 0.5;
             let d = PathDensities::new(&fwd, &rev, &delta);
-            let mut p = vec![0.0; n + 1];
-            let mut ok = vec![false; n + 1];
-            strategy_densities(&d, &mut p);
-            can_produce(&p, &d, lens, &mut ok);
+            let (p, ok) = product_form(&d, lens);
             for rule in rules {
                 for t in 0..=n {
                     let a = weight(rule, t, &p, &ok);

@@ -12,6 +12,7 @@ use super::estimator::Estimator;
 use super::mis::Combination;
 #[cfg(feature = "negative-controls")]
 use super::mis::PathDensities;
+use super::recursive::Heuristic;
 use super::strategy::Strategy;
 #[cfg(feature = "negative-controls")]
 use super::vertex::Vertex;
@@ -25,9 +26,9 @@ pub trait Sink {
     /// Called only when `Plan::audit` is set (tests, feature
     /// `negative-controls`): the full path z_0..z_{n−1} of a contribution
     /// of strategy `st`, with the per-vertex densities the strategies
-    /// computed incrementally.
+    /// computed incrementally and the weight `w` given to `add`.
     #[cfg(feature = "negative-controls")]
-    fn audit(&mut self, _z: &[Vertex], _d: &PathDensities, _st: Strategy) {}
+    fn audit(&mut self, _z: &[Vertex], _d: &PathDensities, _st: Strategy, _w: f64) {}
 
     /// Called only when `Plan::oracle` is set: one term of the
     /// balance-mixture estimate of E[X²] of strategy C_{i,j} alone, from a
@@ -43,6 +44,9 @@ pub struct Plan<'a> {
     /// The combination rule; None: one strategy per path length
     /// (`Estimator::chosen`), weight 1.
     pub rule: Option<Combination>,
+    /// The rule's O(1) recursive form (balance, power), used instead of
+    /// the per-vertex densities of the whole path.
+    pub heuristic: Option<Heuristic>,
     pub max_vertices: usize,
     /// Evaluate every strategy (for the pyramid), not only the estimator's.
     pub all: bool,
@@ -71,6 +75,7 @@ impl<'a> Plan<'a> {
             scene,
             estimator,
             rule: estimator.rule(),
+            heuristic: Heuristic::of(estimator.rule()),
             max_vertices: max_vertices as usize,
             all,
             light_len: 0,
@@ -89,6 +94,19 @@ impl<'a> Plan<'a> {
             }
         }
         p
+    }
+
+    /// Does a contribution need the densities of its whole path
+    /// (`PathDensities`): for a weight rule without recursive form, the
+    /// oracle and the audit. Single techniques and the recursive rules do
+    /// not.
+    #[inline]
+    pub fn needs_densities(&self) -> bool {
+        #[cfg(feature = "negative-controls")]
+        if self.audit {
+            return true;
+        }
+        self.oracle || (self.rule.is_some() && self.heuristic.is_none())
     }
 
     /// Is C_{i,j} evaluated?

@@ -52,6 +52,11 @@ pub struct Vertex {
     /// direction `wo` (`continuation` of the material at the local `wo`),
     /// computed once by the walk; unused (0) for Lens and Light vertices.
     pub cont: f32,
+    /// S_{k−1} of this vertex v_k, the ratio sum of the recursive
+    /// balance/power weights (`recursive`: Georgiev's dVC): Σ_{c=0}^{k−2}
+    /// valid_c Π_{l=c}^{k−2} (pdf_rev/pdf_fwd of v_l)^β over its own subpath; 0
+    /// for k < 2 and when the estimator has no recursive form.
+    pub ratio_sum: f64,
 }
 
 /// The lecture's continuation probability P_j = min(1, max_c albedo_c(wo)).

@@ -1,0 +1,172 @@
+//! The random walk of either subpath (src/transport/bdpt.rs, module doc):
+//! vertices with their densities p→, p← and, for the recursive weights,
+//! the subpath's ratio sum (`recursive`).
+
+use crate::geometry::{offset_ray_origin, Ray};
+use crate::material::Mode;
+use crate::math::{Frame, Rgb, Vec3};
+use crate::rng::Sampler;
+use crate::scene::Scene;
+
+use super::recursive::{step, Heuristic};
+use super::vertex::{continuation, pdf_area, pdf_area_framed, pdf_area_own, Kind, Vertex};
+
+/// A light-walk ray that crossed the lens: C_{i,−1} with x_i = `p`.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct LensHit {
+    pub(super) i: usize,
+    pub(super) p: Vec3,
+    pub(super) beta: Rgb,
+}
+
+/// How a walk samples: the transport mode, the most vertices of the
+/// subpath, whether it divides by P_j (false only for a negative control)
+/// and, for the recursive weights, the heuristic and valid_0 of its side
+/// (`recursive`: true for the light side, a hittable lens for the eye side).
+pub(super) struct WalkSpec {
+    pub(super) mode: Mode,
+    pub(super) max_len: usize,
+    pub(super) divide_by_rr: bool,
+    pub(super) ratio_sums: Option<(Heuristic, bool)>,
+}
+
+/// The random walk of either subpath, from its last vertex in direction
+/// `dir` (already sampled there) with subpath weight `beta`.
+///
+/// All MIS densities are computed from vertex positions (`pdf_area`), never
+/// from the sampled direction: the offset ray origins make the two differ
+/// slightly, and only a density that is a function of the path alone is
+/// the same whichever strategy produced the path (tests/mis_weights.rs).
+/// Returns the number of rays traced.
+pub(super) fn walk(
+    scene: &Scene,
+    sampler: &mut Sampler,
+    path: &mut Vec<Vertex>,
+    mut lens_hits: Option<&mut Vec<LensHit>>,
+    mut dir: Vec3,
+    mut beta: Rgb,
+    spec: &WalkSpec,
+) -> u64 {
+    let (mode, max_len) = (spec.mode, spec.max_len);
+    let mut rays = 0;
+    // Shading frame and local wo of the previous vertex when it is a
+    // surface vertex (to reuse in its densities).
+    let mut prev_local: Option<(Frame, Vec3)> = None;
+    while path.len() < max_len {
+        let prev = path.last().expect("walk starts from an endpoint");
+        // The lens is no surface: an offset there would move the eye
+        // (7.8e-4 forward in the Cornell box, enough to shift the light's
+        // edge by 0.006 px against the connections to y_0; found by
+        // `mislab check`). Surfaces leave along their normal.
+        let origin = if prev.kind == Kind::Lens {
+            prev.p
+        } else {
+            offset_ray_origin(prev.p, prev.ng, dir)
+        };
+        let ray = Ray::new(origin, dir);
+        rays += 1;
+        let hit = scene.intersect(&ray);
+        if let Some(hits) = lens_hits.as_deref_mut() {
+            let t_max = hit.map_or(f32::INFINITY, |(h, _)| h.t);
+            if let Some((_, q)) = scene.camera.intersect_lens(&Ray { t_max, ..ray }) {
+                hits.push(LensHit {
+                    i: path.len(),
+                    p: q,
+                    beta,
+                });
+            }
+        }
+        let Some((h, sp)) = hit else { break };
+        let prim = scene.prims[h.prim as usize];
+        let bsdf = scene.materials[prim.material as usize].as_ref();
+        let wo = (prev.p - sp.p).try_normalize().unwrap_or(-dir);
+        let frame = Frame::from_normal(sp.ns);
+        let wo_local = frame.to_local(wo);
+        let p_cont = continuation(bsdf, wo_local);
+        let pdf_fwd = match &prev_local {
+            Some((f, wo)) => pdf_area_framed(scene, prev, f, *wo, Some(prev.cont), sp.p, sp.ng),
+            None => pdf_area_own(scene, prev, sp.p, sp.ng),
+        } as f32;
+        path.push(Vertex {
+            kind: Kind::Surface {
+                material: prim.material,
+            },
+            p: sp.p,
+            ng: sp.ng,
+            ns: sp.ns,
+            wo,
+            beta,
+            light: prim.light,
+            delta: bsdf.is_delta(),
+            delta_prob: 0.0,
+            pdf_fwd,
+            pdf_rev: 0.0,
+            cont: p_cont,
+            ratio_sum: 0.0,
+        });
+        let k = path.len() - 1;
+        if k >= 2 {
+            // The density with which a walk coming the other way (from
+            // this vertex, through path[k-1]) samples path[k-2].
+            let (a, b) = (&path[k - 2], &path[k - 1]);
+            let rev = match &prev_local {
+                Some((f, _)) => pdf_area_framed(scene, b, f, f.to_local(-wo), None, a.p, a.ng),
+                None => pdf_area(scene, b, -wo, a.p, a.ng),
+            } as f32;
+            path[k - 2].pdf_rev = rev;
+            // With p←(v_{k−2}) final: S_{k−1} = q(v_{k−2})·(valid_{k−2} + S_{k−2}).
+            if let Some((h, valid_0)) = spec.ratio_sums {
+                let c = k - 2;
+                let valid = if c == 0 {
+                    valid_0
+                } else {
+                    !(path[c - 1].delta | path[c].delta)
+                };
+                let q = h.ratio(path[c].pdf_rev as f64, path[c].pdf_fwd as f64);
+                path[k].ratio_sum = step(path[k - 1].ratio_sum, q, valid);
+            }
+        }
+        if path.len() >= max_len {
+            break;
+        }
+        // Russian roulette with P_j, then the material's direction.
+        if p_cont <= 0.0 || sampler.next_f32() >= p_cont {
+            break;
+        }
+        let uc = sampler.next_f32();
+        let Some(bs) = bsdf.sample(wo_local, uc, sampler.next_2d(), mode) else {
+            break;
+        };
+        if !(bs.pdf > 0.0) {
+            break;
+        }
+        let wi = frame.to_world(bs.wi);
+        let rr = if spec.divide_by_rr { p_cont } else { 1.0 };
+        let mut factor = bs.f * (bs.wi.z.abs() / (bs.pdf * rr));
+        if mode == Mode::Importance {
+            factor *= shading_correction(sp.ng, sp.ns, wo, wi);
+        }
+        beta *= factor;
+        if bs.delta {
+            path[k].delta_prob = bs.pdf;
+        }
+        dir = wi;
+        prev_local = Some((frame, wo_local));
+        if !(beta.max_element() > 0.0) || !beta.is_finite() {
+            break;
+        }
+    }
+    rays
+}
+
+/// The adjoint correction for shading normals on the light side
+/// (Veach 1996): |wo·ns| |wi·ng| / (|wo·ng| |wi·ns|).
+#[inline]
+pub(super) fn shading_correction(ng: Vec3, ns: Vec3, wo: Vec3, wi: Vec3) -> f32 {
+    let den = wo.dot(ng).abs() * wi.dot(ns).abs();
+    if den <= 0.0 {
+        0.0
+    } else {
+        wo.dot(ns).abs() * wi.dot(ng).abs() / den
+    }
+}
