@@ -31,7 +31,7 @@ pub trait Sink {
     fn audit(&mut self, _z: &[Vertex], _d: &PathDensities, _st: Strategy, _w: f64) {}
 
     /// Called only when `Plan::oracle` is set: one term of the
-    /// balance-mixture estimate of E[X²] of strategy C_{i,j} alone, from a
+    /// balance-mixture estimate of E(X²) of strategy C_{i,j} alone, from a
     /// sample of another (or the same) strategy landing in pixel `splat`
     /// (None: the sample's own pixel). See `bdpt::oracle_terms`.
     fn second_moment(&mut self, _st: Strategy, _splat: Option<u32>, _m2: [f64; 3]) {}

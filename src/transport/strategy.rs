@@ -1,4 +1,4 @@
-//! The strategy C_{i,j} (NOTATION.md, "Subpaths and strategies"): light
+//! The strategy C_{i,j} (docs/notation.md#subpaths-and-strategies): light
 //! vertices x_0..x_i joined to eye vertices y_0..y_j, −1 meaning no vertex
 //! from that side. The path has n = i + j + 2 vertices z_0..z_{n−1}, and in
 //! the per-path index of `mis` (pbrt's (s, t)) the strategy is s = i + 1

@@ -56,8 +56,8 @@ pub(super) fn walk(
         let prev = path.last().expect("walk starts from an endpoint");
         // The lens is no surface: an offset there would move the eye
         // (7.8e-4 forward in the Cornell box, enough to shift the light's
-        // edge by 0.006 px against the connections to y_0; found by
-        // `mislab check`). Surfaces leave along their normal.
+        // edge by 0.006 px against the connections to y_0). Surfaces
+        // leave along their normal.
         let origin = if prev.kind == Kind::Lens {
             prev.p
         } else {
