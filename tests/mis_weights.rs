@@ -15,7 +15,8 @@
 
 use mislab::camera::Camera;
 use mislab::material::{
-    Conductor, Dielectric, Diffuse, Microfacet, MicrofacetKind, Mirror, Phong, Sum,
+    Conductor, Dielectric, Diffuse, DiffuseTransmission, Microfacet, MicrofacetKind, Mirror, Phong,
+    RoughDielectric, Sum,
 };
 use mislab::math::{Rgb, Vec3};
 use mislab::rng::Sampler;
@@ -42,6 +43,11 @@ fn random_scene(seed: u64, lens_radius: f32) -> Scene {
             Rgb::new(0.2, 0.9, 1.1),
             Rgb::new(3.9, 2.4, 2.1),
         )),
+    ));
+    mats.push(b.material("rough glass", Box::new(RoughDielectric::new(0.3, 1.5))));
+    mats.push(b.material(
+        "diffuse transmission",
+        Box::new(DiffuseTransmission::new(Rgb::splat(0.4), Rgb::splat(0.4))),
     ));
     mats.push(b.material(
         "beckmann",
