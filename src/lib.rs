@@ -24,12 +24,16 @@
 //!   [`scene::builtin`] the built-in scenes; [`scene::pbrt`] the pbrt-v4
 //!   loader (`lexer`, `parser`, `ply`, `materials`, `build`, `shapes`).
 //! - [`transport`]: light transport: [`transport::vertex`] path vertices
-//!   and their densities; [`transport::bdpt`] the two walks and the
-//!   strategies C_{i,j}; [`transport::mis`] path densities p_s and the MIS
-//!   weights; [`transport::estimator`] the estimator names;
-//!   [`transport::plan`] what a render asks of the strategies (plan, sink,
-//!   test defects); [`mod@transport::render`] the render loop, the film and the
-//!   strategy pyramid.
+//!   and their densities; the two walks (private `walk`);
+//!   [`transport::bdpt`] the strategies C_{i,j} of one pixel sample;
+//!   [`transport::strategy`] the type C_{i,j}; [`transport::mis`] path
+//!   densities p_s and the generic MIS weights; [`transport::recursive`]
+//!   O(1) balance and power weights; [`transport::estimator`] the
+//!   estimator names; [`transport::plan`] what a render asks of the
+//!   strategies (plan, sink); [`transport::defect`] the negative controls'
+//!   fault injection (feature `negative-controls`);
+//!   [`mod@transport::render`] the render loop, the film and the strategy
+//!   pyramid.
 //! - [`stats`]: [`stats::accum`] streaming per-pixel accumulators;
 //!   [`stats::chi2`] the χ² goodness-of-fit test of samplers.
 //! - [`experiment`]: [`experiment::spec`] experiment specs;
