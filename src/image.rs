@@ -68,6 +68,35 @@ impl Image {
             .position(|p| !p.iter().all(|c| c.is_finite()))?;
         Some(((i % w) as u32, (i / w) as u32))
     }
+
+    /// Box-downsamples by integer factors (fx, fy) ≥ 1 to
+    /// (max(1, W/fx), max(1, H/fy)): output pixel (x, y) is the mean of
+    /// the input pixels [fx·x, fx·x + fx) × [fy·y, fy·y + fy) that exist,
+    /// accumulated in f64. Columns and rows that do not fill a box at the
+    /// right and bottom are left out (none when fx | W and fy | H).
+    pub fn box_downsample(&self, fx: u32, fy: u32) -> Image {
+        let (fx, fy) = (fx.max(1), fy.max(1));
+        let (w, h) = ((self.width / fx).max(1), (self.height / fy).max(1));
+        let mut out = Image::new(w, h);
+        for y in 0..h {
+            for x in 0..w {
+                let mut s = [0.0f64; 3];
+                let mut n = 0.0f64;
+                for yy in y * fy..((y + 1) * fy).min(self.height) {
+                    for xx in x * fx..((x + 1) * fx).min(self.width) {
+                        let p = self.get(xx, yy);
+                        for c in 0..3 {
+                            s[c] += p[c] as f64;
+                        }
+                        n += 1.0;
+                    }
+                }
+                let n = n.max(1.0);
+                out.data[(y * w + x) as usize] = s.map(|v| (v / n) as f32);
+            }
+        }
+        out
+    }
 }
 
 /// Checks that `data` has `width × height` pixels and that both are > 0.

@@ -21,5 +21,7 @@ pub mod plot;
 pub mod rng;
 pub mod sampling;
 pub mod scene;
+pub mod settings;
 pub mod stats;
+pub mod suggest;
 pub mod transport;

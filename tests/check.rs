@@ -19,7 +19,7 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Mutex, OnceLock};
 
-use mislab::check::stats::Estimate;
+use mislab::check::welch::Estimate;
 use mislab::check::{
     check, units, CheckConfig, CheckInput, EstimatorData, Report, Scope, StrategyData, Test,
 };
@@ -253,8 +253,7 @@ fn memory_input(scene_name: &str, size: Size, estimators: &[&str], seed: u64) ->
         let st = RenderSettings::new(size.ref_spp / 16, mv, seed * 7919 + 50_000 + b);
         reference.add(&render(&scene, &balance, &st, &|_| {}).image);
     }
-    let mut notes = Vec::new();
-    let (has_delta, furnace) = mislab::check::data::scene_facts(scene_name, &mut notes);
+    let facts = scene.facts();
     let mut input = CheckInput {
         experiment: "memory".into(),
         scene: scene_name.into(),
@@ -267,9 +266,9 @@ fn memory_input(scene_name: &str, size: Size, estimators: &[&str], seed: u64) ->
         reference: Some(("balance".into(), reference.estimate())),
         estimators: data,
         pyramid,
-        has_delta,
-        furnace,
-        notes,
+        has_delta: Some(facts.has_delta),
+        furnace: facts.analytic,
+        notes: Vec::new(),
     };
     input.apply_oracle();
     input

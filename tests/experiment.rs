@@ -247,3 +247,105 @@ fn negative_control_biased_reference_breaks_mse_equals_variance() {
         "a 2% bias went unnoticed: MSE/variance = {ratio}"
     );
 }
+
+/// The store is self-sufficient and versioned: summary.json records the
+/// scene's identity and facts (the furnace's closed form), `check` reads
+/// them from the store alone (a scene name that no longer resolves does
+/// not matter), a summary without a schema version is refused with what
+/// to do, and `Results::is_current` (what `mislab check SPEC` asks before
+/// running) says no for it, for another spec and for another transport
+/// version.
+#[test]
+fn store_records_scene_facts_and_refuses_unversioned_summaries() {
+    use mislab::experiment::results::SCHEMA_VERSION;
+    let d = tmp("schema");
+    let s = spec("");
+    let dir = run(&s, None, &opts(&d)).unwrap();
+    let r = Results::load(&dir).unwrap();
+    assert_eq!(r.summary.schema_version, SCHEMA_VERSION);
+    assert_eq!(r.summary.scene_id, "builtin:furnace");
+    let f = r
+        .summary
+        .scene_facts
+        .analytic
+        .expect("the furnace's answer");
+    assert_eq!((f.le, f.albedo), (1.0, 0.5));
+    assert!(!r.summary.scene_facts.has_delta);
+    assert!(Results::is_current(&dir, &s));
+    assert!(!Results::is_current(&dir, &spec(r#","epsilon":0.02"#)));
+
+    // check reads the facts from the store, never the scene
+    let path = dir.join("summary.json");
+    let good = std::fs::read_to_string(&path).unwrap();
+    let renamed = good.replace("\"scene\": \"furnace\"", "\"scene\": \"no-such-scene\"");
+    assert_ne!(renamed, good);
+    std::fs::write(&path, &renamed).unwrap();
+    let input = mislab::check::CheckInput::load(&Results::load(&dir).unwrap()).unwrap();
+    assert_eq!(input.has_delta, Some(false));
+    assert_eq!(input.furnace, Some(f));
+
+    // another transport version is stale
+    let stale = good.replace(
+        &format!(
+            "\"transport_version\": \"{}\"",
+            mislab::transport::TRANSPORT_VERSION
+        ),
+        "\"transport_version\": \"0-old\"",
+    );
+    assert_ne!(stale, good);
+    std::fs::write(&path, &stale).unwrap();
+    assert!(Results::load(&dir).is_ok() && !Results::is_current(&dir, &s));
+
+    // a store written before the schema version: a clear error
+    let mut v: serde_json::Value = serde_json::from_str(&good).unwrap();
+    v.as_object_mut().unwrap().remove("schema_version");
+    std::fs::write(&path, serde_json::to_string(&v).unwrap()).unwrap();
+    let e = format!("{:#}", Results::load(&dir).err().unwrap());
+    assert!(
+        e.contains("summary.json")
+            && e.contains("no schema version")
+            && e.contains("mislab check SPEC"),
+        "{e}"
+    );
+    assert!(!Results::is_current(&dir, &s));
+    v["schema_version"] = serde_json::json!(SCHEMA_VERSION + 1);
+    std::fs::write(&path, serde_json::to_string(&v).unwrap()).unwrap();
+    let e = format!("{:#}", Results::load(&dir).err().unwrap());
+    assert!(
+        e.contains(&format!("schema version {}", SCHEMA_VERSION + 1)),
+        "{e}"
+    );
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+/// Settings from a spec have the command line's limits, and a mistyped
+/// scene is answered with the closest built-in name.
+#[test]
+fn spec_settings_are_validated_like_the_command_line() {
+    for (extra, key) in [
+        (r#","max_vertices":65"#, "'max_vertices' 65"),
+        (
+            r#","camera":{"focus_distance":0}"#,
+            "'camera.focus_distance' 0",
+        ),
+        (r#","camera":{"aperture":-1}"#, "'camera.aperture' -1"),
+        (r#","resolution":[20000,4]"#, "'resolution' 20000x4"),
+        (r#","spp":0"#, "'spp' 0"),
+    ] {
+        let spp = if extra.contains("\"spp\"") {
+            ""
+        } else {
+            r#","spp":4"#
+        };
+        let text = format!(r#"{{"name":"t","scene":"furnace","estimators":["pt"]{spp}{extra}}}"#);
+        let e = format!("{:#}", Spec::parse(&text, "s.json").unwrap_err());
+        assert!(e.contains(key), "{extra}: {e}");
+    }
+    let s = Spec::parse(
+        r#"{"name":"t","scene":"furnce","estimators":["pt"],"spp":4}"#,
+        "s.json",
+    )
+    .unwrap();
+    let e = format!("{:#}", run(&s, None, &opts(&tmp("typo"))).unwrap_err());
+    assert!(e.contains("did you mean 'furnace'?"), "{e}");
+}

@@ -217,10 +217,16 @@ fn synthetic(dir: &Path, check: bool) -> Summary {
         });
     }
     let summary = Summary {
+        schema_version: mislab::experiment::results::SCHEMA_VERSION,
         mislab_version: "0.1.0".into(),
         transport_version: mislab::transport::TRANSPORT_VERSION.into(),
         experiment: dir.file_name().unwrap().to_string_lossy().into_owned(),
         scene: "cornell".into(),
+        scene_id: "builtin:cornell".into(),
+        scene_facts: mislab::scene::SceneFacts {
+            has_delta: false,
+            analytic: None,
+        },
         width: W,
         height: H,
         max_vertices: MAX_N as u32,

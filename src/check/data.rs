@@ -1,12 +1,11 @@
 //! What `check` reads: the estimates of a results store (RESULTS.md),
 //! independent of the files, so that tests can also build them in memory.
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 
-use super::stats::Estimate;
+use super::welch::Estimate;
 use crate::experiment::Results;
 use crate::image::Image;
-use crate::scene::builtin::{FURNACE_ALBEDO, FURNACE_LE};
 use crate::transport::Estimator;
 
 /// One estimator of the experiment.
@@ -41,19 +40,8 @@ impl StrategyData {
     }
 }
 
-/// The closed form of a furnace: a path of n vertices contributes Le·a^(n−2).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Furnace {
-    pub le: f64,
-    pub albedo: f64,
-}
-
-impl Furnace {
-    /// Le·a^(n−2).
-    pub fn per_length(&self, n: u32) -> f64 {
-        self.le * self.albedo.powi(n as i32 - 2)
-    }
-}
+/// The closed form of a furnace (recorded in the store's scene facts).
+pub use crate::scene::Furnace;
 
 /// Everything the four tests need.
 #[derive(Clone, Debug)]
@@ -71,9 +59,9 @@ pub struct CheckInput {
     pub estimators: Vec<EstimatorData>,
     pub pyramid: Vec<StrategyData>,
     /// Does the scene have delta materials (strategies then cover
-    /// different paths)? None when the scene could not be loaded.
+    /// different paths)? None when unknown.
     pub has_delta: Option<bool>,
-    /// The closed form, when the scene is the built-in furnace.
+    /// The closed form, when the scene has one (the furnace).
     pub furnace: Option<Furnace>,
     /// Things the reader should know (skipped parts).
     pub notes: Vec<String>,
@@ -183,7 +171,6 @@ impl CheckInput {
                 });
             }
         }
-        let (has_delta, furnace) = scene_facts(&s.scene, &mut notes);
         let mut input = CheckInput {
             experiment: s.experiment.clone(),
             scene: s.scene.clone(),
@@ -196,8 +183,8 @@ impl CheckInput {
             reference: Some(reference),
             estimators,
             pyramid,
-            has_delta,
-            furnace,
+            has_delta: Some(s.scene_facts.has_delta),
+            furnace: s.scene_facts.analytic,
             notes,
         };
         input.apply_oracle();
@@ -305,26 +292,5 @@ impl CheckInput {
             "variance oracle: more than twice the runs' variance in {:.2}% of the pixel-channels of single strategies and single-technique estimators",
             100.0 * raised as f64 / total.max(1) as f64
         ));
-    }
-}
-
-/// Whether the scene has delta materials, and its closed form if it is
-/// the built-in furnace (loads the scene; never renders).
-pub fn scene_facts(scene: &str, notes: &mut Vec<String>) -> (Option<bool>, Option<Furnace>) {
-    if scene == "furnace" {
-        let f = Furnace {
-            le: FURNACE_LE as f64,
-            albedo: FURNACE_ALBEDO as f64,
-        };
-        return (Some(false), Some(f));
-    }
-    match crate::scene::load_scene(scene).with_context(|| format!("loading scene '{scene}'")) {
-        Ok(sc) => (Some(sc.has_delta_material()), None),
-        Err(e) => {
-            notes.push(format!(
-                "scene unavailable ({e:#}): test 2 skipped, coverage taken from the estimator names"
-            ));
-            (None, None)
-        }
     }
 }

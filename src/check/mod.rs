@@ -20,7 +20,8 @@
 //!    every path sum to one), pairwise Welch tests per image and per block.
 //!    Skipped when the scene has delta materials (strategies then cover
 //!    different path sets) or when the store has no pyramid.
-//! 3. **Against the closed form.** On the built-in `furnace`, every
+//! 3. **Against the closed form.** On a scene with an analytic answer
+//!    (the built-in `furnace`, recorded in the store's scene facts), every
 //!    strategy and every per-length weighted sum against Le·a^(n−2), every
 //!    estimator and the reference against Σ_{n covered} Le·a^(n−2) (the
 //!    truncation of Le/(1−a) at max_vertices), the expectation known
@@ -91,14 +92,14 @@
 
 pub mod data;
 pub mod report;
-pub mod stats;
 pub mod suite;
+pub mod welch;
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 pub use data::{CheckInput, EstimatorData, Furnace, StrategyData};
 pub use report::{Report, Row, Status};
-use stats::{Block, TTest};
+use welch::{Block, TTest};
 
 /// Default family-wise significance level.
 pub const DEFAULT_ALPHA: f64 = 0.01;
@@ -150,7 +151,7 @@ impl CheckConfig {
 }
 
 /// Which test.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
 pub enum Test {
     /// Test 1: estimator vs reference.
     Reference,
@@ -171,7 +172,7 @@ impl Test {
 }
 
 /// Whole image or one block.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
 pub enum Scope {
     Image,
     Block,
@@ -201,22 +202,22 @@ pub fn units(input: &CheckInput, config: &CheckConfig) -> (Vec<Unit>, u32, Vec<S
     let mut units = Vec::new();
     let mut untestable = Vec::new();
     let mut notes = input.notes.clone();
-    let mut sink = suite::Sink {
+    let mut tally = suite::Tally {
         units: &mut units,
         untestable: &mut untestable,
         max_rel_se: config.max_rel_se,
     };
-    let skipped = suite::against_reference(&mut sink, input, &tiles, &whole);
+    let skipped = suite::against_reference(&mut tally, input, &tiles, &whole);
     for (e, why) in skipped {
         notes.push(format!("test 1 skips {e}: {why}"));
     }
     if input.reference.is_none() {
         notes.push("no reference: test 1 skipped".into());
     }
-    if let Some(w) = suite::strategies_agree(&mut sink, input, &tiles, &whole) {
+    if let Some(w) = suite::strategies_agree(&mut tally, input, &tiles, &whole) {
         notes.push(format!("test 2 skipped: {w}"));
     }
-    suite::furnace(&mut sink, input, &tiles, &whole);
+    suite::furnace(&mut tally, input, &tiles, &whole);
     if !untestable.is_empty() {
         let mut groups: std::collections::BTreeMap<(Test, Scope), (usize, usize)> =
             Default::default();
@@ -251,37 +252,6 @@ pub fn check(input: &CheckInput, config: &CheckConfig) -> Report {
     let (units, k, notes) = units(input, config);
     let tails = suite::tails(input);
     report::build(input, config, k, units, tails, notes)
-}
-
-/// The results folder of `spec`: `opts.out` or `results/<name>`, reused
-/// when it holds a summary written by this transport version and its
-/// `spec.json` equals `spec`, otherwise
-/// run by `experiment::run` ("runs what is missing"). Returns the folder
-/// and whether it was run now.
-pub fn results_for_spec(
-    spec: &crate::experiment::Spec,
-    spec_dir: Option<&std::path::Path>,
-    opts: &crate::experiment::RunOptions,
-) -> anyhow::Result<(std::path::PathBuf, bool)> {
-    let out = opts
-        .out
-        .clone()
-        .unwrap_or_else(|| std::path::PathBuf::from("results").join(&spec.name));
-    let stored = std::fs::read_to_string(out.join("spec.json"))
-        .ok()
-        .and_then(|t| crate::experiment::Spec::parse(&t, "stored spec.json").ok());
-    let current = crate::experiment::Results::load(&out)
-        .map(|r| {
-            r.summary.transport_version == crate::transport::TRANSPORT_VERSION
-                && r.summary.pyramid.as_ref().is_none_or(|p| p.oracle)
-        })
-        .unwrap_or(false);
-    if stored.as_ref() == Some(spec) && current {
-        return Ok((out, false));
-    }
-    let mut o = opts.clone();
-    o.out = Some(out);
-    Ok((crate::experiment::run(spec, spec_dir, &o)?, true))
 }
 
 /// Loads a results folder, checks it and writes `<dir>/check.json`.

@@ -5,14 +5,14 @@
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 
-use serde::Serialize;
+use serde::{Deserialize, Deserializer, Serialize};
 
 use super::data::CheckInput;
-use super::stats::{sidak_adjust, sidak_level};
 use super::suite::{TailFigure, DOMINATED_WARN, FRACTION_WARN};
 use super::{CheckConfig, Scope, Test, Unit};
+use crate::stats::sidak;
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Status {
     Pass,
@@ -31,24 +31,26 @@ impl Status {
 }
 
 /// A family of p-values with its per-test level.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Group {
     pub test: Test,
     pub scope: Scope,
     /// Number of p-values.
     pub m: usize,
     /// Šidák level 1 − (1 − α/G)^(1/m).
+    #[serde(deserialize_with = "nan_for_null")]
     pub level: f64,
 }
 
 /// One line of the table.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Row {
     /// Estimator, strategy, "length n=…" or "reference (…)".
     pub subject: String,
     pub test: String,
     pub scope: String,
     /// t of the worst unit (smallest p); for test 4 the largest one-run fraction.
+    #[serde(deserialize_with = "nan_for_null")]
     pub statistic: f64,
     /// Welch–Satterthwaite dof of the worst unit (null for test 4).
     pub dof: Option<f64>,
@@ -65,21 +67,27 @@ pub struct Row {
     pub units: usize,
 }
 
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct TailRow {
     pub estimator: String,
+    #[serde(deserialize_with = "nan_for_null")]
     pub max_fraction: f64,
     pub worst_pixel: (u32, u32),
+    #[serde(deserialize_with = "nan_for_null")]
     pub dominated_share: f64,
     pub nonfinite: u64,
 }
 
-/// Everything `check` found.
-#[derive(Clone, Debug, Serialize)]
+/// Everything `check` found; `check.json` (`Report::write`, read back by
+/// `Report::read`: missing fields read as empty, NaN/Inf, which JSON
+/// writes as null, read back as NaN).
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+#[serde(default)]
 pub struct Report {
     pub experiment: String,
     pub scene: String,
     pub pass: bool,
+    #[serde(deserialize_with = "nan_for_null")]
     pub alpha: f64,
     /// Block side k of the block-scope tests.
     pub block: u32,
@@ -89,6 +97,7 @@ pub struct Report {
     pub notes: Vec<String>,
     /// Test 1 block z-scores per estimator: Φ⁻¹ of the Welch p-value,
     /// signed like m − I*, N(0,1) under the null.
+    #[serde(deserialize_with = "nan_for_null_lists")]
     pub z_scores: BTreeMap<String, Vec<f64>>,
     pub z_layout: String,
 }
@@ -115,7 +124,7 @@ pub(super) fn build(
             test,
             scope,
             m,
-            level: sidak_level(alpha / g as f64, m),
+            level: sidak::level(alpha / g as f64, m),
         })
         .collect();
     // rows: (test, scope, subject) in first-appearance order of subjects
@@ -146,7 +155,7 @@ pub(super) fn build(
     for key in &order {
         let (u, n) = worst[key];
         let m = counts[&(u.test, u.scope)];
-        let p_adj = (g as f64 * sidak_adjust(u.result.p, m)).min(1.0);
+        let p_adj = (g as f64 * sidak::adjust(u.result.p, m)).min(1.0);
         let ok = p_adj >= alpha;
         pass &= ok;
         let (x, y) = u.block.centre();
@@ -353,4 +362,38 @@ impl Report {
         let text = serde_json::to_string_pretty(self)?;
         crate::image::write_bytes_atomically(path, text.as_bytes())
     }
+
+    /// Reads `dir/check.json`, None when there is none; a corrupt file is
+    /// an error naming it with line and column.
+    pub fn read(dir: &std::path::Path) -> anyhow::Result<Option<Report>> {
+        let path = dir.join("check.json");
+        if !path.exists() {
+            return Ok(None);
+        }
+        let text = std::fs::read_to_string(&path)
+            .map_err(|e| anyhow::anyhow!("cannot read {}: {e}", path.display()))?;
+        serde_json::from_str(&text).map(Some).map_err(|e| {
+            anyhow::anyhow!(
+                "{}:{}:{}: corrupt check file: {e}",
+                path.display(),
+                e.line(),
+                e.column()
+            )
+        })
+    }
+}
+
+/// An f64 that JSON may hold as null (serde_json writes NaN/Inf so): NaN.
+fn nan_for_null<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
+}
+
+/// Lists of such f64 by name.
+fn nan_for_null_lists<'de, D: Deserializer<'de>>(
+    d: D,
+) -> Result<BTreeMap<String, Vec<f64>>, D::Error> {
+    let m = BTreeMap::<String, Vec<Option<f64>>>::deserialize(d)?;
+    Ok(m.into_iter()
+        .map(|(k, v)| (k, v.into_iter().map(|x| x.unwrap_or(f64::NAN)).collect()))
+        .collect())
 }

@@ -2,7 +2,7 @@
 //! channel of the whole image or of one block) or, for test 4, figures.
 
 use super::data::{covered_lengths, covers_everything, CheckInput};
-use super::stats::{block_moment, block_var, blocks, welch, Block, Estimate, Moment};
+use super::welch::{block_moment, block_var, blocks, welch, Block, Estimate, Moment};
 use super::{Scope, Test, Unit};
 
 /// The guard of the central limit theorem: a side whose variance is
@@ -23,10 +23,10 @@ fn clt_ok(m: &Moment, oracle: Option<f64>, dof: f64, max_rel_se: f64) -> bool {
     dof <= 0.0 || (m.mean != 0.0 && var.sqrt() <= max_rel_se * m.mean.abs())
 }
 
-/// Where comparisons go.
-pub struct Sink<'a> {
+/// Where comparisons go: the p-values made, and the comparisons the CLT
+/// guard left out.
+pub struct Tally<'a> {
     pub units: &'a mut Vec<Unit>,
-    /// Comparisons left out by the CLT guard.
     /// Comparisons left out by the CLT guard, by test and scope.
     pub untestable: &'a mut Vec<(Test, Scope)>,
     pub max_rel_se: f64,
@@ -37,7 +37,7 @@ pub struct Sink<'a> {
 /// something to test.
 #[allow(clippy::too_many_arguments)]
 fn compare(
-    sink: &mut Sink,
+    tally: &mut Tally,
     test: Test,
     subject: &str,
     label: &str,
@@ -47,8 +47,8 @@ fn compare(
     whole: &Block,
     guards: &[&Estimate],
 ) {
-    let max_rel_se = sink.max_rel_se;
-    let (units, untestable) = (&mut *sink.units, &mut *sink.untestable);
+    let max_rel_se = tally.max_rel_se;
+    let (units, untestable) = (&mut *tally.units, &mut *tally.untestable);
     for (scope, list) in [
         (Scope::Image, std::slice::from_ref(whole)),
         (Scope::Block, tiles),
@@ -99,7 +99,7 @@ fn compare(
 /// by Welch's t per block and per image. Returns the units and the
 /// estimators skipped (with why).
 pub fn against_reference(
-    sink: &mut Sink,
+    tally: &mut Tally,
     input: &CheckInput,
     tiles: &[Block],
     whole: &Block,
@@ -118,7 +118,7 @@ pub fn against_reference(
             continue;
         }
         compare(
-            sink,
+            tally,
             Test::Reference,
             &e.name,
             "",
@@ -162,7 +162,7 @@ fn length_members(input: &CheckInput, n: u32) -> (Vec<(String, Estimate)>, Vec<E
 /// tests per block and per image). Needs the pyramid and a scene without
 /// delta materials (otherwise strategies cover different paths).
 pub fn strategies_agree(
-    sink: &mut Sink,
+    tally: &mut Tally,
     input: &CheckInput,
     tiles: &[Block],
     whole: &Block,
@@ -185,7 +185,7 @@ pub fn strategies_agree(
             for b in a + 1..members.len() {
                 let label = format!("{} vs {}", members[a].0, members[b].0);
                 compare(
-                    sink,
+                    tally,
                     Test::Agreement,
                     &subject,
                     &label,
@@ -209,7 +209,7 @@ pub fn strategies_agree(
 /// weighted sum of every length against the same, every estimator and the
 /// reference against Σ_{n covered} Le·a^(n−2) (the truncation at
 /// max_vertices of Le/(1−a)).
-pub fn furnace(sink: &mut Sink, input: &CheckInput, tiles: &[Block], whole: &Block) {
+pub fn furnace(tally: &mut Tally, input: &CheckInput, tiles: &[Block], whole: &Block) {
     let Some(f) = input.furnace else {
         return;
     };
@@ -230,7 +230,7 @@ pub fn furnace(sink: &mut Sink, input: &CheckInput, tiles: &[Block], whole: &Blo
             }
             let name = s.name();
             compare(
-                sink,
+                tally,
                 Test::Furnace,
                 &name,
                 "",
@@ -244,7 +244,7 @@ pub fn furnace(sink: &mut Sink, input: &CheckInput, tiles: &[Block], whole: &Blo
         if let Some(sum) = Estimate::sum_bound(&weighted) {
             let name = format!("Σw(n={n})");
             compare(
-                sink,
+                tally,
                 Test::Furnace,
                 &name,
                 "",
@@ -264,7 +264,7 @@ pub fn furnace(sink: &mut Sink, input: &CheckInput, tiles: &[Block], whole: &Blo
         if let Some(t) = total(&e.name) {
             let expected = Estimate::constant(w, h, t);
             compare(
-                sink,
+                tally,
                 Test::Furnace,
                 &e.name,
                 "",
@@ -281,7 +281,7 @@ pub fn furnace(sink: &mut Sink, input: &CheckInput, tiles: &[Block], whole: &Blo
             let expected = Estimate::constant(w, h, t);
             let subject = format!("reference ({name})");
             compare(
-                sink,
+                tally,
                 Test::Furnace,
                 &subject,
                 "",
@@ -404,12 +404,12 @@ mod tests {
         guards: &[&Estimate],
     ) -> (Vec<Unit>, usize) {
         let (mut units, mut untestable) = (Vec::new(), Vec::new());
-        let mut sink = Sink {
+        let mut tally = Tally {
             units: &mut units,
             untestable: &mut untestable,
             max_rel_se: 0.03,
         };
-        compare(&mut sink, test, "s", "x vs y", x, y, tiles, whole, guards);
+        compare(&mut tally, test, "s", "x vs y", x, y, tiles, whole, guards);
         (units, untestable.len())
     }
 

@@ -26,6 +26,8 @@ use std::time::Instant;
 
 use anyhow::{bail, Context, Result};
 use clap::Args;
+use mislab::scene;
+use mislab::settings::{thread_pool, Overrides, Source};
 use mislab::transport::{render, Estimator, RenderSettings};
 use serde::{Deserialize, Serialize};
 
@@ -75,6 +77,19 @@ pub struct BenchArgs {
     /// the parent for a fresh process per configuration).
     #[arg(long, hide = true)]
     pub one: bool,
+}
+
+impl BenchArgs {
+    /// The settings of one configuration on `threads` threads.
+    fn overrides(&self, threads: Option<usize>) -> Overrides {
+        Overrides {
+            resolution: Some([self.resolution.width, self.resolution.height]),
+            max_vertices: Some(self.max_vertices),
+            spp: Some(self.spp),
+            threads,
+            ..Default::default()
+        }
+    }
 }
 
 /// What one configuration measured (the child's JSON line).
@@ -152,15 +167,13 @@ fn run_one(args: &BenchArgs) -> Result<Measurement> {
     let (name, pyramid) = split_pyramid(entry);
     let est = Estimator::parse(name)?;
     let threads = *args.threads.first().unwrap_or(&1);
-    let mut scene = super::scene::resolve(&args.scene)?;
-    let r = args.resolution;
-    scene.camera = scene.camera.with_resolution(r.width, r.height);
-    let mut settings = RenderSettings::new(args.spp, args.max_vertices, args.seed);
+    let mut scene = scene::resolve(&args.scene, None)?.load()?;
+    let effective = args
+        .overrides(Some(threads))
+        .apply(&mut scene, Source::Cli)?;
+    let mut settings = RenderSettings::new(effective.spp, effective.max_vertices, args.seed);
     settings.pyramid = pyramid;
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()
-        .context("cannot start the worker threads")?;
+    let pool = thread_pool(Some(threads), Source::Cli)?;
     let cpu0 = cpu_seconds();
     let start = Instant::now();
     let out = pool.install(|| render(&scene, &est, &settings, &|_| {}));
@@ -359,9 +372,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         println!("{}", serde_json::to_string(&m)?);
         return Ok(());
     }
-    if args.spp == 0 || args.max_vertices < 2 {
-        bail!("--spp must be at least 1 and --max-vertices at least 2");
-    }
+    args.overrides(None).validate(Source::Cli)?;
     for e in &args.estimators {
         Estimator::parse(split_pyramid(e).0).with_context(|| format!("--estimators '{e}'"))?;
     }
@@ -378,8 +389,8 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         threads = vec![1, all];
     }
     threads.dedup();
-    if threads.contains(&0) {
-        bail!("--threads: every count must be at least 1");
+    for &t in &threads {
+        args.overrides(Some(t)).validate(Source::Cli)?;
     }
     let r = args.resolution;
     let load = std::fs::read_to_string("/proc/loadavg").unwrap_or_default();

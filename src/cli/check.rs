@@ -1,13 +1,15 @@
 //! `mislab check`: the statistical unbiasedness checks of a results folder
-//! (`mislab::check`), given the folder or an experiment spec (whose
-//! results are reused when their spec matches, else run first).
+//! (`mislab::check`, which reads only the store), given the folder or an
+//! experiment spec: "run what is missing (`experiment::run`), then check
+//! the store".
 
 use std::path::{Path, PathBuf};
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use clap::Args;
-use mislab::check::{check_dir, results_for_spec, CheckConfig, DEFAULT_ALPHA};
-use mislab::experiment::{RunOptions, Spec};
+use mislab::check::{check_dir, CheckConfig, DEFAULT_ALPHA};
+use mislab::experiment::{Results, RunOptions, Spec};
+use mislab::settings::{thread_pool, Source};
 
 #[derive(Args, Debug)]
 pub struct CheckArgs {
@@ -30,7 +32,9 @@ pub struct CheckArgs {
     pub threads: Option<usize>,
 }
 
-/// The results folder of `path`, running the experiment when needed.
+/// The results folder of `path`: a folder as it is; for a spec, its
+/// results folder, run first unless it holds a current store of exactly
+/// this spec (`Results::is_current`).
 fn results_dir(args: &CheckArgs) -> Result<PathBuf> {
     if path_is_spec(&args.path) {
         let spec = Spec::load(&args.path)?;
@@ -39,14 +43,18 @@ fn results_dir(args: &CheckArgs) -> Result<PathBuf> {
             quiet: args.quiet,
             ..Default::default()
         };
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(args.threads.unwrap_or(0))
-            .build()
-            .context("cannot start the worker threads")?;
+        let out = opts.out_dir(&spec);
+        if Results::is_current(&out, &spec) {
+            if !args.quiet {
+                eprintln!("reusing {}", out.display());
+            }
+            return Ok(out);
+        }
         let dir = args.path.parent().map(Path::to_path_buf);
-        let (out, ran) = pool.install(|| results_for_spec(&spec, dir.as_deref(), &opts))?;
+        let pool = thread_pool(args.threads, Source::Cli)?;
+        let out = pool.install(|| mislab::experiment::run(&spec, dir.as_deref(), &opts))?;
         if !args.quiet {
-            eprintln!("{} {}", if ran { "ran" } else { "reusing" }, out.display());
+            eprintln!("ran {}", out.display());
         }
         return Ok(out);
     }

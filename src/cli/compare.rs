@@ -98,24 +98,7 @@ pub fn downsample(img: &Image, fx: u32, fy: u32) -> Result<Image> {
             img.height
         );
     }
-    let (w, h) = (img.width / fx, img.height / fy);
-    let mut out = Image::new(w, h);
-    let n = (fx * fy) as f64;
-    for y in 0..h {
-        for x in 0..w {
-            let mut s = [0.0f64; 3];
-            for dy in 0..fy {
-                for dx in 0..fx {
-                    let p = img.get(x * fx + dx, y * fy + dy);
-                    for c in 0..3 {
-                        s[c] += p[c] as f64;
-                    }
-                }
-            }
-            out.data[(y * w + x) as usize] = s.map(|v| (v / n) as f32);
-        }
-    }
-    Ok(out)
+    Ok(img.box_downsample(fx, fy))
 }
 
 /// The integer factors that bring `(w, h)` down to `(tw, th)`, if any.

@@ -6,6 +6,7 @@ use anyhow::{Context, Result};
 use clap::Args;
 use mislab::experiment::run::reference_only;
 use mislab::experiment::{run, RunOptions, Spec};
+use mislab::settings::{thread_pool, Source};
 
 /// The built-in default experiment (a copy of experiments/quick.json), so
 /// that `mislab run` works from any folder on a fresh machine.
@@ -57,13 +58,6 @@ pub fn load(spec: Option<&Path>) -> Result<(Spec, Option<PathBuf>)> {
     }
 }
 
-fn pool(threads: Option<usize>) -> Result<rayon::ThreadPool> {
-    rayon::ThreadPoolBuilder::new()
-        .num_threads(threads.unwrap_or(0))
-        .build()
-        .context("cannot start the worker threads")
-}
-
 pub fn run_cmd(args: &RunArgs) -> Result<()> {
     let (spec, dir) = load(args.spec.as_deref())?;
     let opts = RunOptions {
@@ -73,7 +67,8 @@ pub fn run_cmd(args: &RunArgs) -> Result<()> {
         max_memory_mib: args.max_memory,
         ..Default::default()
     };
-    let out = pool(args.threads)?.install(|| run(&spec, dir.as_deref(), &opts))?;
+    let out =
+        thread_pool(args.threads, Source::Cli)?.install(|| run(&spec, dir.as_deref(), &opts))?;
     let results = mislab::experiment::Results::load(&out)?;
     if !args.quiet {
         print!("{}", summary_table(&results.summary));

@@ -7,7 +7,6 @@
 //! - `compare`: two EXRs → image and block means, ratios.
 //! - `plot`: charts and report of a results folder.
 //! - `check`: statistical unbiasedness checks of a results folder.
-//! - `scene`: resolves `--scene` (built-in name or scene file).
 
 pub mod bench;
 pub mod check;
@@ -16,7 +15,6 @@ pub mod experiment;
 pub mod list;
 pub mod plot;
 pub mod render;
-pub mod scene;
 
 #[cfg(test)]
 mod tests;

@@ -2,7 +2,8 @@
 //! preview beside it (same stem), optionally the strategy pyramid.
 //!
 //! Order of work: validate every argument and the output location first
-//! (so that a typo never costs a render), load the scene, apply overrides,
+//! (so that a typo never costs a render), load the scene, apply overrides
+//! (`mislab::settings`, the same limits as a spec's),
 //! render on a rayon pool of `--threads` threads, check all images for
 //! non-finite pixels, then write each file atomically.
 
@@ -14,7 +15,8 @@ use anyhow::{bail, Context, Result};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use mislab::image::{write_exr, write_png_preview, Image};
-use mislab::scene::Scene;
+use mislab::scene::{self, Scene};
+use mislab::settings::{thread_pool, Overrides, Source};
 use mislab::transport::{render, Estimator, RenderOutput, RenderSettings};
 
 /// Arguments of `mislab render`.
@@ -65,10 +67,8 @@ pub struct Resolution {
     pub height: u32,
 }
 
-/// Largest accepted side, a guard against typos like 5120000x512.
-pub const MAX_SIDE: u32 = 16384;
-
-/// Parses `WIDTHxHEIGHT` (also `X` or `×`), both in 1..=MAX_SIDE.
+/// Parses `WIDTHxHEIGHT` (also `X` or `×`) with positive integers, in
+/// the limits of `settings::Overrides::validate`.
 pub fn parse_resolution(s: &str) -> Result<Resolution, String> {
     let bad = || {
         format!("bad resolution '{s}': expected WIDTHxHEIGHT with positive integers, e.g. 512x384")
@@ -80,11 +80,12 @@ pub fn parse_resolution(s: &str) -> Result<Resolution, String> {
     if w == 0 || h == 0 {
         return Err(bad());
     }
-    if w > MAX_SIDE || h > MAX_SIDE {
-        return Err(format!(
-            "resolution '{s}' too large: each side must be at most {MAX_SIDE}"
-        ));
+    Overrides {
+        resolution: Some([w, h]),
+        ..Default::default()
     }
+    .validate(Source::Cli)
+    .map_err(|e| e.to_string())?;
     Ok(Resolution {
         width: w,
         height: h,
@@ -192,29 +193,18 @@ pub fn write_outputs(
     Ok(written)
 }
 
-/// The scene after the command-line overrides, and the render settings.
-pub fn apply_overrides(scene: &mut Scene, args: &RenderArgs) -> Result<RenderSettings> {
-    if let Some(r) = args.resolution {
-        scene.camera = scene.camera.with_resolution(r.width, r.height);
-    }
-    if let Some(a) = args.aperture {
-        if !(a.is_finite() && a >= 0.0) {
-            bail!("--aperture {a}: the lens radius must be a finite number >= 0");
+impl RenderArgs {
+    /// The settings this command line overrides.
+    pub fn overrides(&self) -> Overrides {
+        Overrides {
+            resolution: self.resolution.map(|r| [r.width, r.height]),
+            max_vertices: self.max_vertices,
+            spp: self.spp,
+            aperture: self.aperture,
+            focus_distance: None,
+            threads: self.threads,
         }
-        scene.camera.lens_radius = a;
     }
-    let spp = args.spp.unwrap_or(scene.defaults.spp);
-    if spp == 0 {
-        bail!("--spp must be at least 1");
-    }
-    let max_vertices = args.max_vertices.unwrap_or(scene.defaults.max_vertices);
-    if max_vertices < 2 {
-        bail!("--max-vertices {max_vertices}: a path needs at least 2 vertices (camera and light)");
-    }
-    Ok(RenderSettings {
-        pyramid: args.pyramid,
-        ..RenderSettings::new(spp, max_vertices, args.seed)
-    })
 }
 
 /// Summary lines about the scene: its one-line summary and its warnings.
@@ -269,11 +259,14 @@ pub fn run(args: &RenderArgs) -> Result<()> {
     paths.check_writable()?;
     let est = Estimator::parse(&args.estimator)
         .with_context(|| format!("--estimator '{}' (see `mislab list`)", args.estimator))?;
-    if args.threads == Some(0) {
-        bail!("--threads must be at least 1 (omit it to use all cores)");
-    }
-    let mut scene = super::scene::resolve(&args.scene)?;
-    let settings = apply_overrides(&mut scene, args)?;
+    let overrides = args.overrides();
+    overrides.validate(Source::Cli)?;
+    let mut scene = scene::resolve(&args.scene, None)?.load()?;
+    let effective = overrides.apply(&mut scene, Source::Cli)?;
+    let settings = RenderSettings {
+        pyramid: args.pyramid,
+        ..RenderSettings::new(effective.spp, effective.max_vertices, args.seed)
+    };
     if !args.quiet {
         // what this estimator cannot produce, said before rendering
         for n in est.coverage_notes(
@@ -284,10 +277,7 @@ pub fn run(args: &RenderArgs) -> Result<()> {
             eprintln!("note: {n}");
         }
     }
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(args.threads.unwrap_or(0))
-        .build()
-        .context("cannot start the worker threads")?;
+    let pool = thread_pool(args.threads, Source::Cli)?;
 
     let bar = if args.quiet {
         ProgressBar::hidden()

@@ -9,13 +9,13 @@ use std::time::Duration;
 use clap::Parser;
 use mislab::image::{read_exr, Image};
 use mislab::scene::builtin::BUILTIN_SCENES;
+use mislab::scene::{resolve, SceneSource};
 use mislab::transport::{RenderOutput, RenderSettings};
 
 use super::list::{lines, ESTIMATOR_FORMS};
 use super::render::{
     output_lines, parse_resolution, write_outputs, OutputPaths, RenderArgs, Resolution,
 };
-use super::scene::{classify, SceneSpec};
 use crate::{Cli, Command};
 
 fn render_args(argv: &[&str]) -> Result<RenderArgs, clap::Error> {
@@ -282,27 +282,30 @@ fn summary_reports_rays_mean_nonfinite_and_notes() {
 #[test]
 fn scene_resolver_errors_name_the_choices() {
     assert_eq!(
-        classify("cornell").unwrap(),
-        SceneSpec::Builtin("cornell".into())
+        resolve("cornell", None).unwrap(),
+        SceneSource::Builtin("cornell".into())
     );
-    let e = classify("cornel").unwrap_err().to_string();
+    let e = resolve("cornel", None).unwrap_err().to_string();
     for (name, _) in BUILTIN_SCENES {
         assert!(e.contains(name), "{e}");
     }
-    let e = classify("/no/such/scene.pbrt").unwrap_err().to_string();
+    assert!(e.contains("did you mean 'cornell'?"), "{e}");
+    let e = resolve("/no/such/scene.pbrt", None)
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("does not exist"), "{e}");
     let d = scratch_dir("scene");
     let f = d.join("scene.obj");
     fs::write(&f, "").unwrap();
-    assert!(classify(f.to_str().unwrap())
+    assert!(resolve(f.to_str().unwrap(), None)
         .unwrap_err()
         .to_string()
         .contains("only pbrt-v4"));
     let f = d.join("scene.pbrt");
     fs::write(&f, "").unwrap();
     assert_eq!(
-        classify(f.to_str().unwrap()).unwrap(),
-        SceneSpec::Pbrt(f.clone())
+        resolve(f.to_str().unwrap(), None).unwrap(),
+        SceneSource::Pbrt(f.clone())
     );
     fs::remove_dir_all(&d).unwrap();
 }

@@ -1,12 +1,20 @@
 //! The experiment harness: specs, repeated independent seeded runs,
 //! per-pixel statistics against a reference, and the results store.
+//!
+//! `spec` (the file format) → `prepared` (the spec's scene and settings,
+//! validated) → `reference` (I*, cached) and `run` (the runs, folded into
+//! `checkpoint::Accum`) → `store` (the images and figures written) →
+//! `results` (the store's layout and its one typed reader).
 
+mod checkpoint;
+pub mod prepared;
 pub mod reference;
 pub mod results;
 pub mod run;
 pub mod spec;
 mod store;
 
+pub use prepared::Prepared;
 pub use results::{Results, Summary};
 pub use run::{run, RunOptions};
 pub use spec::Spec;

@@ -10,11 +10,10 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 
+use super::prepared::Prepared;
 use super::results::ReferenceInfo;
-use super::Spec;
 use crate::image::{read_exr, write_bytes_atomically, write_exr};
 use crate::rng::{hash_key, hash_str};
-use crate::scene::Scene;
 use crate::stats::accum::{flat, to_image, PixelStats};
 use crate::transport::{render, Estimator, RenderSettings, TRANSPORT_VERSION};
 
@@ -26,18 +25,21 @@ pub struct Reference {
 }
 
 /// Everything the reference depends on, as one line (hashed into the key).
-pub fn key_text(spec: &Spec, scene_id: &str, scene: &Scene, max_vertices: u32) -> String {
-    let c = &scene.camera;
+pub fn key_text(p: &Prepared) -> String {
+    let c = &p.scene.camera;
+    let r = &p.spec.reference;
     format!(
-        "transport {TRANSPORT_VERSION}|scene {scene_id}|{}x{}|max_vertices {max_vertices}|lens {} focus {}|estimator {}|spp {}|batches {}|seed {}",
+        "transport {TRANSPORT_VERSION}|scene {}|{}x{}|max_vertices {}|lens {} focus {}|estimator {}|spp {}|batches {}|seed {}",
+        p.scene_id,
         c.width,
         c.height,
+        p.max_vertices(),
         c.lens_radius,
         c.focus_distance,
-        Estimator::parse(&spec.reference.estimator).map(|e| e.name()).unwrap_or_default(),
-        spec.reference.spp,
-        spec.reference.batches,
-        spec.seed
+        Estimator::parse(&r.estimator).map(|e| e.name()).unwrap_or_default(),
+        r.spp,
+        r.batches,
+        p.spec.seed
     )
 }
 
@@ -48,22 +50,13 @@ fn style(what: &str) -> ProgressStyle {
     .expect("valid progress template")
 }
 
-/// The reference for `spec`: from the spec's EXR, from the cache, or
-/// rendered now (and cached).
-#[allow(clippy::too_many_arguments)]
-pub fn obtain(
-    spec: &Spec,
-    spec_dir: Option<&Path>,
-    scene_id: &str,
-    scene: &Scene,
-    max_vertices: u32,
-    cache: &Path,
-    quiet: bool,
-    force: bool,
-) -> Result<Reference> {
-    let (w, h) = (scene.camera.width, scene.camera.height);
-    if let Some(p) = &spec.reference.path {
-        let path = spec.resolve(p, spec_dir);
+/// The reference of the prepared experiment: from the spec's EXR, from
+/// the cache folder `cache`, or rendered now (and cached).
+pub fn obtain(p: &Prepared, cache: &Path, quiet: bool, force: bool) -> Result<Reference> {
+    let (spec, scene, max_vertices) = (&p.spec, &p.scene, p.max_vertices());
+    let (w, h) = p.size();
+    if let Some(file) = &spec.reference.path {
+        let path = p.resolve(file);
         let img =
             read_exr(&path).with_context(|| format!("reading the reference {}", path.display()))?;
         if (img.width, img.height) != (w, h) {
@@ -90,7 +83,7 @@ pub fn obtain(
             variance,
         });
     }
-    let text = key_text(spec, scene_id, scene, max_vertices);
+    let text = key_text(p);
     let key = format!("{:016x}", hash_key(&[hash_str(&text)]));
     let dir = cache.join(&key);
     if !force && dir.join("info.json").is_file() {

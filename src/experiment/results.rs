@@ -19,7 +19,9 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result};
 use serde::{Deserialize, Serialize};
 
-use crate::image::{read_exr, Image};
+use super::Spec;
+use crate::image::{read_exr, write_bytes_atomically, Image};
+use crate::scene::SceneFacts;
 
 /// File-name form of an estimator name: `:` becomes `-`.
 pub fn slug(name: &str) -> String {
@@ -113,15 +115,29 @@ pub struct PyramidSummary {
     pub oracle: bool,
 }
 
+/// Version of the store's layout and of `summary.json`. A reader refuses
+/// a store of another version (`Results::load`); `mislab check SPEC`
+/// runs such a store again. 1: the first versioned store (scene identity
+/// and facts recorded, so that no reader loads the scene).
+pub const SCHEMA_VERSION: u32 = 1;
+
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 pub struct Summary {
+    /// [`SCHEMA_VERSION`] of the mislab that wrote it.
+    pub schema_version: u32,
     pub mislab_version: String,
     /// `transport::TRANSPORT_VERSION` of the renderer that wrote it (stored
     /// results of another version are stale).
     #[serde(default)]
     pub transport_version: String,
     pub experiment: String,
+    /// The scene's name.
     pub scene: String,
+    /// `SceneSource::identity`: `builtin:<name>` or `file:<path>#<hash>`.
+    pub scene_id: String,
+    /// What readers need to know about the scene (delta materials, the
+    /// analytic answer), so that none of them loads it.
+    pub scene_facts: SceneFacts,
     pub width: u32,
     pub height: u32,
     pub max_vertices: u32,
@@ -139,6 +155,16 @@ pub struct Summary {
     pub timings_note: String,
 }
 
+impl Summary {
+    /// Writes `dir/summary.json` (atomically).
+    pub fn write(&self, dir: &Path) -> Result<()> {
+        write_bytes_atomically(
+            &dir.join("summary.json"),
+            serde_json::to_string_pretty(self)?.as_bytes(),
+        )
+    }
+}
+
 /// A results folder, opened for reading.
 pub struct Results {
     pub dir: PathBuf,
@@ -147,7 +173,8 @@ pub struct Results {
 
 impl Results {
     /// Opens `dir/summary.json`; errors name the file (and the JSON line
-    /// and column).
+    /// and column). A summary of another schema version (or none: written
+    /// before the store was versioned) is refused with what to do.
     pub fn load(dir: &Path) -> Result<Results> {
         let path = dir.join("summary.json");
         let text = std::fs::read_to_string(&path).with_context(|| {
@@ -156,18 +183,49 @@ impl Results {
                 path.display()
             )
         })?;
-        let summary: Summary = serde_json::from_str(&text).map_err(|e| {
+        let corrupt = |e: serde_json::Error| {
             anyhow::anyhow!(
                 "{}:{}:{}: corrupt summary: {e}",
                 path.display(),
                 e.line(),
                 e.column()
             )
-        })?;
+        };
+        #[derive(Deserialize)]
+        struct Version {
+            schema_version: Option<u32>,
+        }
+        let version: Version = serde_json::from_str(&text).map_err(corrupt)?;
+        if version.schema_version != Some(SCHEMA_VERSION) {
+            let found = version
+                .schema_version
+                .map_or("no schema version (an older mislab)".to_string(), |v| {
+                    format!("schema version {v}")
+                });
+            anyhow::bail!(
+                "{} has {found}, this mislab reads version {SCHEMA_VERSION}: run the experiment again (`mislab run SPEC`, or `mislab check SPEC`, which reruns it)",
+                path.display()
+            );
+        }
+        let summary: Summary = serde_json::from_str(&text).map_err(corrupt)?;
         Ok(Results {
             dir: dir.to_path_buf(),
             summary,
         })
+    }
+
+    /// Is `dir` a store of this schema and transport version, with the
+    /// variance oracle wherever it has a pyramid, written from exactly
+    /// `spec` (its `spec.json`)? `mislab check SPEC` reruns it otherwise.
+    pub fn is_current(dir: &Path, spec: &Spec) -> bool {
+        let stored = std::fs::read_to_string(dir.join("spec.json"))
+            .ok()
+            .and_then(|t| Spec::parse(&t, "stored spec.json").ok());
+        let current = Results::load(dir).is_ok_and(|r| {
+            r.summary.transport_version == crate::transport::TRANSPORT_VERSION
+                && r.summary.pyramid.as_ref().is_none_or(|p| p.oracle)
+        });
+        stored.as_ref() == Some(spec) && current
     }
 
     /// Reads an EXR of the store by its path relative to the folder.

@@ -16,20 +16,17 @@ use std::time::Instant;
 
 use anyhow::{bail, Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
-use serde::{Deserialize, Serialize};
 
-use super::reference::{self, Reference};
+use super::checkpoint::{update, Accum};
+use super::prepared::Prepared;
+use super::reference;
 use super::results::slug;
 use super::store::write_store;
 use super::Spec;
 use crate::image::write_bytes_atomically;
 use crate::rng::{hash_key, hash_str};
-use crate::scene::{load_scene, Scene};
-use crate::stats::accum::{from_bytes, to_bytes, ErrorStats, PixelStats};
 use crate::transport::bdpt::Defect;
-use crate::transport::mis::Combination;
-use crate::transport::render::pyramid_strategies;
-use crate::transport::{render, Estimator, RenderSettings};
+use crate::transport::{render, RenderSettings};
 
 /// How to run (not part of the spec).
 #[derive(Clone, Debug, Default)]
@@ -60,205 +57,9 @@ impl RunOptions {
             .unwrap_or_else(reference::default_cache)
     }
 
-    /// The reference of `spec` from this run's cache (`reference::obtain`).
-    fn reference(
-        &self,
-        spec: &Spec,
-        spec_dir: Option<&Path>,
-        scene_id: &str,
-        scene: &Scene,
-        max_vertices: u32,
-        force: bool,
-    ) -> Result<Reference> {
-        let cache = self.reference_cache();
-        reference::obtain(
-            spec,
-            spec_dir,
-            scene_id,
-            scene,
-            max_vertices,
-            &cache,
-            self.quiet,
-            force,
-        )
-    }
-}
-
-/// The scene of a spec with its overrides applied, and its identity for
-/// the reference key.
-pub fn prepare_scene(spec: &Spec, spec_dir: Option<&Path>) -> Result<(Scene, String, u32)> {
-    let (mut scene, id) = if crate::scene::builtin::is_builtin(&spec.scene) {
-        (load_scene(&spec.scene)?, format!("builtin:{}", spec.scene))
-    } else {
-        let path = spec.resolve(&spec.scene, spec_dir);
-        let bytes = std::fs::read(&path)
-            .with_context(|| format!("cannot read scene file {}", path.display()))?;
-        let scene = load_scene(path.to_str().context("scene path is not UTF-8")?)?;
-        (
-            scene,
-            format!(
-                "file:{}#{:016x}",
-                path.display(),
-                hash_key(&[hash_str(&String::from_utf8_lossy(&bytes))])
-            ),
-        )
-    };
-    if let Some([w, h]) = spec.resolution {
-        scene.camera = scene.camera.with_resolution(w, h);
-    }
-    if let Some(a) = spec.camera.aperture {
-        scene.camera.lens_radius = a;
-    }
-    if let Some(f) = spec.camera.focus_distance {
-        scene.camera.focus_distance = f;
-    }
-    let max_vertices = spec.max_vertices.unwrap_or(scene.defaults.max_vertices);
-    Ok((scene, id, max_vertices))
-}
-
-/// Pass counts of the convergence curve: 1, 2, 4, …, spp.
-fn levels(spp: u32) -> Vec<u32> {
-    let mut v: Vec<u32> = (0..32)
-        .map(|k| 1u32 << k)
-        .take_while(|&k| k < spp)
-        .collect();
-    v.push(spp);
-    v
-}
-
-/// Which estimator carries the pyramid: `balance` when listed, else the
-/// first combination in the list, else the first estimator.
-fn pyramid_owner(ests: &[Estimator]) -> usize {
-    ests.iter()
-        .position(|e| e.rule() == Combination::Balance)
-        .or_else(|| ests.iter().position(|e| e.rule() != Combination::Single))
-        .unwrap_or(0)
-}
-
-/// The accumulators of one estimator and their checkpoint.
-#[derive(Serialize, Deserialize)]
-pub(crate) struct Header {
-    pub spec_hash: String,
-    pub runs_done: u32,
-    pub times: Vec<f64>,
-    pub level_times: Vec<Vec<f64>>,
-    pub level_mse: Vec<f64>,
-    pub level_rel_mse: Vec<f64>,
-    pub rays: u64,
-    pub nonfinite: u64,
-    pub notes: Vec<String>,
-}
-
-pub(crate) struct Accum {
-    pub header: Header,
-    pub stats: PixelStats,
-    pub err: ErrorStats,
-    /// Unweighted and weighted stats per pyramid strategy.
-    pub pyramid: Vec<(PixelStats, PixelStats)>,
-    /// Per pyramid strategy, the runs' variance-oracle second moments
-    /// (`RenderOutput::oracle`; only the mean is used).
-    pub oracle: Vec<PixelStats>,
-}
-
-impl Accum {
-    fn new(spec_hash: &str, pixels: usize, nlevels: usize, strategies: usize) -> Accum {
-        Accum {
-            header: Header {
-                spec_hash: spec_hash.into(),
-                runs_done: 0,
-                times: Vec::new(),
-                level_times: vec![Vec::new(); nlevels],
-                level_mse: vec![0.0; nlevels],
-                level_rel_mse: vec![0.0; nlevels],
-                rays: 0,
-                nonfinite: 0,
-                notes: Vec::new(),
-            },
-            stats: PixelStats::new(pixels),
-            err: ErrorStats::new(pixels),
-            pyramid: (0..strategies)
-                .map(|_| (PixelStats::new(pixels), PixelStats::new(pixels)))
-                .collect(),
-            oracle: (0..strategies).map(|_| PixelStats::new(pixels)).collect(),
-        }
-    }
-
-    fn arrays(&self) -> Vec<&Vec<f64>> {
-        let mut v = vec![
-            &self.stats.mean,
-            &self.stats.m2,
-            &self.err.sq_err,
-            &self.err.max,
-        ];
-        for (u, w) in &self.pyramid {
-            v.extend([&u.mean, &u.m2, &w.mean, &w.m2]);
-        }
-        for o in &self.oracle {
-            v.extend([&o.mean, &o.m2]);
-        }
-        v
-    }
-
-    fn save(&self, path: &Path) -> Result<()> {
-        let mut bytes = serde_json::to_vec(&self.header)?;
-        bytes.push(b'\n');
-        for a in self.arrays() {
-            bytes.extend(to_bytes(a));
-        }
-        write_bytes_atomically(path, &bytes)
-    }
-
-    fn load(path: &Path, mut fresh: Accum) -> Result<Accum> {
-        let bytes = std::fs::read(path)
-            .with_context(|| format!("cannot read checkpoint {}", path.display()))?;
-        let nl = bytes
-            .iter()
-            .position(|&b| b == b'\n')
-            .context("corrupt checkpoint")?;
-        let header: Header = serde_json::from_slice(&bytes[..nl])
-            .with_context(|| format!("corrupt checkpoint {}", path.display()))?;
-        let values = from_bytes(&bytes[nl + 1..]);
-        let len = fresh.stats.mean.len();
-        if values.len() != len * (4 + 4 * fresh.pyramid.len() + 2 * fresh.oracle.len()) {
-            bail!(
-                "checkpoint {} does not match the experiment's size",
-                path.display()
-            );
-        }
-        let mut chunks = values.chunks_exact(len).map(|c| c.to_vec());
-        let mut next = || chunks.next().expect("sized above");
-        let n = header.runs_done as u64;
-        fresh.stats = PixelStats {
-            n,
-            mean: next(),
-            m2: next(),
-        };
-        fresh.err = ErrorStats {
-            n,
-            sq_err: next(),
-            max: next(),
-        };
-        for p in fresh.pyramid.iter_mut() {
-            p.0 = PixelStats {
-                n,
-                mean: next(),
-                m2: next(),
-            };
-            p.1 = PixelStats {
-                n,
-                mean: next(),
-                m2: next(),
-            };
-        }
-        for o in fresh.oracle.iter_mut() {
-            *o = PixelStats {
-                n,
-                mean: next(),
-                m2: next(),
-            };
-        }
-        fresh.header = header;
-        Ok(fresh)
+    /// The results folder of `spec`: `out`, or `results/<name>`.
+    pub fn out_dir(&self, spec: &Spec) -> PathBuf {
+        self.out.clone().unwrap_or_else(|| spec.default_out())
     }
 }
 
@@ -276,22 +77,13 @@ pub fn memory_estimate(pixels: usize, estimators: usize, strategies: usize) -> u
 /// Runs `spec` (paths in it relative to `spec_dir`) and returns the
 /// results folder.
 pub fn run(spec: &Spec, spec_dir: Option<&Path>, opts: &RunOptions) -> Result<PathBuf> {
-    spec.validate()?;
-    let out = opts
-        .out
-        .clone()
-        .unwrap_or_else(|| PathBuf::from("results").join(&spec.name));
+    let out = opts.out_dir(spec);
     let partial = PathBuf::from(format!("{}.partial", out.display()));
-    let (scene, scene_id, max_vertices) = prepare_scene(spec, spec_dir)?;
-    let (w, h) = (scene.camera.width, scene.camera.height);
-    let pixels = (w * h) as usize;
-    let ests = spec.parsed_estimators();
-    let owner = spec.pyramid.then(|| pyramid_owner(&ests));
-    let strategies = if spec.pyramid {
-        pyramid_strategies(max_vertices)
-    } else {
-        Vec::new()
-    };
+    let p = Prepared::new(spec, spec_dir)?;
+    let (scene, max_vertices) = (&p.scene, p.max_vertices());
+    let (w, h) = p.size();
+    let pixels = p.pixels();
+    let (ests, owner, strategies) = (&p.estimators, p.pyramid_owner, &p.strategies);
     let mem = memory_estimate(pixels, ests.len(), strategies.len());
     let mib = mem.div_ceil(1 << 20);
     if !opts.quiet {
@@ -310,7 +102,7 @@ pub fn run(spec: &Spec, spec_dir: Option<&Path>, opts: &RunOptions) -> Result<Pa
         );
     }
     if !opts.quiet {
-        for e in &ests {
+        for e in ests {
             for n in e.coverage_notes(
                 scene.camera.is_pinhole(),
                 scene.has_delta_material(),
@@ -328,7 +120,7 @@ pub fn run(spec: &Spec, spec_dir: Option<&Path>, opts: &RunOptions) -> Result<Pa
     let spec_json = serde_json::to_string_pretty(spec)?;
     let spec_hash = format!(
         "{:016x}|{:?}",
-        hash_key(&[hash_str(&spec_json), hash_str(&scene_id)]),
+        hash_key(&[hash_str(&spec_json), hash_str(&p.scene_id)]),
         opts.defect
     );
     if partial.exists() && !opts.resume {
@@ -339,8 +131,8 @@ pub fn run(spec: &Spec, spec_dir: Option<&Path>, opts: &RunOptions) -> Result<Pa
     std::fs::create_dir_all(&state_dir)
         .with_context(|| format!("cannot create {}", state_dir.display()))?;
 
-    let reference = opts.reference(spec, spec_dir, &scene_id, &scene, max_vertices, false)?;
-    let lv = levels(spec.spp);
+    let reference = reference::obtain(&p, &opts.reference_cache(), opts.quiet, false)?;
+    let lv = &p.levels;
     let total = ests.len() as u64 * spec.runs as u64;
     let bar = if opts.quiet {
         ProgressBar::hidden()
@@ -386,7 +178,7 @@ pub fn run(spec: &Spec, spec_dir: Option<&Path>, opts: &RunOptions) -> Result<Pa
             st.snapshots = lv.clone();
             st.defect = opts.defect;
             let t0 = Instant::now();
-            let output = render(&scene, est, &st, &|_| {});
+            let output = render(scene, est, &st, &|_| {});
             let dt = t0.elapsed().as_secs_f64();
             update(&mut acc, &output, &reference, spec.epsilon, dt);
             acc.save(&ckpt)?;
@@ -397,23 +189,9 @@ pub fn run(spec: &Spec, spec_dir: Option<&Path>, opts: &RunOptions) -> Result<Pa
     }
     bar.finish_and_clear();
 
-    let summary = write_store(
-        spec,
-        &partial,
-        &scene,
-        max_vertices,
-        &ests,
-        owner,
-        &strategies,
-        &accums,
-        &reference,
-        &lv,
-    )?;
+    let summary = write_store(&p, &partial, &accums, &reference)?;
     write_bytes_atomically(&partial.join("spec.json"), spec_json.as_bytes())?;
-    write_bytes_atomically(
-        &partial.join("summary.json"),
-        serde_json::to_string_pretty(&summary)?.as_bytes(),
-    )?;
+    summary.write(&partial)?;
     std::fs::remove_dir_all(&state_dir).ok();
     // Swap the finished folder in.
     let old = PathBuf::from(format!("{}.old", out.display()));
@@ -432,48 +210,6 @@ pub fn run(spec: &Spec, spec_dir: Option<&Path>, opts: &RunOptions) -> Result<Pa
     Ok(out)
 }
 
-/// Folds one run into the accumulators.
-fn update(
-    acc: &mut Accum,
-    out: &crate::transport::RenderOutput,
-    reference: &Reference,
-    eps: f64,
-    dt: f64,
-) {
-    acc.stats.add(&out.image);
-    acc.err.add(&out.image, &reference.mean);
-    for (k, (_, u, w)) in out.pyramid.iter().enumerate() {
-        acc.pyramid[k].0.add(u);
-        acc.pyramid[k].1.add(w);
-    }
-    for (k, m2) in out.oracle.iter().enumerate() {
-        acc.oracle[k].add(m2);
-    }
-    let h = &mut acc.header;
-    for (l, (_, img, t)) in out.snapshots.iter().enumerate() {
-        let (mut mse, mut rel) = (0.0, 0.0);
-        for (k, px) in img.data.iter().enumerate() {
-            for c in 0..3 {
-                let r = reference.mean[3 * k + c];
-                let e = px[c] as f64 - r;
-                mse += e * e;
-                rel += e * e / (r * r + eps);
-            }
-        }
-        let n = (img.data.len() * 3) as f64;
-        h.level_mse[l] += mse / n;
-        h.level_rel_mse[l] += rel / n;
-        h.level_times[l].push(*t);
-    }
-    h.times.push(dt);
-    h.rays += out.rays;
-    h.nonfinite += out.nonfinite;
-    if h.notes.is_empty() {
-        h.notes = out.notes.clone();
-    }
-    h.runs_done += 1;
-}
-
 /// Renders (or finds in the cache) the reference of `spec` alone and
 /// returns its cache folder (or the spec's EXR).
 pub fn reference_only(
@@ -482,34 +218,13 @@ pub fn reference_only(
     opts: &RunOptions,
     force: bool,
 ) -> Result<(PathBuf, super::results::ReferenceInfo)> {
-    spec.validate()?;
-    let (scene, scene_id, max_vertices) = prepare_scene(spec, spec_dir)?;
+    let p = Prepared::new(spec, spec_dir)?;
     let cache = opts.reference_cache();
-    let r = opts.reference(spec, spec_dir, &scene_id, &scene, max_vertices, force)?;
+    let r = reference::obtain(&p, &cache, opts.quiet, force)?;
     let path = if r.info.key.is_empty() {
         PathBuf::from(r.info.source.trim_start_matches("file:"))
     } else {
         cache.join(&r.info.key)
     };
     Ok((path, r.info))
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn the_pyramid_rides_on_balance_when_listed() {
-        let ests = |names: &[&str]| {
-            names
-                .iter()
-                .map(|n| Estimator::parse(n).unwrap())
-                .collect::<Vec<_>>()
-        };
-        assert_eq!(pyramid_owner(&ests(&["pt", "uniform", "balance"])), 2);
-        assert_eq!(pyramid_owner(&ests(&["pt", "uniform", "power"])), 1);
-        assert_eq!(pyramid_owner(&ests(&["pt", "nee"])), 0);
-        assert_eq!(levels(16), vec![1, 2, 4, 8, 16]);
-        assert_eq!(levels(6), vec![1, 2, 4, 6]);
-    }
 }

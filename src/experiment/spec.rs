@@ -7,6 +7,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{bail, Context, Result};
 use serde::{Deserialize, Serialize};
 
+use crate::settings::{Overrides, Source};
 use crate::transport::Estimator;
 
 /// Camera overrides.
@@ -71,8 +72,8 @@ impl Default for ReferenceSpec {
 #[serde(deny_unknown_fields)]
 pub struct Spec {
     pub name: String,
-    /// Built-in scene name or a scene file (relative to the spec, or
-    /// under `MISLAB_SCENES`).
+    /// Built-in scene name or a scene file (`scene::resolve`: relative to
+    /// the spec's folder, else under `MISLAB_SCENES`).
     pub scene: String,
     /// [width, height]; default: the scene's.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -136,9 +137,6 @@ impl Spec {
             }
         }
         Estimator::parse(&self.reference.estimator).context("in 'reference.estimator'")?;
-        if self.spp == 0 {
-            bail!("'spp' must be at least 1");
-        }
         if self.runs < 2 {
             bail!(
                 "'runs' must be at least 2 (variances need two runs), got {}",
@@ -150,21 +148,7 @@ impl Spec {
         {
             bail!("'reference.batches' must be at least 2 and at most 'reference.spp'");
         }
-        if let Some([w, h]) = self.resolution {
-            if w == 0 || h == 0 || (w as u64) * (h as u64) > 1 << 26 {
-                bail!("'resolution' {w}x{h} is out of range");
-            }
-        }
-        if let Some(m) = self.max_vertices {
-            if !(2..=64).contains(&m) {
-                bail!("'max_vertices' must lie in 2..=64, got {m}");
-            }
-        }
-        if let Some(a) = self.camera.aperture {
-            if !(a >= 0.0 && a.is_finite()) {
-                bail!("'camera.aperture' must be a finite radius >= 0");
-            }
-        }
+        self.overrides().validate(Source::Spec)?;
         if !(self.epsilon > 0.0 && self.epsilon.is_finite()) {
             bail!("'epsilon' must be positive");
         }
@@ -179,20 +163,28 @@ impl Spec {
             .collect()
     }
 
-    /// Resolves a path given in the spec (scene file, reference EXR)
-    /// relative to the spec's folder.
+    /// The render settings the spec sets (validated by `validate`).
+    pub fn overrides(&self) -> Overrides {
+        Overrides {
+            resolution: self.resolution,
+            max_vertices: self.max_vertices,
+            spp: Some(self.spp),
+            aperture: self.camera.aperture,
+            focus_distance: self.camera.focus_distance,
+            threads: None,
+        }
+    }
+
+    /// Resolves a path given in the spec (scene file, reference EXR):
+    /// `scene::find_file`, i.e. under the spec's folder, then under
+    /// `MISLAB_SCENES`.
     pub fn resolve(&self, p: &str, spec_dir: Option<&Path>) -> PathBuf {
-        let path = Path::new(p);
-        if path.is_absolute() || path.exists() {
-            return path.to_path_buf();
-        }
-        if let Some(d) = spec_dir {
-            let c = d.join(path);
-            if c.exists() {
-                return c;
-            }
-        }
-        crate::scene::pbrt::resolve_scene_path(p, spec_dir)
+        crate::scene::find_file(p, spec_dir)
+    }
+
+    /// The results folder when none is given: `results/<name>`.
+    pub fn default_out(&self) -> PathBuf {
+        PathBuf::from("results").join(&self.name)
     }
 }
 

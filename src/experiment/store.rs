@@ -1,21 +1,21 @@
 //! Writing the results store from the finished accumulators: the
 //! per-pixel images (mean, variance, MSE, relMSE, bias, largest sample)
 //! and the summary figures (NOTATION.md, "What the harness measures").
+//! The layout and the summary's types are `experiment::results`.
 
 use std::path::Path;
 
 use anyhow::{Context, Result};
 
+use super::checkpoint::Accum;
+use super::prepared::Prepared;
 use super::reference::Reference;
 use super::results::{
     slug, ConvergencePoint, EstimatorSummary, PyramidSummary, StrategySummary, Summary, Timing,
+    SCHEMA_VERSION,
 };
-use super::run::Accum;
-use super::Spec;
 use crate::image::Image;
-use crate::scene::Scene;
 use crate::stats::accum::to_image;
-use crate::transport::Estimator;
 
 /// Writes an EXR, creating its folder.
 fn write_exr(path: &Path, img: &Image) -> Result<()> {
@@ -51,20 +51,15 @@ pub(crate) fn median(v: &[f64]) -> f64 {
 }
 
 /// Writes every image of the store into `dir` and returns the summary.
-#[allow(clippy::too_many_arguments)]
 pub(crate) fn write_store(
-    spec: &Spec,
+    p: &Prepared,
     dir: &Path,
-    scene: &Scene,
-    max_vertices: u32,
-    ests: &[Estimator],
-    owner: Option<usize>,
-    strategies: &[(i32, i32)],
     accums: &[Accum],
     reference: &Reference,
-    levels: &[u32],
 ) -> Result<Summary> {
-    let (w, h) = (scene.camera.width, scene.camera.height);
+    let (spec, scene, ests, levels) = (&p.spec, &p.scene, &p.estimators, &p.levels);
+    let (owner, strategies, max_vertices) = (p.pyramid_owner, &p.strategies, p.max_vertices());
+    let (w, h) = p.size();
     let img = |v: &[f64]| to_image(w, h, v);
     write_exr(&dir.join("reference/mean.exr"), &img(&reference.mean))?;
     write_exr(
@@ -213,10 +208,13 @@ pub(crate) fn write_store(
         None => "timings are wall-clock seconds per run of one estimator alone".into(),
     };
     Ok(Summary {
+        schema_version: SCHEMA_VERSION,
         mislab_version: env!("CARGO_PKG_VERSION").into(),
         transport_version: crate::transport::TRANSPORT_VERSION.into(),
         experiment: spec.name.clone(),
         scene: scene.name.clone(),
+        scene_id: p.scene_id.clone(),
+        scene_facts: scene.facts(),
         width: w,
         height: h,
         max_vertices,

@@ -1,16 +1,17 @@
-//! Check diagnostics: `check.json` (written by the check helper) holds
+//! Check diagnostics: `check.json` (`check::Report`, read typed) holds
 //! `"z_scores": {"<estimator>": [f64, ...]}`, per-pixel z-scores that are
 //! N(0, 1) for an unbiased estimator. Drawn as a histogram against the
 //! N(0, 1) density and as a normal Q–Q plot. Absent file: no charts.
 
 use std::path::{Path, PathBuf};
 
-use anyhow::{anyhow, Context, Result};
+use anyhow::Result;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use statrs::distribution::{ContinuousCDF, Normal};
 
 use super::{palette, pe, save, Figure, SANS};
+use crate::check::Report;
 use crate::experiment::Results;
 
 /// The parts of `check.json` the plots use, estimators sorted by name.
@@ -19,44 +20,19 @@ pub struct CheckData {
     pub z_scores: Vec<(String, Vec<f64>)>,
 }
 
-/// Reads `dir/check.json` if present. A file that is not JSON, or whose
-/// `z_scores` is not an object of number arrays, is an error naming it;
-/// a file without `z_scores` gives no data.
+/// The z-scores of `dir/check.json` (`check::Report::read`), if present.
+/// A corrupt file is an error naming it. Non-finite scores (stored as
+/// null) are left out.
 pub fn read_check(dir: &Path) -> Result<Option<CheckData>> {
-    let path = dir.join("check.json");
-    if !path.exists() {
-        return Ok(None);
-    }
-    let text = std::fs::read_to_string(&path)
-        .with_context(|| format!("cannot read {}", path.display()))?;
-    let v: serde_json::Value = serde_json::from_str(&text).map_err(|e| {
-        anyhow!(
-            "{}:{}:{}: corrupt check file: {e}",
-            path.display(),
-            e.line(),
-            e.column()
-        )
-    })?;
-    let Some(z) = v.get("z_scores") else {
+    let Some(report) = Report::read(dir)? else {
         return Ok(None);
     };
-    let obj = z
-        .as_object()
-        .ok_or_else(|| anyhow!("{}: \"z_scores\" is not an object", path.display()))?;
-    let mut out = Vec::new();
-    for (name, arr) in obj {
-        let arr = arr
-            .as_array()
-            .ok_or_else(|| anyhow!("{}: z_scores.{name} is not an array", path.display()))?;
-        // serde_json writes NaN/Inf as null: skip those.
-        let zs: Vec<f64> = arr
-            .iter()
-            .filter_map(|x| x.as_f64())
-            .filter(|x| x.is_finite())
-            .collect();
-        out.push((name.clone(), zs));
-    }
-    Ok(Some(CheckData { z_scores: out }))
+    let z_scores = report
+        .z_scores
+        .into_iter()
+        .map(|(name, zs)| (name, zs.into_iter().filter(|x| x.is_finite()).collect()))
+        .collect();
+    Ok(Some(CheckData { z_scores }))
 }
 
 /// N(0,1) density φ(z) = exp(−z²/2) / √(2π).

@@ -142,40 +142,14 @@ pub fn resample_rgb8(src: &[u8], w: u32, h: u32, tw: u32, th: u32) -> Vec<u8> {
     out
 }
 
-/// Box-filters a linear image down by an integer factor so that a
-/// tone-mapped thumbnail shows averages, not a subsample, of the pixels.
-pub fn box_down(img: &Image, d: u32) -> Image {
-    if d <= 1 {
-        return img.clone();
-    }
-    let (w, h) = ((img.width / d).max(1), (img.height / d).max(1));
-    let mut out = Image::new(w, h);
-    for y in 0..h {
-        for x in 0..w {
-            let mut s = [0f64; 3];
-            let mut n = 0f64;
-            for yy in y * d..((y + 1) * d).min(img.height) {
-                for xx in x * d..((x + 1) * d).min(img.width) {
-                    let p = img.get(xx, yy);
-                    for c in 0..3 {
-                        s[c] += p[c] as f64;
-                    }
-                    n += 1.0;
-                }
-            }
-            let n = n.max(1.0);
-            out.data[(y * w + x) as usize] =
-                [(s[0] / n) as f32, (s[1] / n) as f32, (s[2] / n) as f32];
-        }
-    }
-    out
-}
-
 /// A tone-mapped thumbnail of `img` of size `thumb_size(w, h, target)`.
 pub fn thumbnail(img: &Image, stops: f32, target: u32) -> (u32, u32, Vec<u8>) {
     let (tw, th) = thumb_size(img.width, img.height, target);
     let small = if tw < img.width {
-        box_down(img, img.width.div_ceil(target))
+        // box-filtered, so that the thumbnail shows averages, not a
+        // subsample, of the pixels
+        let d = img.width.div_ceil(target);
+        img.box_downsample(d, d)
     } else {
         img.clone()
     };

@@ -137,13 +137,18 @@ pub fn furnace_with(albedo: f32, le: f32, lens_radius: f32) -> Result<Scene> {
         lens_radius,
         0.5,
     );
-    b.build(
+    let mut scene = b.build(
         camera,
         SceneDefaults {
             max_vertices: 8,
             spp: 16,
         },
-    )
+    )?;
+    scene.analytic = Some(super::Furnace {
+        le: le as f64,
+        albedo: albedo as f64,
+    });
+    Ok(scene)
 }
 
 /// Positions and indices of the Cornell box's two blocks, copied from

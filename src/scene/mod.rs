@@ -1,35 +1,143 @@
 //! The scene: shapes, their materials and emitters, the camera, the BVH,
 //! and defaults for rendering. Built with [`SceneBuilder`] by the built-in
-//! scenes (`builtin`) and by the pbrt-v4 loader (`pbrt`).
+//! scenes (`builtin`) and by the pbrt-v4 loader (`pbrt`); [`resolve`]
+//! turns a scene name into one of them.
 
 pub mod builtin;
 pub mod pbrt;
 
-use anyhow::Result;
+use std::path::{Path, PathBuf};
+
+use anyhow::{bail, Context, Result};
+use serde::{Deserialize, Serialize};
 
 use crate::camera::Camera;
 use crate::geometry::{shadow_ray, Bvh, Hit, Ray, Shape, SurfacePoint};
 use crate::light::{AreaLight, Lights};
 use crate::material::Bsdf;
 use crate::math::{Rgb, Vec3};
+use crate::rng::{hash_key, hash_str};
 
-/// A scene by name or path: a built-in name (`builtin::BUILTIN_SCENES`)
-/// or a pbrt-v4 file (resolved with `pbrt::resolve_scene_path`, i.e. also
-/// under `MISLAB_SCENES`).
-pub fn load_scene(name_or_path: &str) -> Result<Scene> {
-    if builtin::is_builtin(name_or_path) {
-        return builtin::builtin(name_or_path);
+/// What a scene name refers to (`resolve`).
+#[derive(Clone, Debug, PartialEq)]
+pub enum SceneSource {
+    /// A built-in scene (`builtin::BUILTIN_SCENES`).
+    Builtin(String),
+    /// A pbrt-v4 file that exists.
+    Pbrt(PathBuf),
+}
+
+/// Resolves a scene name without loading anything: a built-in name
+/// (built-ins win over files of the same name), else a pbrt-v4 file
+/// (`*.pbrt`). A relative path is looked up by [`find_file`]: under
+/// `base_dir` (the folder of the file that names it: an experiment spec;
+/// None on the command line, i.e. the working directory), then under
+/// `MISLAB_SCENES`. Unknown names list the built-ins and suggest the
+/// closest one.
+pub fn resolve(name: &str, base_dir: Option<&Path>) -> Result<SceneSource> {
+    if builtin::is_builtin(name) {
+        return Ok(SceneSource::Builtin(name.to_string()));
     }
-    let path = pbrt::resolve_scene_path(name_or_path, None);
+    let path = find_file(name, base_dir);
+    let is_pbrt = path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("pbrt"));
+    if is_pbrt {
+        if !path.is_file() {
+            bail!(
+                "scene file {} does not exist (or is not a file)",
+                path.display()
+            );
+        }
+        return Ok(SceneSource::Pbrt(path));
+    }
     if path.is_file() {
-        return pbrt::load(&path);
+        bail!(
+            "unsupported scene file {}: only pbrt-v4 files (*.pbrt) are read",
+            path.display()
+        );
     }
     let names: Vec<&str> = builtin::BUILTIN_SCENES.iter().map(|(n, _)| *n).collect();
-    anyhow::bail!(
-        "'{name_or_path}' is neither a built-in scene ({}) nor a scene file ({} does not exist)",
+    bail!(
+        "unknown scene '{name}'{}: not a built-in scene ({}) nor a .pbrt file ({} does not exist)",
+        crate::suggest::hint(name, &names),
         names.join(", "),
         path.display()
     )
+}
+
+/// The one search order for a relative path named in a scene or a spec:
+/// absolute paths as they are; relative ones under `base` (the folder of
+/// the naming file, or the working directory when None), then under
+/// `pbrt::scenes_dir()` (`MISLAB_SCENES`). Returns the first candidate
+/// when none exists, so that the error names the expected place.
+pub fn find_file(p: &str, base: Option<&Path>) -> PathBuf {
+    pbrt::resolve_scene_path(p, base)
+}
+
+impl SceneSource {
+    /// Builds or loads the scene.
+    pub fn load(&self) -> Result<Scene> {
+        match self {
+            SceneSource::Builtin(name) => {
+                builtin::builtin(name).with_context(|| format!("building built-in scene '{name}'"))
+            }
+            SceneSource::Pbrt(path) => {
+                pbrt::load(path).with_context(|| format!("loading scene file {}", path.display()))
+            }
+        }
+    }
+
+    /// The scene's identity for reference keys and the results store:
+    /// `builtin:<name>`, or `file:<path>#<hash of the file's text>` (so
+    /// that an edited file is a different scene).
+    pub fn identity(&self) -> Result<String> {
+        Ok(match self {
+            SceneSource::Builtin(name) => format!("builtin:{name}"),
+            SceneSource::Pbrt(path) => {
+                let bytes = std::fs::read(path)
+                    .with_context(|| format!("cannot read scene file {}", path.display()))?;
+                format!(
+                    "file:{}#{:016x}",
+                    path.display(),
+                    hash_key(&[hash_str(&String::from_utf8_lossy(&bytes))])
+                )
+            }
+        })
+    }
+}
+
+/// A scene by name or path, resolved from the working directory
+/// ([`resolve`] with no base folder) and loaded.
+pub fn load_scene(name_or_path: &str) -> Result<Scene> {
+    resolve(name_or_path, None)?.load()
+}
+
+/// The closed form of a furnace (a closed sphere of albedo a emitting Le
+/// everywhere inside): a path of n vertices contributes Le·a^(n−2) to
+/// every pixel, all lengths together Le/(1 − a).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Furnace {
+    pub le: f64,
+    pub albedo: f64,
+}
+
+impl Furnace {
+    /// Le·a^(n−2).
+    pub fn per_length(&self, n: u32) -> f64 {
+        self.le * self.albedo.powi(n as i32 - 2)
+    }
+}
+
+/// What a reader of results needs to know about the scene without
+/// loading it (recorded in the results store).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SceneFacts {
+    /// Does the scene have delta materials (strategies then cover
+    /// different paths)?
+    pub has_delta: bool,
+    /// The analytic answer, when the scene has one.
+    pub analytic: Option<Furnace>,
 }
 
 /// `light` of a primitive that emits nothing.
@@ -65,6 +173,8 @@ pub struct Scene {
     pub degenerate_triangles: usize,
     /// Things the loader ignored or approximated, one line each.
     pub warnings: Vec<String>,
+    /// The analytic answer, when the scene has one (the furnace).
+    pub analytic: Option<Furnace>,
 }
 
 impl Scene {
@@ -82,6 +192,14 @@ impl Scene {
 
     pub fn has_delta_material(&self) -> bool {
         self.materials.iter().any(|m| m.is_delta())
+    }
+
+    /// The facts a results reader needs (`SceneFacts`).
+    pub fn facts(&self) -> SceneFacts {
+        SceneFacts {
+            has_delta: self.has_delta_material(),
+            analytic: self.analytic,
+        }
     }
 
     /// One line for listings.
@@ -276,6 +394,7 @@ impl SceneBuilder {
             defaults,
             degenerate_triangles: self.degenerate,
             warnings,
+            analytic: None,
         })
     }
 }

@@ -54,10 +54,9 @@ impl GofResult {
     }
 }
 
-/// Šidák-corrected per-test level for `m` tests at family-wise level `alpha`.
-pub fn sidak(alpha: f64, m: usize) -> f64 {
-    1.0 - (1.0 - alpha).powf(1.0 / m as f64)
-}
+/// Šidák-corrected per-test level for `m` tests at family-wise level
+/// `alpha` (`stats::sidak::level`, re-exported for the samplers' tests).
+pub use super::sidak::level as sidak;
 
 /// 3-point Gauss–Legendre nodes and weights on [−1, 1].
 const GL_X: [f64; 3] = [-0.774_596_669_241_483_4, 0.0, 0.774_596_669_241_483_4];
@@ -357,12 +356,6 @@ where
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn sidak_level() {
-        let a = sidak(0.01, 10);
-        assert!((1.0 - (1.0 - a).powi(10) - 0.01).abs() < 1e-12);
-    }
 
     // Significance level 0.01; fixed seeds.
     #[test]

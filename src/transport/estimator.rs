@@ -69,6 +69,11 @@ pub enum Estimator {
     Combined(Combination),
 }
 
+/// The estimators named by a plain word (for "did you mean").
+const NAMES: &[&str] = &[
+    "pt", "nee", "lt", "lt-nee", "uniform", "balance", "bdpt", "power", "max",
+];
+
 fn valid_forms() -> String {
     ESTIMATOR_FORMS
         .iter()
@@ -126,7 +131,11 @@ impl Estimator {
                         _ => bail!("estimator '{n}': alpha must be in [0, 1]"),
                     }
                 } else {
-                    bail!("unknown estimator '{n}'; valid forms: {}", valid_forms());
+                    bail!(
+                        "unknown estimator '{n}'{}; valid forms: {}",
+                        crate::suggest::hint(n, NAMES),
+                        valid_forms()
+                    );
                 }
             }
         };

@@ -26,9 +26,8 @@ pub fn t_test(x: &[f64], mu: f64) -> (f64, f64) {
 }
 
 /// Šidák-corrected per-test level for m tests at family-wise alpha.
-pub fn sidak(alpha: f64, m: usize) -> f64 {
-    1.0 - (1.0 - alpha).powf(1.0 / m as f64)
-}
+#[allow(unused_imports)]
+pub use mislab::stats::sidak::level as sidak;
 
 /// Mean of an image over pixels and channels.
 pub fn image_mean(img: &mislab::image::Image) -> f64 {

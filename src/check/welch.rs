@@ -1,7 +1,6 @@
 //! The statistics of `check`: estimates with the variance of their mean,
 //! aggregation over k×k blocks, Welch's two-sample t-test with
-//! Welch–Satterthwaite degrees of freedom, the Šidák level, and the
-//! conversion of a t-statistic to a standard-normal z-score with the same
+//! Welch–Satterthwaite degrees of freedom, and the conversion of a t-statistic to a standard-normal z-score with the same
 //! tail probability (for the histogram and Q–Q plot).
 
 use statrs::distribution::{ContinuousCDF, Normal, StudentsT};
@@ -298,24 +297,6 @@ pub fn z_of_p(p: f64, t: f64) -> f64 {
     }
 }
 
-/// Šidák-corrected per-test level for `m` tests at family-wise level
-/// `alpha`: 1 − (1 − α)^(1/m).
-pub fn sidak_level(alpha: f64, m: usize) -> f64 {
-    if m == 0 {
-        return alpha;
-    }
-    // -expm1(ln(1-α)/m) is accurate for tiny levels
-    -((1.0 - alpha).ln() / m as f64).exp_m1()
-}
-
-/// Šidák-adjusted p-value of the smallest of `m` p-values: 1 − (1 − p)^m.
-pub fn sidak_adjust(p: f64, m: usize) -> f64 {
-    if p <= 0.0 {
-        return 0.0;
-    }
-    (-(m as f64 * (-p).ln_1p()).exp_m1()).clamp(0.0, 1.0)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -344,13 +325,6 @@ mod tests {
         // p of z-scores agrees with the normal law
         assert!((two_sided_p(1.959964, f64::INFINITY) - 0.05).abs() < 1e-6);
         assert!((z_of_p(0.05, -1.0) + 1.959964).abs() < 1e-5);
-    }
-
-    #[test]
-    fn sidak_round_trip() {
-        let l = sidak_level(0.01, 1000);
-        assert!((sidak_adjust(l, 1000) - 0.01).abs() < 1e-12);
-        assert!((sidak_level(0.01, 1) - 0.01).abs() < 1e-15);
     }
 
     #[test]
