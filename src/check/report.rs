@@ -7,6 +7,8 @@ use std::fmt::Write as _;
 
 use serde::{Deserialize, Deserializer, Serialize};
 
+use crate::experiment::results::nullable;
+
 use super::data::CheckInput;
 use super::suite::{TailFigure, DOMINATED_WARN, FRACTION_WARN};
 use super::{CheckConfig, Scope, Test, Unit};
@@ -38,7 +40,7 @@ pub struct Group {
     /// Number of p-values.
     pub m: usize,
     /// Šidák level 1 − (1 − α/G)^(1/m).
-    #[serde(deserialize_with = "nan_for_null")]
+    #[serde(deserialize_with = "nullable::f64")]
     pub level: f64,
 }
 
@@ -50,7 +52,7 @@ pub struct Row {
     pub test: String,
     pub scope: String,
     /// t of the worst unit (smallest p); for test 4 the largest one-run fraction.
-    #[serde(deserialize_with = "nan_for_null")]
+    #[serde(deserialize_with = "nullable::f64")]
     pub statistic: f64,
     /// Welch–Satterthwaite dof of the worst unit (null for test 4).
     pub dof: Option<f64>,
@@ -70,10 +72,10 @@ pub struct Row {
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct TailRow {
     pub estimator: String,
-    #[serde(deserialize_with = "nan_for_null")]
+    #[serde(deserialize_with = "nullable::f64")]
     pub max_fraction: f64,
     pub worst_pixel: (u32, u32),
-    #[serde(deserialize_with = "nan_for_null")]
+    #[serde(deserialize_with = "nullable::f64")]
     pub dominated_share: f64,
     pub nonfinite: u64,
 }
@@ -87,7 +89,7 @@ pub struct Report {
     pub experiment: String,
     pub scene: String,
     pub pass: bool,
-    #[serde(deserialize_with = "nan_for_null")]
+    #[serde(deserialize_with = "nullable::f64")]
     pub alpha: f64,
     /// Block side k of the block-scope tests.
     pub block: u32,
@@ -97,7 +99,7 @@ pub struct Report {
     pub notes: Vec<String>,
     /// Test 1 block z-scores per estimator: Φ⁻¹ of the Welch p-value,
     /// signed like m − I*, N(0,1) under the null.
-    #[serde(deserialize_with = "nan_for_null_lists")]
+    #[serde(deserialize_with = "nullable_lists")]
     pub z_scores: BTreeMap<String, Vec<f64>>,
     pub z_layout: String,
 }
@@ -383,15 +385,8 @@ impl Report {
     }
 }
 
-/// An f64 that JSON may hold as null (serde_json writes NaN/Inf so): NaN.
-fn nan_for_null<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
-    Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
-}
-
-/// Lists of such f64 by name.
-fn nan_for_null_lists<'de, D: Deserializer<'de>>(
-    d: D,
-) -> Result<BTreeMap<String, Vec<f64>>, D::Error> {
+/// Lists of figures by name, null read as NaN (`experiment::results::nullable`).
+fn nullable_lists<'de, D: Deserializer<'de>>(d: D) -> Result<BTreeMap<String, Vec<f64>>, D::Error> {
     let m = BTreeMap::<String, Vec<Option<f64>>>::deserialize(d)?;
     Ok(m.into_iter()
         .map(|(k, v)| (k, v.into_iter().map(|x| x.unwrap_or(f64::NAN)).collect()))

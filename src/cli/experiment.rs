@@ -34,6 +34,9 @@ pub struct RunArgs {
     /// Worker threads (default: all cores).
     #[arg(long)]
     pub threads: Option<usize>,
+    /// Replace --out even when it is not a mislab results folder.
+    #[arg(long)]
+    pub force: bool,
 }
 
 #[derive(Args, Debug)]
@@ -65,6 +68,7 @@ pub fn run_cmd(args: &RunArgs) -> Result<()> {
         resume: args.resume,
         quiet: args.quiet,
         max_memory_mib: args.max_memory,
+        force: args.force,
         ..Default::default()
     };
     let out =
@@ -120,6 +124,16 @@ pub fn reference_cmd(args: &ReferenceArgs) -> Result<()> {
     Ok(())
 }
 
+/// `f(x)`, or "n/a" when `x` is not finite (the efficiency of an
+/// estimator with zero error is undefined).
+fn or_na(x: f64, f: impl Fn(f64) -> String) -> String {
+    if x.is_finite() {
+        f(x)
+    } else {
+        "n/a".into()
+    }
+}
+
 /// The per-estimator table printed at the end of a run.
 pub fn summary_table(s: &mislab::experiment::Summary) -> String {
     let mut t = format!(
@@ -129,7 +143,7 @@ pub fn summary_table(s: &mislab::experiment::Summary) -> String {
     for e in &s.estimators {
         let m = (e.image_mean[0] + e.image_mean[1] + e.image_mean[2]) / 3.0;
         t += &format!(
-            "{:<14} {:>10.5} {:>11.3e} {:>11.3e} {:>11.2e} ± {:>8.1e} {:>9.3} {:>11.3e} {:>8.3}\n",
+            "{:<14} {:>10.5} {:>11.3e} {:>11.3e} {:>11.2e} ± {:>8.1e} {:>9.3} {:>11} {:>8}\n",
             e.name,
             m,
             e.mse,
@@ -137,8 +151,8 @@ pub fn summary_table(s: &mislab::experiment::Summary) -> String {
             e.bias,
             e.bias_se,
             e.time.median_s,
-            e.efficiency,
-            e.relative_efficiency
+            or_na(e.efficiency, |x| format!("{x:.3e}")),
+            or_na(e.relative_efficiency, |x| format!("{x:.3}"))
         );
         for n in &e.notes {
             t += &format!("    note: {n}\n");

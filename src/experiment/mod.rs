@@ -4,9 +4,11 @@
 //! `spec` (the file format) → `prepared` (the spec's scene and settings,
 //! validated) → `reference` (I*, cached) and `run` (the runs, folded into
 //! `checkpoint::Accum`) → `store` (the images and figures written) →
-//! `results` (the store's layout and its one typed reader).
+//! `results` (the store's layout and its one typed reader); `outdir`
+//! (the output folder: normalised, locked, replaced only when mislab's).
 
 mod checkpoint;
+pub mod outdir;
 pub mod prepared;
 pub mod reference;
 pub mod results;

@@ -23,6 +23,29 @@ use super::Spec;
 use crate::image::{read_exr, write_bytes_atomically, Image};
 use crate::scene::SceneFacts;
 
+/// Reading figures that JSON holds as null: serde_json writes a NaN or
+/// an infinity (the efficiency of an estimator with zero error, 1/0) as
+/// null, and these read it back as NaN, which reports show as "n/a".
+pub mod nullable {
+    use serde::{Deserialize, Deserializer};
+
+    fn or_nan(x: Option<f64>) -> f64 {
+        x.unwrap_or(f64::NAN)
+    }
+
+    pub fn f64<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+        Option::<f64>::deserialize(d).map(or_nan)
+    }
+
+    pub fn rgb<'de, D: Deserializer<'de>>(d: D) -> Result<[f64; 3], D::Error> {
+        <[Option<f64>; 3]>::deserialize(d).map(|a| a.map(or_nan))
+    }
+
+    pub fn list<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<f64>, D::Error> {
+        Vec::<Option<f64>>::deserialize(d).map(|v| v.into_iter().map(or_nan).collect())
+    }
+}
+
 /// File-name form of an estimator name: `:` becomes `-`.
 pub fn slug(name: &str) -> String {
     name.replace(':', "-")
@@ -38,14 +61,19 @@ pub struct ReferenceInfo {
     pub key: String,
     /// "rendered", "cached" or "file:<path>".
     pub source: String,
+    #[serde(deserialize_with = "nullable::rgb")]
     pub mean: [f64; 3],
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 pub struct Timing {
+    #[serde(deserialize_with = "nullable::f64")]
     pub median_s: f64,
+    #[serde(deserialize_with = "nullable::f64")]
     pub min_s: f64,
+    #[serde(deserialize_with = "nullable::f64")]
     pub max_s: f64,
+    #[serde(deserialize_with = "nullable::list")]
     pub per_run_s: Vec<f64>,
     /// True when the time is that of a pass shared with other outputs.
     pub shared_pass: bool,
@@ -56,8 +84,11 @@ pub struct Timing {
 pub struct ConvergencePoint {
     pub spp: u32,
     /// Median over runs of the time to reach this many passes.
+    #[serde(deserialize_with = "nullable::f64")]
     pub time_s: f64,
+    #[serde(deserialize_with = "nullable::f64")]
     pub mse: f64,
+    #[serde(deserialize_with = "nullable::f64")]
     pub rel_mse: f64,
 }
 
@@ -65,26 +96,37 @@ pub struct ConvergencePoint {
 pub struct EstimatorSummary {
     pub name: String,
     pub slug: String,
+    #[serde(deserialize_with = "nullable::rgb")]
     pub image_mean: [f64; 3],
     /// Mean over pixels and channels of the one-run variance s²_p.
+    #[serde(deserialize_with = "nullable::f64")]
     pub variance_mean: f64,
     /// Mean over pixels and channels of the per-pixel MSE.
+    #[serde(deserialize_with = "nullable::f64")]
     pub mse: f64,
     /// Mean over pixels and channels of the per-pixel relMSE.
+    #[serde(deserialize_with = "nullable::f64")]
     pub rel_mse: f64,
     /// Mean over pixels and channels of m_p − I*_p, and its standard error.
+    #[serde(deserialize_with = "nullable::f64")]
     pub bias: f64,
+    #[serde(deserialize_with = "nullable::f64")]
     pub bias_se: f64,
     pub time: Timing,
     /// 1 / (relMSE · median time).
+    #[serde(deserialize_with = "nullable::f64")]
     pub efficiency: f64,
     /// 1 / (MSE · median time).
+    #[serde(deserialize_with = "nullable::f64")]
     pub efficiency_mse: f64,
     /// efficiency / the best efficiency of the experiment.
+    #[serde(deserialize_with = "nullable::f64")]
     pub relative_efficiency: f64,
+    #[serde(deserialize_with = "nullable::f64")]
     pub rays_per_run: f64,
     pub nonfinite: u64,
     /// max over pixels of (largest single-run value / mean): a heavy-tail warning figure.
+    #[serde(deserialize_with = "nullable::f64")]
     pub max_sample_ratio: f64,
     pub notes: Vec<String>,
     pub convergence: Vec<ConvergencePoint>,
@@ -98,9 +140,13 @@ pub struct StrategySummary {
     pub s: i32,
     pub t: i32,
     pub n: i32,
+    #[serde(deserialize_with = "nullable::rgb")]
     pub unweighted_mean: [f64; 3],
+    #[serde(deserialize_with = "nullable::rgb")]
     pub weighted_mean: [f64; 3],
+    #[serde(deserialize_with = "nullable::f64")]
     pub unweighted_variance_mean: f64,
+    #[serde(deserialize_with = "nullable::f64")]
     pub weighted_variance_mean: f64,
 }
 
@@ -146,6 +192,7 @@ pub struct Summary {
     /// R, completed runs.
     pub runs: u32,
     pub seed: u64,
+    #[serde(deserialize_with = "nullable::f64")]
     pub epsilon: f64,
     pub pinhole: bool,
     pub reference: ReferenceInfo,

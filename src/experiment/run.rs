@@ -8,8 +8,9 @@
 //! any thread count. Work in progress lives in `<out>.partial/`, with a
 //! checkpoint after every completed run (`--resume` continues from it and
 //! gives bit-identical results; only the timings differ); the finished
-//! folder replaces `<out>` in one rename, so a failed run overwrites
-//! nothing.
+//! folder is read back and then replaces `<out>` (`outdir::OutDir`: the
+//! folder locked for the run, only a mislab store replaced), so a failed
+//! run overwrites nothing.
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -18,9 +19,10 @@ use anyhow::{bail, Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 
 use super::checkpoint::{update, Accum};
+use super::outdir::OutDir;
 use super::prepared::Prepared;
 use super::reference;
-use super::results::slug;
+use super::results::{slug, Results};
 use super::store::write_store;
 use super::Spec;
 use crate::image::write_bytes_atomically;
@@ -33,6 +35,9 @@ use crate::transport::{render, RenderSettings};
 pub struct RunOptions {
     /// Results folder; default `results/<name>`.
     pub out: Option<PathBuf>,
+    /// Replace `out` (or clear `out.partial`) even when it is not a
+    /// mislab store (`outdir::OutDir`).
+    pub force: bool,
     /// Continue from the last completed run of an interrupted experiment.
     pub resume: bool,
     /// No progress bars and no report lines.
@@ -77,9 +82,9 @@ pub fn memory_estimate(pixels: usize, estimators: usize, strategies: usize) -> u
 /// Runs `spec` (paths in it relative to `spec_dir`) and returns the
 /// results folder.
 pub fn run(spec: &Spec, spec_dir: Option<&Path>, opts: &RunOptions) -> Result<PathBuf> {
-    let out = opts.out_dir(spec);
-    let partial = PathBuf::from(format!("{}.partial", out.display()));
     let p = Prepared::new(spec, spec_dir)?;
+    let dir = OutDir::open(&opts.out_dir(spec), opts.force)?;
+    let (out, partial) = (&dir.out, &dir.partial);
     let (scene, max_vertices) = (&p.scene, p.max_vertices());
     let (w, h) = p.size();
     let pixels = p.pixels();
@@ -123,10 +128,7 @@ pub fn run(spec: &Spec, spec_dir: Option<&Path>, opts: &RunOptions) -> Result<Pa
         hash_key(&[hash_str(&spec_json), hash_str(&p.scene_id)]),
         opts.defect
     );
-    if partial.exists() && !opts.resume {
-        std::fs::remove_dir_all(&partial)
-            .with_context(|| format!("cannot clear {}", partial.display()))?;
-    }
+    dir.start(opts.resume)?;
     let state_dir = partial.join("state");
     std::fs::create_dir_all(&state_dir)
         .with_context(|| format!("cannot create {}", state_dir.display()))?;
@@ -189,25 +191,20 @@ pub fn run(spec: &Spec, spec_dir: Option<&Path>, opts: &RunOptions) -> Result<Pa
     }
     bar.finish_and_clear();
 
-    let summary = write_store(&p, &partial, &accums, &reference)?;
+    let summary = write_store(&p, partial, &accums, &reference)?;
     write_bytes_atomically(&partial.join("spec.json"), spec_json.as_bytes())?;
-    summary.write(&partial)?;
+    summary.write(partial)?;
+    // The new store must read back before it replaces anything.
+    Results::load(partial).with_context(|| {
+        format!(
+            "the new results in {} do not read back; {} is left as it was",
+            partial.display(),
+            out.display()
+        )
+    })?;
     std::fs::remove_dir_all(&state_dir).ok();
-    // Swap the finished folder in.
-    let old = PathBuf::from(format!("{}.old", out.display()));
-    if old.exists() {
-        std::fs::remove_dir_all(&old)?;
-    }
-    if out.exists() {
-        std::fs::rename(&out, &old)
-            .with_context(|| format!("cannot move the previous {} aside", out.display()))?;
-    }
-    std::fs::rename(&partial, &out)
-        .with_context(|| format!("cannot move {} to {}", partial.display(), out.display()))?;
-    if old.exists() {
-        std::fs::remove_dir_all(&old).ok();
-    }
-    Ok(out)
+    dir.install()?;
+    Ok(out.clone())
 }
 
 /// Renders (or finds in the cache) the reference of `spec` alone and

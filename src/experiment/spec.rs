@@ -121,8 +121,11 @@ impl Spec {
     }
 
     pub fn validate(&self) -> Result<()> {
-        if self.name.is_empty() || self.name.contains(['/', '\\']) {
-            bail!("'name' must be a non-empty file name, got '{}'", self.name);
+        if self.name.is_empty() || self.name.contains(['/', '\\']) || self.name.starts_with('.') {
+            bail!(
+                "'name' must be a file name (no '/', not starting with '.'), got '{}'",
+                self.name
+            );
         }
         if self.estimators.is_empty() {
             bail!("'estimators' is empty: name at least one (see `mislab list`)");

@@ -168,7 +168,10 @@ pub fn plot_all(results_dir: &Path) -> Result<Vec<PathBuf>> {
         } else {
             parent
         };
-        files.push(report::write_index(parent)?);
+        // only in a results root: never over an index.html mislab did not write
+        if report::is_index_ours(parent) {
+            files.push(report::write_index(parent)?);
+        }
     }
     Ok(files)
 }
@@ -208,7 +211,8 @@ pub(crate) fn pow10_label(k: i32) -> String {
 /// magnitudes with three significant digits, others as `a.bc×10ᵏ`.
 pub(crate) fn fmt_num(v: f64) -> String {
     if !v.is_finite() {
-        return format!("{v}");
+        // undefined figures (the efficiency of a zero-error estimator)
+        return "n/a".into();
     }
     if v == 0.0 {
         return "0".into();

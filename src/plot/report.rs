@@ -359,6 +359,18 @@ pub fn write(res: &Results, check: Option<&CheckData>, plots: &[PathBuf]) -> Res
 
 /// Writes `<results>/index.html`: every sub-folder with a `summary.json`
 /// (sorted by name), linking its report when there is one.
+/// The title that marks an index written by mislab.
+const INDEX_TITLE: &str = "<title>mislab experiments</title>";
+
+/// May `write_index` write `results/index.html`: there is none, or the
+/// one there is mislab's (its title)?
+pub fn is_index_ours(results: &Path) -> bool {
+    match std::fs::read_to_string(results.join("index.html")) {
+        Ok(text) => text.contains(INDEX_TITLE),
+        Err(_) => !results.join("index.html").exists(),
+    }
+}
+
 pub fn write_index(results: &Path) -> Result<PathBuf> {
     let mut dirs: Vec<PathBuf> = std::fs::read_dir(results)
         .with_context(|| format!("cannot list {}", results.display()))?
@@ -369,7 +381,7 @@ pub fn write_index(results: &Path) -> Result<PathBuf> {
     let mut h = String::new();
     let _ = write!(
         h,
-        "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">\n<title>mislab experiments</title>\n<style>{CSS}</style></head>\n<body>\n<h1>mislab experiments</h1>\n<table>\n<tr><th>experiment</th><th>scene</th><th>resolution</th><th>spp × runs</th><th>estimators</th><th>most efficient</th></tr>\n"
+        "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">\n{INDEX_TITLE}\n<style>{CSS}</style></head>\n<body>\n<h1>mislab experiments</h1>\n<table>\n<tr><th>experiment</th><th>scene</th><th>resolution</th><th>spp × runs</th><th>estimators</th><th>most efficient</th></tr>\n"
     );
     for d in &dirs {
         let name = d

@@ -1,0 +1,192 @@
+//! The results store never loses or mixes data (issue 13, items 1–4):
+//! one run per output folder (a lock), nothing replaced or deleted that
+//! mislab did not write, undefined statistics stored and shown as "n/a"
+//! instead of failing at the end, and output paths normalised and
+//! validated before any rendering. Each test fails on the code before
+//! these fixes (noted per test).
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use mislab::experiment::outdir::OutDir;
+use mislab::experiment::{run, Results, RunOptions, Spec};
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("mislab-safety-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn spec(name: &str, extra: &str) -> Spec {
+    Spec::parse(
+        &format!(
+            r#"{{"name":"{name}","scene":"furnace","resolution":[8,6],"max_vertices":3,
+               "estimators":["pt"],"spp":2,"runs":2,
+               "reference":{{"estimator":"balance","spp":4,"batches":2}},"seed":1{extra}}}"#
+        ),
+        "s.json",
+    )
+    .unwrap()
+}
+
+fn opts(root: &Path, out: &Path) -> RunOptions {
+    RunOptions {
+        out: Some(out.to_path_buf()),
+        references: Some(root.join("refs")),
+        quiet: true,
+        ..Default::default()
+    }
+}
+
+fn err(r: anyhow::Result<PathBuf>) -> String {
+    format!("{:#}", r.expect_err("must fail"))
+}
+
+/// Item 1. Before: a second run on the same --out cleared the first
+/// one's `.partial` or interleaved with it. Now it is refused at once,
+/// naming the holder; once the holder is gone the folder is free.
+#[test]
+fn a_second_run_on_the_same_folder_is_refused() {
+    let d = tmp("lock");
+    let out = d.join("r");
+    let held = OutDir::open(&out, false).unwrap();
+    let e = err(run(&spec("t", ""), None, &opts(&d, &out)));
+    assert!(
+        e.contains("in use by another mislab run")
+            && e.contains(&format!("process {}", std::process::id())),
+        "{e}"
+    );
+    assert!(!out.exists(), "the refused run wrote nothing");
+    drop(held);
+    run(&spec("t", ""), None, &opts(&d, &out)).unwrap();
+    assert!(Results::load(&out).is_ok());
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+/// Item 2. Before: `--out V` deleted V's unrelated files, a sibling
+/// `data.old` was deleted, and plotting overwrote a foreign index.html.
+#[test]
+fn nothing_is_deleted_that_mislab_did_not_write() {
+    let d = tmp("foreign");
+    let v = d.join("V");
+    std::fs::create_dir_all(v.join("sub")).unwrap();
+    std::fs::write(v.join("precious.txt"), "x").unwrap();
+    let e = err(run(&spec("t", ""), None, &opts(&d, &v)));
+    assert!(
+        e.contains("not a mislab results folder") && e.contains("--force"),
+        "{e}"
+    );
+    assert!(v.join("precious.txt").is_file() && v.join("sub").is_dir());
+    // --force replaces it
+    let mut o = opts(&d, &v);
+    o.force = true;
+    run(&spec("t", ""), None, &o).unwrap();
+    assert!(Results::load(&v).is_ok() && !v.join("precious.txt").exists());
+
+    // a sibling named like the old fixed temporary name survives
+    let data = d.join("data");
+    std::fs::create_dir_all(d.join("data.old")).unwrap();
+    std::fs::write(d.join("data.old/backup.txt"), "b").unwrap();
+    run(&spec("t", ""), None, &opts(&d, &data)).unwrap();
+    run(&spec("t", ""), None, &opts(&d, &data)).unwrap();
+    assert!(d.join("data.old/backup.txt").is_file());
+    let leftovers: Vec<String> = std::fs::read_dir(&d)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.starts_with("data.old.") || n.ends_with(".partial"))
+        .collect();
+    assert!(leftovers.is_empty(), "{leftovers:?}");
+
+    // a .partial that is not mislab's is not cleared
+    let w = d.join("w");
+    std::fs::create_dir_all(d.join("w.partial")).unwrap();
+    std::fs::write(d.join("w.partial/mine.txt"), "m").unwrap();
+    let e = err(run(&spec("t", ""), None, &opts(&d, &w)));
+    assert!(
+        e.contains("w.partial") && e.contains("not made by mislab"),
+        "{e}"
+    );
+    assert!(d.join("w.partial/mine.txt").is_file());
+
+    // plotting writes the parent's index.html only when it is mislab's
+    let web = d.join("web");
+    std::fs::create_dir_all(&web).unwrap();
+    std::fs::write(web.join("index.html"), "<html>my site</html>").unwrap();
+    let exp = web.join("exp1");
+    run(&spec("t", ""), None, &opts(&d, &exp)).unwrap();
+    mislab::plot::plot_all(&exp).unwrap();
+    assert_eq!(
+        std::fs::read_to_string(web.join("index.html")).unwrap(),
+        "<html>my site</html>"
+    );
+    mislab::plot::plot_all(&v).unwrap();
+    let index = std::fs::read_to_string(d.join("index.html")).unwrap();
+    assert!(index.contains("mislab experiments"), "{index}");
+    mislab::plot::plot_all(&data).unwrap(); // mislab's own index is rewritten
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+/// Item 3. Before: an estimator with zero error had efficiency 1/0,
+/// written as null, and the run failed at the end reading its own
+/// summary ("invalid type: null, expected f64") after moving the previous
+/// good result away. Now it is stored, read back as undefined and shown
+/// as "n/a"; the charts are drawn.
+#[test]
+fn undefined_statistics_are_stored_and_shown_as_na() {
+    let d = tmp("zero");
+    let out = d.join("x");
+    run(&spec("x", ""), None, &opts(&d, &out)).unwrap();
+    // C[0,-1] through a pinhole renders nothing: estimator and reference
+    // agree exactly, MSE = 0
+    let zero = Spec::parse(
+        r#"{"name":"x","scene":"furnace","resolution":[8,6],"max_vertices":3,
+           "estimators":["C[0,-1]"],"spp":2,"runs":2,
+           "reference":{"estimator":"C[0,-1]","spp":4,"batches":2}}"#,
+        "zero.json",
+    )
+    .unwrap();
+    run(&zero, None, &opts(&d, &out)).unwrap();
+    let r = Results::load(&out).unwrap();
+    let e = &r.summary.estimators[0];
+    assert_eq!(e.mse, 0.0);
+    assert!(!e.efficiency.is_finite(), "{}", e.efficiency);
+    mislab::plot::plot_all(&out).unwrap();
+    let show = Command::new(env!("CARGO_BIN_EXE_mislab"))
+        .arg("show")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(show.status.success());
+    let text = String::from_utf8_lossy(&show.stdout);
+    assert!(text.contains("n/a"), "{text}");
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+/// Item 4. Before: `--out out/slash/` rendered everything and then
+/// failed to move `out/slash/` aside, leaving `out/slash/.partial`; spec
+/// names "." and ".." passed validation. Now the path is normalised, and
+/// a path that names no folder is refused before rendering.
+#[test]
+fn output_paths_are_normalised_and_checked_before_rendering() {
+    let d = tmp("paths");
+    let slash = PathBuf::from(format!("{}/slash/", d.display()));
+    let got = run(&spec("t", ""), None, &opts(&d, &slash)).unwrap();
+    assert_eq!(got, d.join("slash"));
+    assert!(Results::load(&d.join("slash")).is_ok());
+    assert!(!d.join("slash/.partial").exists() && !d.join("slash.partial").exists());
+    // --resume through the same trailing slash
+    let mut o = opts(&d, &slash);
+    o.resume = true;
+    run(&spec("t", ""), None, &o).unwrap();
+    for bad in [".", "..", "/"] {
+        let e = err(run(&spec("t", ""), None, &opts(&d, Path::new(bad))));
+        assert!(e.contains("does not name a folder"), "{bad}: {e}");
+    }
+    for name in [".", ".."] {
+        let text = format!(r#"{{"name":"{name}","scene":"furnace","estimators":["pt"],"spp":2}}"#);
+        let e = format!("{:#}", Spec::parse(&text, "s.json").unwrap_err());
+        assert!(e.contains("'name'"), "{name}: {e}");
+    }
+    let _ = std::fs::remove_dir_all(&d);
+}
