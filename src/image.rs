@@ -215,6 +215,20 @@ pub fn write_exr(path: &Path, img: &Image) -> Result<()> {
 /// (alpha, depth, ...) are ignored.
 pub fn read_exr(path: &Path) -> Result<Image> {
     use exr::prelude::{read, ReadChannels, ReadLayers, ReadSpecificChannel};
+    // The header's size is checked before any pixel is allocated, so that
+    // a small file declaring a huge image is an error, not an abort.
+    let meta = exr::meta::MetaData::read_from_file(path, false)
+        .map_err(|e| anyhow!("cannot read the header of EXR {}: {e}", path.display()))?;
+    for h in &meta.headers {
+        let (w, hh) = (h.layer_size.width() as u64, h.layer_size.height() as u64);
+        if w * hh > crate::settings::MAX_PIXELS {
+            bail!(
+                "EXR {} declares {w}x{hh} pixels, more than mislab reads ({} at most)",
+                path.display(),
+                crate::settings::MAX_PIXELS
+            );
+        }
+    }
     let exr = read()
         .no_deep_data()
         .largest_resolution_level()

@@ -160,6 +160,21 @@ fn undefined_statistics_are_stored_and_shown_as_na() {
     assert!(show.status.success());
     let text = String::from_utf8_lossy(&show.stdout);
     assert!(text.contains("n/a"), "{text}");
+    // a closed pipe (`mislab show X | head -1`) ends it quietly, no panic
+    let mut child = Command::new(env!("CARGO_BIN_EXE_mislab"))
+        .arg("show")
+        .arg(&out)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take());
+    let done = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&done.stderr);
+    assert!(
+        done.status.success() && !stderr.contains("panicked"),
+        "{stderr}"
+    );
     let _ = std::fs::remove_dir_all(&d);
 }
 
@@ -188,5 +203,73 @@ fn output_paths_are_normalised_and_checked_before_rendering() {
         let e = format!("{:#}", Spec::parse(&text, "s.json").unwrap_err());
         assert!(e.contains("'name'"), "{name}: {e}");
     }
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+/// Item 5. Before: a pbrt `maxdepth [10000]` with a spec that does not
+/// set `max_vertices` bypassed the 2..=64 cap and the accumulators of a
+/// huge pyramid aborted the process; a huge resolution did too; an EXR
+/// header declaring 60000×60000 aborted every reader. Now the scene's
+/// own value goes through the same validation, the accumulators are
+/// checked against 80 % of the machine's memory before allocation, and
+/// an EXR's declared size is checked before its pixels are allocated.
+#[test]
+fn settings_of_every_source_and_memory_are_limited_before_allocation() {
+    let d = tmp("limits");
+    let scene = d.join("deep.pbrt");
+    std::fs::write(
+        &scene,
+        "Integrator \"path\" \"integer maxdepth\" [ 10000 ]\n\
+         Film \"rgb\" \"integer xresolution\" [ 8 ] \"integer yresolution\" [ 8 ]\n\
+         Camera \"perspective\" \"float fov\" [ 30 ]\nWorldBegin\n\
+         AttributeBegin\nAreaLightSource \"diffuse\" \"rgb L\" [ 1 1 1 ]\n\
+         Shape \"trianglemesh\" \"point3 P\" [ 0 0 5  1 0 5  0 1 5 ] \"integer indices\" [ 0 1 2 ]\n\
+         AttributeEnd\n",
+    )
+    .unwrap();
+    let deep = Spec::parse(
+        &format!(
+            r#"{{"name":"deep","scene":"{}","estimators":["balance"],"pyramid":true,"spp":1,"runs":2,
+               "reference":{{"spp":2,"batches":2}}}}"#,
+            scene.display()
+        ),
+        "deep.json",
+    )
+    .unwrap();
+    let e = err(run(&deep, None, &opts(&d, &d.join("deep"))));
+    assert!(
+        e.contains("max_vertices 10001") && e.contains("2..=64"),
+        "{e}"
+    );
+
+    if mislab::experiment::run::default_memory_limit_mib().is_some() {
+        let huge = Spec::parse(
+            r#"{"name":"huge","scene":"furnace","resolution":[8192,8192],"max_vertices":64,
+               "pyramid":true,"estimators":["balance"],"spp":1,"runs":2}"#,
+            "huge.json",
+        )
+        .unwrap();
+        let e = err(run(&huge, None, &opts(&d, &d.join("huge"))));
+        assert!(e.contains("80 % of this machine's memory"), "{e}");
+    }
+
+    // an EXR whose header declares 60000 x 60000 pixels
+    let small = d.join("small.exr");
+    mislab::image::write_exr(&small, &mislab::image::Image::new(2, 2)).unwrap();
+    let mut bytes = std::fs::read(&small).unwrap();
+    let key = b"dataWindow\0box2i\0";
+    let at = bytes
+        .windows(key.len())
+        .position(|w| w == key)
+        .expect("a dataWindow attribute")
+        + key.len()
+        + 4;
+    for k in [2, 3] {
+        bytes[at + 4 * k..at + 4 * k + 4].copy_from_slice(&59_999i32.to_le_bytes());
+    }
+    let big = d.join("big.exr");
+    std::fs::write(&big, &bytes).unwrap();
+    let e = format!("{:#}", mislab::image::read_exr(&big).unwrap_err());
+    assert!(e.contains("big.exr"), "{e}");
     let _ = std::fs::remove_dir_all(&d);
 }

@@ -83,8 +83,11 @@ pub fn run(args: &CheckArgs) -> Result<()> {
         ..Default::default()
     };
     let report = check_dir(&dir, &config)?;
-    print!("{}", report.table());
-    println!("wrote {}", dir.join("check.json").display());
+    super::print_out(&format!(
+        "{}wrote {}\n",
+        report.table(),
+        dir.join("check.json").display()
+    ))?;
     if report.pass {
         Ok(())
     } else {

@@ -97,9 +97,11 @@ fn plots(out: &Path, quiet: bool) -> Result<()> {
 /// `mislab show results/X`: the summary table of a stored experiment.
 pub fn show_cmd(dir: &Path) -> Result<()> {
     let r = mislab::experiment::Results::load(dir)?;
-    print!("{}", summary_table(&r.summary));
-    println!("{}", r.summary.timings_note);
-    Ok(())
+    super::print_out(&format!(
+        "{}{}\n",
+        summary_table(&r.summary),
+        r.summary.timings_note
+    ))
 }
 
 pub fn reference_cmd(args: &ReferenceArgs) -> Result<()> {

@@ -79,8 +79,5 @@ pub fn lines() -> Vec<String> {
 }
 
 pub fn run() -> Result<()> {
-    for l in lines() {
-        println!("{l}");
-    }
-    Ok(())
+    super::print_out(&(lines().join("\n") + "\n"))
 }

@@ -18,3 +18,15 @@ pub mod render;
 
 #[cfg(test)]
 mod tests;
+
+/// Prints `text` to stdout. A closed pipe (`mislab show X | head -1`)
+/// ends the program quietly with status 0, as in ripgrep, instead of
+/// `println!`'s panic.
+pub fn print_out(text: &str) -> anyhow::Result<()> {
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    match out.write_all(text.as_bytes()).and_then(|_| out.flush()) {
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => std::process::exit(0),
+        r => Ok(r?),
+    }
+}

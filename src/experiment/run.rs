@@ -79,6 +79,21 @@ pub fn memory_estimate(pixels: usize, estimators: usize, strategies: usize) -> u
     est + pyr + px * 2 * 24
 }
 
+/// The memory ceiling when `--max-memory` is not given: 80 % of the
+/// physical memory (`MemTotal` of `/proc/meminfo`), None where unknown.
+pub fn default_memory_limit_mib() -> Option<u64> {
+    let info = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let kib: u64 = info
+        .lines()
+        .find_map(|l| l.strip_prefix("MemTotal:"))?
+        .trim()
+        .trim_end_matches("kB")
+        .trim()
+        .parse()
+        .ok()?;
+    Some(kib / 1024 * 4 / 5)
+}
+
 /// Runs `spec` (paths in it relative to `spec_dir`) and returns the
 /// results folder.
 pub fn run(spec: &Spec, spec_dir: Option<&Path>, opts: &RunOptions) -> Result<PathBuf> {
@@ -120,6 +135,10 @@ pub fn run(spec: &Spec, spec_dir: Option<&Path>, opts: &RunOptions) -> Result<Pa
     if let Some(limit) = opts.max_memory_mib {
         if mib > limit {
             bail!("experiment {} needs about {mib} MiB for its accumulators, more than --max-memory {limit} MiB (reduce resolution, estimators or the pyramid)", spec.name);
+        }
+    } else if let Some(limit) = default_memory_limit_mib() {
+        if mib > limit {
+            bail!("experiment {} needs about {mib} MiB for its accumulators, more than 80 % of this machine's memory ({limit} MiB; reduce resolution, estimators or the pyramid, or set --max-memory)", spec.name);
         }
     }
     let spec_json = serde_json::to_string_pretty(spec)?;
