@@ -213,6 +213,10 @@ pub fn write_exr(path: &Path, img: &Image) -> Result<()> {
 /// Takes the first layer that has R, G and B channels (any sample type,
 /// converted to f32), at its largest resolution level; other channels
 /// (alpha, depth, ...) are ignored.
+/// Largest pixel count mislab renders or reads (8192²), also the limit of
+/// `settings`.
+pub const MAX_PIXELS: u64 = 1 << 26;
+
 pub fn read_exr(path: &Path) -> Result<Image> {
     use exr::prelude::{read, ReadChannels, ReadLayers, ReadSpecificChannel};
     // The header's size is checked before any pixel is allocated, so that
@@ -221,11 +225,11 @@ pub fn read_exr(path: &Path) -> Result<Image> {
         .map_err(|e| anyhow!("cannot read the header of EXR {}: {e}", path.display()))?;
     for h in &meta.headers {
         let (w, hh) = (h.layer_size.width() as u64, h.layer_size.height() as u64);
-        if w * hh > crate::settings::MAX_PIXELS {
+        if w * hh > MAX_PIXELS {
             bail!(
                 "EXR {} declares {w}x{hh} pixels, more than mislab reads ({} at most)",
                 path.display(),
-                crate::settings::MAX_PIXELS
+                MAX_PIXELS
             );
         }
     }

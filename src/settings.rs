@@ -22,7 +22,7 @@ pub const MAX_VERTICES: RangeInclusive<u32> = 2..=64;
 /// Largest image side, a guard against typos like 5120000x512.
 pub const MAX_SIDE: u32 = 16384;
 /// Largest pixel count (8192²).
-pub const MAX_PIXELS: u64 = 1 << 26;
+pub use crate::image::MAX_PIXELS;
 /// Samples per pixel of one render.
 pub const SPP: RangeInclusive<u32> = 1..=1 << 24;
 /// Worker threads.
