@@ -208,15 +208,15 @@ pub fn write_exr(path: &Path, img: &Image) -> Result<()> {
     write_bytes_atomically(path, &bytes)
 }
 
+/// Largest pixel count mislab renders or reads (8192²), also the limit of
+/// `settings`.
+pub const MAX_PIXELS: u64 = 1 << 26;
+
 /// Reads the RGB channels of an OpenEXR file as linear float.
 ///
 /// Takes the first layer that has R, G and B channels (any sample type,
 /// converted to f32), at its largest resolution level; other channels
 /// (alpha, depth, ...) are ignored.
-/// Largest pixel count mislab renders or reads (8192²), also the limit of
-/// `settings`.
-pub const MAX_PIXELS: u64 = 1 << 26;
-
 pub fn read_exr(path: &Path) -> Result<Image> {
     use exr::prelude::{read, ReadChannels, ReadLayers, ReadSpecificChannel};
     // The header's size is checked before any pixel is allocated, so that
