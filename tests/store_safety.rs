@@ -238,7 +238,7 @@ fn settings_of_every_source_and_memory_are_limited_before_allocation() {
     .unwrap();
     let e = err(run(&deep, None, &opts(&d, &d.join("deep"))));
     assert!(
-        e.contains("max_vertices 10001") && e.contains("2..=64"),
+        e.contains("its max_vertices 1000") && e.contains("2..=64"),
         "{e}"
     );
 
