@@ -68,6 +68,35 @@ impl Image {
             .position(|p| !p.iter().all(|c| c.is_finite()))?;
         Some(((i % w) as u32, (i / w) as u32))
     }
+
+    /// Box-downsamples by integer factors (fx, fy) ≥ 1 to
+    /// (max(1, W/fx), max(1, H/fy)): output pixel (x, y) is the mean of
+    /// the input pixels [fx·x, fx·x + fx) × [fy·y, fy·y + fy) that exist,
+    /// accumulated in f64. Columns and rows that do not fill a box at the
+    /// right and bottom are left out (none when fx | W and fy | H).
+    pub fn box_downsample(&self, fx: u32, fy: u32) -> Image {
+        let (fx, fy) = (fx.max(1), fy.max(1));
+        let (w, h) = ((self.width / fx).max(1), (self.height / fy).max(1));
+        let mut out = Image::new(w, h);
+        for y in 0..h {
+            for x in 0..w {
+                let mut s = [0.0f64; 3];
+                let mut n = 0.0f64;
+                for yy in y * fy..((y + 1) * fy).min(self.height) {
+                    for xx in x * fx..((x + 1) * fx).min(self.width) {
+                        let p = self.get(xx, yy);
+                        for c in 0..3 {
+                            s[c] += p[c] as f64;
+                        }
+                        n += 1.0;
+                    }
+                }
+                let n = n.max(1.0);
+                out.data[(y * w + x) as usize] = s.map(|v| (v / n) as f32);
+            }
+        }
+        out
+    }
 }
 
 /// Checks that `data` has `width × height` pixels and that both are > 0.
@@ -179,6 +208,10 @@ pub fn write_exr(path: &Path, img: &Image) -> Result<()> {
     write_bytes_atomically(path, &bytes)
 }
 
+/// Largest pixel count mislab renders or reads (8192²), also the limit of
+/// `settings`.
+pub const MAX_PIXELS: u64 = 1 << 26;
+
 /// Reads the RGB channels of an OpenEXR file as linear float.
 ///
 /// Takes the first layer that has channels named exactly R, G and B (any
@@ -214,6 +247,20 @@ fn exr_channel_list(path: &Path) -> Option<String> {
 
 fn read_rgb_layer(path: &Path) -> Result<Image> {
     use exr::prelude::{read, ReadChannels, ReadLayers, ReadSpecificChannel};
+    // The header's size is checked before any pixel is allocated, so that
+    // a small file declaring a huge image is an error, not an abort.
+    let meta = exr::meta::MetaData::read_from_file(path, false)
+        .map_err(|e| anyhow!("cannot read the header of EXR {}: {e}", path.display()))?;
+    for h in &meta.headers {
+        let (w, hh) = (h.layer_size.width() as u64, h.layer_size.height() as u64);
+        if w * hh > MAX_PIXELS {
+            bail!(
+                "EXR {} declares {w}x{hh} pixels, more than mislab reads ({} at most)",
+                path.display(),
+                MAX_PIXELS
+            );
+        }
+    }
     let exr = read()
         .no_deep_data()
         .largest_resolution_level()

@@ -10,6 +10,7 @@
 //!
 //! - [`math`]: vectors (glam), RGB triples, orthonormal frames, constants.
 //! - [`rng`]: random streams derived from a tuple of integers by a hash.
+//! - [`suggest`]: "did you mean …?" for mistyped scene and estimator names.
 //! - [`sampling`]: warps from the unit square (disk, hemisphere, cone,
 //!   triangle, sphere) with their densities; discrete distributions.
 //! - [`image`]: images, linear EXR files, PNG previews.
@@ -22,7 +23,10 @@
 //! - [`camera`]: the thin-lens camera, the lens vertex y_0, the importance W_e.
 //! - [`scene`]: shapes, materials, emitters, camera and BVH together;
 //!   [`scene::builtin`] the built-in scenes; [`scene::pbrt`] the pbrt-v4
-//!   loader (`lexer`, `parser`, `ply`, `materials`, `build`, `shapes`).
+//!   loader (`lexer`, `parser`, `ply`, `materials`, `build`, `shapes`);
+//!   [`scene::resolve`] the one resolver of scene names and paths.
+//! - [`settings`]: render settings from every source (flags, specs, scene
+//!   files) with one validation; the thread pool.
 //! - [`transport`]: light transport: [`transport::vertex`] path vertices
 //!   and their densities; the two walks (private `walk`);
 //!   [`transport::bdpt`] the strategies C_{i,j} of one pixel sample;
@@ -35,13 +39,19 @@
 //!   [`mod@transport::render`] the render loop, the film and the strategy
 //!   pyramid.
 //! - [`stats`]: [`stats::accum`] streaming per-pixel accumulators;
-//!   [`stats::chi2`] the χ² goodness-of-fit test of samplers.
+//!   [`stats::chi2`] the χ² goodness-of-fit test of samplers;
+//!   [`stats::sidak`] the Šidák correction.
 //! - [`experiment`]: [`experiment::spec`] experiment specs;
-//!   [`mod@experiment::run`] independent seeded runs; [`experiment::reference`]
+//!   [`experiment::prepared`] a spec's scene and settings, validated;
+//!   [`mod@experiment::run`] independent seeded runs (their accumulators and
+//!   checkpoints in the private `checkpoint`); [`experiment::reference`]
 //!   the cached reference image; [`experiment::results`] the results store's
-//!   layout and summary (its writer is the private `store`).
+//!   layout, schema version, summary and its typed reader (its writer is the
+//!   private `store`); [`experiment::outdir`] the output folder: normalised,
+//!   locked, replaced only when it is mislab's.
 //! - [`check`]: statistical unbiasedness tests of a results store:
-//!   [`check::data`] what it reads, [`check::stats`] Welch's t and Šidák,
+//!   [`check::data`] what it reads (the store only), [`check::welch`]
+//!   estimates, blocks and Welch's t,
 //!   [`check::suite`] the four tests, [`check::report`] the outcome.
 //! - [`plot`]: charts, image sheets and the HTML/Markdown report of a
 //!   results store (private `charts`, `check`, `colour`, `report`, `sheet`).
@@ -49,7 +59,7 @@
 //! The binary (`src/main.rs`) parses arguments and dispatches to the
 //! binary-private `cli` modules, one per command (`render`, `list`, `run` /
 //! `reference` / `show` in `experiment`, `compare`, `plot`, `check`,
-//! `bench`; `scene` resolves `--scene`).
+//! `bench`).
 
 // `!(x > 0.0)` is used on purpose throughout: it is also true for NaN.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
@@ -66,5 +76,7 @@ pub mod plot;
 pub mod rng;
 pub mod sampling;
 pub mod scene;
+pub mod settings;
 pub mod stats;
+pub mod suggest;
 pub mod transport;

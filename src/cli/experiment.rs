@@ -6,6 +6,7 @@ use anyhow::{Context, Result};
 use clap::Args;
 use mislab::experiment::run::reference_only;
 use mislab::experiment::{run, RunOptions, Spec};
+use mislab::settings::{thread_pool, Source};
 
 /// The built-in default experiment (a copy of experiments/quick.json), so
 /// that `mislab run` works from any folder on a fresh machine.
@@ -33,6 +34,9 @@ pub struct RunArgs {
     /// Worker threads (default: all cores).
     #[arg(long)]
     pub threads: Option<usize>,
+    /// Replace --out even when it is not a mislab results folder.
+    #[arg(long)]
+    pub force: bool,
 }
 
 #[derive(Args, Debug)]
@@ -57,13 +61,6 @@ pub fn load(spec: Option<&Path>) -> Result<(Spec, Option<PathBuf>)> {
     }
 }
 
-fn pool(threads: Option<usize>) -> Result<rayon::ThreadPool> {
-    rayon::ThreadPoolBuilder::new()
-        .num_threads(threads.unwrap_or(0))
-        .build()
-        .context("cannot start the worker threads")
-}
-
 pub fn run_cmd(args: &RunArgs) -> Result<()> {
     let (spec, dir) = load(args.spec.as_deref())?;
     let opts = RunOptions {
@@ -71,9 +68,11 @@ pub fn run_cmd(args: &RunArgs) -> Result<()> {
         resume: args.resume,
         quiet: args.quiet,
         max_memory_mib: args.max_memory,
+        force: args.force,
         ..Default::default()
     };
-    let out = pool(args.threads)?.install(|| run(&spec, dir.as_deref(), &opts))?;
+    let out =
+        thread_pool(args.threads, Source::Cli)?.install(|| run(&spec, dir.as_deref(), &opts))?;
     let results = mislab::experiment::Results::load(&out)?;
     if !args.quiet {
         print!("{}", summary_table(&results.summary));
@@ -98,9 +97,11 @@ fn plots(out: &Path, quiet: bool) -> Result<()> {
 /// `mislab show results/X`: the summary table of a stored experiment.
 pub fn show_cmd(dir: &Path) -> Result<()> {
     let r = mislab::experiment::Results::load(dir)?;
-    print!("{}", summary_table(&r.summary));
-    println!("{}", r.summary.timings_note);
-    Ok(())
+    super::print_out(&format!(
+        "{}{}\n",
+        summary_table(&r.summary),
+        r.summary.timings_note
+    ))
 }
 
 pub fn reference_cmd(args: &ReferenceArgs) -> Result<()> {
@@ -125,6 +126,16 @@ pub fn reference_cmd(args: &ReferenceArgs) -> Result<()> {
     Ok(())
 }
 
+/// `f(x)`, or "n/a" when `x` is not finite (the efficiency of an
+/// estimator with zero error is undefined).
+fn or_na(x: f64, f: impl Fn(f64) -> String) -> String {
+    if x.is_finite() {
+        f(x)
+    } else {
+        "n/a".into()
+    }
+}
+
 /// The per-estimator table printed at the end of a run.
 pub fn summary_table(s: &mislab::experiment::Summary) -> String {
     let mut t = format!(
@@ -134,7 +145,7 @@ pub fn summary_table(s: &mislab::experiment::Summary) -> String {
     for e in &s.estimators {
         let m = (e.image_mean[0] + e.image_mean[1] + e.image_mean[2]) / 3.0;
         t += &format!(
-            "{:<14} {:>10.5} {:>11.3e} {:>11.3e} {:>11.2e} ± {:>8.1e} {:>9.3} {:>11.3e} {:>8.3}\n",
+            "{:<14} {:>10.5} {:>11.3e} {:>11.3e} {:>11.2e} ± {:>8.1e} {:>9.3} {:>11} {:>8}\n",
             e.name,
             m,
             e.mse,
@@ -142,8 +153,8 @@ pub fn summary_table(s: &mislab::experiment::Summary) -> String {
             e.bias,
             e.bias_se,
             e.time.median_s,
-            e.efficiency,
-            e.relative_efficiency
+            or_na(e.efficiency, |x| format!("{x:.3e}")),
+            or_na(e.relative_efficiency, |x| format!("{x:.3}"))
         );
         for n in &e.notes {
             t += &format!("    note: {n}\n");

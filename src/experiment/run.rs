@@ -8,35 +8,37 @@
 //! any thread count. Work in progress lives in `<out>.partial/`, with a
 //! checkpoint after every completed run (`--resume` continues from it and
 //! gives bit-identical results; only the timings differ); the finished
-//! folder replaces `<out>` in one rename, so a failed run overwrites
-//! nothing.
+//! folder is read back and then replaces `<out>` (`outdir::OutDir`: the
+//! folder locked for the run, only a mislab store replaced), so a failed
+//! run overwrites nothing.
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::{bail, Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
-use serde::{Deserialize, Serialize};
 
-use super::reference::{self, Reference};
-use super::results::slug;
+use super::checkpoint::{update, Accum};
+use super::outdir::OutDir;
+use super::prepared::Prepared;
+use super::reference;
+use super::results::{slug, Results};
 use super::store::write_store;
 use super::Spec;
 use crate::image::write_bytes_atomically;
 use crate::rng::{hash_key, hash_str};
-use crate::scene::{load_scene, Scene};
-use crate::stats::accum::{from_bytes, to_bytes, ErrorStats, PixelStats};
 #[cfg(feature = "negative-controls")]
 use crate::transport::bdpt::Defect;
-use crate::transport::mis::Combination;
-use crate::transport::render::pyramid_strategies;
-use crate::transport::{render, Estimator, RenderSettings};
+use crate::transport::{render, RenderSettings};
 
 /// How to run (not part of the spec).
 #[derive(Clone, Debug, Default)]
 pub struct RunOptions {
     /// Results folder; default `results/<name>`.
     pub out: Option<PathBuf>,
+    /// Replace `out` (or clear `out.partial`) even when it is not a
+    /// mislab store (`outdir::OutDir`).
+    pub force: bool,
     /// Continue from the last completed run of an interrupted experiment.
     pub resume: bool,
     /// No progress bars and no report lines.
@@ -61,219 +63,9 @@ impl RunOptions {
             .unwrap_or_else(reference::default_cache)
     }
 
-    /// The reference of `spec` from this run's cache (`reference::obtain`).
-    fn reference(
-        &self,
-        spec: &Spec,
-        spec_dir: Option<&Path>,
-        scene_id: &str,
-        scene: &Scene,
-        max_vertices: u32,
-        force: bool,
-    ) -> Result<Reference> {
-        let cache = self.reference_cache();
-        reference::obtain(
-            spec,
-            spec_dir,
-            scene_id,
-            scene,
-            max_vertices,
-            &cache,
-            self.quiet,
-            force,
-        )
-    }
-}
-
-/// The scene of a spec with its overrides applied, and its identity for
-/// the reference key.
-pub fn prepare_scene(spec: &Spec, spec_dir: Option<&Path>) -> Result<(Scene, String, u32)> {
-    let (mut scene, id) = if crate::scene::builtin::is_builtin(&spec.scene) {
-        (load_scene(&spec.scene)?, format!("builtin:{}", spec.scene))
-    } else {
-        let path = spec.resolve(&spec.scene, spec_dir);
-        let bytes = std::fs::read(&path)
-            .with_context(|| format!("cannot read scene file {}", path.display()))?;
-        let scene = load_scene(path.to_str().context("scene path is not UTF-8")?)?;
-        (
-            scene,
-            format!(
-                "file:{}#{:016x}",
-                path.display(),
-                hash_key(&[hash_str(&String::from_utf8_lossy(&bytes))])
-            ),
-        )
-    };
-    if let Some([w, h]) = spec.resolution {
-        scene.camera = scene.camera.with_resolution(w, h);
-    }
-    if let Some(a) = spec.camera.aperture {
-        scene.camera.lens_radius = a;
-    }
-    if let Some(f) = spec.camera.focus_distance {
-        scene.camera.focus_distance = f;
-    }
-    let max_vertices = spec.max_vertices.unwrap_or(scene.defaults.max_vertices);
-    Ok((scene, id, max_vertices))
-}
-
-/// Pass counts of the convergence curve: 1, 2, 4, …, spp.
-fn levels(spp: u32) -> Vec<u32> {
-    let mut v: Vec<u32> = (0..32)
-        .map(|k| 1u32 << k)
-        .take_while(|&k| k < spp)
-        .collect();
-    v.push(spp);
-    v
-}
-
-/// Which estimator carries the pyramid: `balance` when listed, else the
-/// first combination in the list, else the first estimator.
-fn pyramid_owner(ests: &[Estimator]) -> usize {
-    ests.iter()
-        .position(|e| e.rule() == Some(Combination::Balance))
-        .or_else(|| ests.iter().position(|e| e.rule().is_some()))
-        .unwrap_or(0)
-}
-
-/// The accumulators of one estimator and their checkpoint.
-#[derive(Serialize, Deserialize)]
-pub(crate) struct Header {
-    pub spec_hash: String,
-    pub runs_done: u32,
-    pub times: Vec<f64>,
-    pub level_times: Vec<Vec<f64>>,
-    pub level_mse: Vec<f64>,
-    pub level_rel_mse: Vec<f64>,
-    /// Per level, every run's MSE and relMSE (the spread bands of the
-    /// convergence chart, the bootstrap of the efficiency chart).
-    #[serde(default)]
-    pub level_mse_runs: Vec<Vec<f64>>,
-    #[serde(default)]
-    pub level_rel_mse_runs: Vec<Vec<f64>>,
-    /// Per run of the pyramid owner, the time of its pyramid pass (the
-    /// estimator plus the accumulation of every strategy), timed apart
-    /// from the estimator's own run in `times`.
-    #[serde(default)]
-    pub pyramid_times: Vec<f64>,
-    pub rays: u64,
-    pub nonfinite: u64,
-    pub notes: Vec<String>,
-}
-
-pub(crate) struct Accum {
-    pub header: Header,
-    pub stats: PixelStats,
-    pub err: ErrorStats,
-    /// Unweighted and weighted stats per pyramid strategy.
-    pub pyramid: Vec<(PixelStats, PixelStats)>,
-    /// Per pyramid strategy, the runs' variance-oracle second moments
-    /// (`RenderOutput::oracle`; only the mean is used).
-    pub oracle: Vec<PixelStats>,
-}
-
-impl Accum {
-    fn new(spec_hash: &str, pixels: usize, nlevels: usize, strategies: usize) -> Accum {
-        Accum {
-            header: Header {
-                spec_hash: spec_hash.into(),
-                runs_done: 0,
-                times: Vec::new(),
-                level_times: vec![Vec::new(); nlevels],
-                level_mse: vec![0.0; nlevels],
-                level_rel_mse: vec![0.0; nlevels],
-                level_mse_runs: vec![Vec::new(); nlevels],
-                level_rel_mse_runs: vec![Vec::new(); nlevels],
-                pyramid_times: Vec::new(),
-                rays: 0,
-                nonfinite: 0,
-                notes: Vec::new(),
-            },
-            stats: PixelStats::new(pixels),
-            err: ErrorStats::new(pixels),
-            pyramid: (0..strategies)
-                .map(|_| (PixelStats::new(pixels), PixelStats::new(pixels)))
-                .collect(),
-            oracle: (0..strategies).map(|_| PixelStats::new(pixels)).collect(),
-        }
-    }
-
-    fn arrays(&self) -> Vec<&Vec<f64>> {
-        let mut v = vec![
-            &self.stats.mean,
-            &self.stats.m2,
-            &self.err.sq_err,
-            &self.err.max,
-        ];
-        for (u, w) in &self.pyramid {
-            v.extend([&u.mean, &u.m2, &w.mean, &w.m2]);
-        }
-        for o in &self.oracle {
-            v.extend([&o.mean, &o.m2]);
-        }
-        v
-    }
-
-    fn save(&self, path: &Path) -> Result<()> {
-        let mut bytes = serde_json::to_vec(&self.header)?;
-        bytes.push(b'\n');
-        for a in self.arrays() {
-            bytes.extend(to_bytes(a));
-        }
-        write_bytes_atomically(path, &bytes)
-    }
-
-    fn load(path: &Path, mut fresh: Accum) -> Result<Accum> {
-        let bytes = std::fs::read(path)
-            .with_context(|| format!("cannot read checkpoint {}", path.display()))?;
-        let nl = bytes
-            .iter()
-            .position(|&b| b == b'\n')
-            .context("corrupt checkpoint")?;
-        let header: Header = serde_json::from_slice(&bytes[..nl])
-            .with_context(|| format!("corrupt checkpoint {}", path.display()))?;
-        let values = from_bytes(&bytes[nl + 1..]);
-        let len = fresh.stats.mean.len();
-        if values.len() != len * (4 + 4 * fresh.pyramid.len() + 2 * fresh.oracle.len()) {
-            bail!(
-                "checkpoint {} does not match the experiment's size",
-                path.display()
-            );
-        }
-        let mut chunks = values.chunks_exact(len).map(|c| c.to_vec());
-        let mut next = || chunks.next().expect("sized above");
-        let n = header.runs_done as u64;
-        fresh.stats = PixelStats {
-            n,
-            mean: next(),
-            m2: next(),
-        };
-        fresh.err = ErrorStats {
-            n,
-            sq_err: next(),
-            max: next(),
-        };
-        for p in fresh.pyramid.iter_mut() {
-            p.0 = PixelStats {
-                n,
-                mean: next(),
-                m2: next(),
-            };
-            p.1 = PixelStats {
-                n,
-                mean: next(),
-                m2: next(),
-            };
-        }
-        for o in fresh.oracle.iter_mut() {
-            *o = PixelStats {
-                n,
-                mean: next(),
-                m2: next(),
-            };
-        }
-        fresh.header = header;
-        Ok(fresh)
+    /// The results folder of `spec`: `out`, or `results/<name>`.
+    pub fn out_dir(&self, spec: &Spec) -> PathBuf {
+        self.out.clone().unwrap_or_else(|| spec.default_out())
     }
 }
 
@@ -288,25 +80,31 @@ pub fn memory_estimate(pixels: usize, estimators: usize, strategies: usize) -> u
     est + pyr + px * 2 * 24
 }
 
+/// The memory ceiling when `--max-memory` is not given: 80 % of the
+/// physical memory (`MemTotal` of `/proc/meminfo`), None where unknown.
+pub fn default_memory_limit_mib() -> Option<u64> {
+    let info = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let kib: u64 = info
+        .lines()
+        .find_map(|l| l.strip_prefix("MemTotal:"))?
+        .trim()
+        .trim_end_matches("kB")
+        .trim()
+        .parse()
+        .ok()?;
+    Some(kib / 1024 * 4 / 5)
+}
+
 /// Runs `spec` (paths in it relative to `spec_dir`) and returns the
 /// results folder.
 pub fn run(spec: &Spec, spec_dir: Option<&Path>, opts: &RunOptions) -> Result<PathBuf> {
-    spec.validate()?;
-    let out = opts
-        .out
-        .clone()
-        .unwrap_or_else(|| PathBuf::from("results").join(&spec.name));
-    let partial = PathBuf::from(format!("{}.partial", out.display()));
-    let (scene, scene_id, max_vertices) = prepare_scene(spec, spec_dir)?;
-    let (w, h) = (scene.camera.width, scene.camera.height);
-    let pixels = (w * h) as usize;
-    let ests = spec.parsed_estimators();
-    let owner = spec.pyramid.then(|| pyramid_owner(&ests));
-    let strategies = if spec.pyramid {
-        pyramid_strategies(max_vertices)
-    } else {
-        Vec::new()
-    };
+    let p = Prepared::new(spec, spec_dir)?;
+    let dir = OutDir::open(&opts.out_dir(spec), opts.force)?;
+    let (out, partial) = (&dir.out, &dir.partial);
+    let (scene, max_vertices) = (&p.scene, p.max_vertices());
+    let (w, h) = p.size();
+    let pixels = p.pixels();
+    let (ests, owner, strategies) = (&p.estimators, p.pyramid_owner, &p.strategies);
     let mem = memory_estimate(pixels, ests.len(), strategies.len());
     let mib = mem.div_ceil(1 << 20);
     if !opts.quiet {
@@ -325,7 +123,7 @@ pub fn run(spec: &Spec, spec_dir: Option<&Path>, opts: &RunOptions) -> Result<Pa
         );
     }
     if !opts.quiet {
-        for e in &ests {
+        for e in ests {
             for n in e.coverage_notes(
                 scene.camera.is_pinhole(),
                 scene.has_delta_material(),
@@ -339,6 +137,10 @@ pub fn run(spec: &Spec, spec_dir: Option<&Path>, opts: &RunOptions) -> Result<Pa
         if mib > limit {
             bail!("experiment {} needs about {mib} MiB for its accumulators, more than --max-memory {limit} MiB (reduce resolution, estimators or the pyramid)", spec.name);
         }
+    } else if let Some(limit) = default_memory_limit_mib() {
+        if mib > limit {
+            bail!("experiment {} needs about {mib} MiB for its accumulators, more than 80 % of this machine's memory ({limit} MiB; reduce resolution, estimators or the pyramid, or set --max-memory)", spec.name);
+        }
     }
     let spec_json = serde_json::to_string_pretty(spec)?;
     // The defect's name ends the key ("None" without the feature, as with it).
@@ -348,18 +150,15 @@ pub fn run(spec: &Spec, spec_dir: Option<&Path>, opts: &RunOptions) -> Result<Pa
     let defect = "None";
     let spec_hash = format!(
         "{:016x}|{defect}",
-        hash_key(&[hash_str(&spec_json), hash_str(&scene_id)]),
+        hash_key(&[hash_str(&spec_json), hash_str(&p.scene_id)]),
     );
-    if partial.exists() && !opts.resume {
-        std::fs::remove_dir_all(&partial)
-            .with_context(|| format!("cannot clear {}", partial.display()))?;
-    }
+    dir.start(opts.resume)?;
     let state_dir = partial.join("state");
     std::fs::create_dir_all(&state_dir)
         .with_context(|| format!("cannot create {}", state_dir.display()))?;
 
-    let reference = opts.reference(spec, spec_dir, &scene_id, &scene, max_vertices, false)?;
-    let lv = levels(spec.spp);
+    let reference = reference::obtain(&p, &opts.reference_cache(), opts.quiet, false)?;
+    let lv = &p.levels;
     let total = ests.len() as u64 * spec.runs as u64;
     let bar = if opts.quiet {
         ProgressBar::hidden()
@@ -408,7 +207,7 @@ pub fn run(spec: &Spec, spec_dir: Option<&Path>, opts: &RunOptions) -> Result<Pa
             // The estimator's own run, timed alone (its image and
             // snapshots are those of the pyramid pass below, same seed).
             let t0 = Instant::now();
-            let mut output = render(&scene, est, &st, &|_| {});
+            let mut output = render(scene, est, &st, &|_| {});
             let dt = t0.elapsed().as_secs_f64();
             if nstrat > 0 {
                 // The pyramid pass: same seed, so the same image, plus every
@@ -418,7 +217,7 @@ pub fn run(spec: &Spec, spec_dir: Option<&Path>, opts: &RunOptions) -> Result<Pa
                 st.pyramid = true;
                 st.oracle = true;
                 let t1 = Instant::now();
-                output = render(&scene, est, &st, &|_| {});
+                output = render(scene, est, &st, &|_| {});
                 acc.header.pyramid_times.push(t1.elapsed().as_secs_f64());
                 for (s, t) in output.snapshots.iter_mut().zip(snapshot_times) {
                     s.2 = t;
@@ -445,87 +244,20 @@ pub fn run(spec: &Spec, spec_dir: Option<&Path>, opts: &RunOptions) -> Result<Pa
     }
     bar.finish_and_clear();
 
-    let summary = write_store(
-        spec,
-        &partial,
-        &scene,
-        max_vertices,
-        &ests,
-        owner,
-        &strategies,
-        &accums,
-        &reference,
-        &lv,
-    )?;
+    let summary = write_store(&p, partial, &accums, &reference)?;
     write_bytes_atomically(&partial.join("spec.json"), spec_json.as_bytes())?;
-    write_bytes_atomically(
-        &partial.join("summary.json"),
-        serde_json::to_string_pretty(&summary)?.as_bytes(),
-    )?;
+    summary.write(partial)?;
+    // The new store must read back before it replaces anything.
+    Results::load(partial).with_context(|| {
+        format!(
+            "the new results in {} do not read back; {} is left as it was",
+            partial.display(),
+            out.display()
+        )
+    })?;
     std::fs::remove_dir_all(&state_dir).ok();
-    // Swap the finished folder in.
-    let old = PathBuf::from(format!("{}.old", out.display()));
-    if old.exists() {
-        std::fs::remove_dir_all(&old)?;
-    }
-    if out.exists() {
-        std::fs::rename(&out, &old)
-            .with_context(|| format!("cannot move the previous {} aside", out.display()))?;
-    }
-    std::fs::rename(&partial, &out)
-        .with_context(|| format!("cannot move {} to {}", partial.display(), out.display()))?;
-    if old.exists() {
-        std::fs::remove_dir_all(&old).ok();
-    }
-    Ok(out)
-}
-
-/// Folds one run into the accumulators.
-fn update(
-    acc: &mut Accum,
-    out: &crate::transport::RenderOutput,
-    reference: &Reference,
-    eps: f64,
-    dt: f64,
-) {
-    acc.stats.add(&out.image);
-    acc.err.add(&out.image, &reference.mean);
-    for (k, (_, u, w)) in out.pyramid.iter().enumerate() {
-        acc.pyramid[k].0.add(u);
-        acc.pyramid[k].1.add(w);
-    }
-    for (k, m2) in out.oracle.iter().enumerate() {
-        acc.oracle[k].add(m2);
-    }
-    let h = &mut acc.header;
-    for (l, (_, img, t)) in out.snapshots.iter().enumerate() {
-        let (mut mse, mut rel) = (0.0, 0.0);
-        for (k, px) in img.data.iter().enumerate() {
-            for c in 0..3 {
-                let r = reference.mean[3 * k + c];
-                let e = px[c] as f64 - r;
-                mse += e * e;
-                rel += e * e / (r * r + eps);
-            }
-        }
-        let n = (img.data.len() * 3) as f64;
-        h.level_mse[l] += mse / n;
-        h.level_rel_mse[l] += rel / n;
-        if h.level_mse_runs.len() <= l {
-            h.level_mse_runs.resize(l + 1, Vec::new());
-            h.level_rel_mse_runs.resize(l + 1, Vec::new());
-        }
-        h.level_mse_runs[l].push(mse / n);
-        h.level_rel_mse_runs[l].push(rel / n);
-        h.level_times[l].push(*t);
-    }
-    h.times.push(dt);
-    h.rays += out.rays;
-    h.nonfinite += out.nonfinite;
-    if h.notes.is_empty() {
-        h.notes = out.notes.clone();
-    }
-    h.runs_done += 1;
+    dir.install()?;
+    Ok(out.clone())
 }
 
 /// Renders (or finds in the cache) the reference of `spec` alone and
@@ -536,34 +268,13 @@ pub fn reference_only(
     opts: &RunOptions,
     force: bool,
 ) -> Result<(PathBuf, super::results::ReferenceInfo)> {
-    spec.validate()?;
-    let (scene, scene_id, max_vertices) = prepare_scene(spec, spec_dir)?;
+    let p = Prepared::new(spec, spec_dir)?;
     let cache = opts.reference_cache();
-    let r = opts.reference(spec, spec_dir, &scene_id, &scene, max_vertices, force)?;
+    let r = reference::obtain(&p, &cache, opts.quiet, force)?;
     let path = if r.info.key.is_empty() {
         PathBuf::from(r.info.source.trim_start_matches("file:"))
     } else {
         cache.join(&r.info.key)
     };
     Ok((path, r.info))
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn the_pyramid_rides_on_balance_when_listed() {
-        let ests = |names: &[&str]| {
-            names
-                .iter()
-                .map(|n| Estimator::parse(n).unwrap())
-                .collect::<Vec<_>>()
-        };
-        assert_eq!(pyramid_owner(&ests(&["pt", "uniform", "balance"])), 2);
-        assert_eq!(pyramid_owner(&ests(&["pt", "uniform", "power"])), 1);
-        assert_eq!(pyramid_owner(&ests(&["pt", "nee"])), 0);
-        assert_eq!(levels(16), vec![1, 2, 4, 8, 16]);
-        assert_eq!(levels(6), vec![1, 2, 4, 6]);
-    }
 }
