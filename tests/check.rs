@@ -577,9 +577,10 @@ fn command_exit_status_and_check_json() {
             .output()
             .unwrap();
         let stdout = String::from_utf8_lossy(&out.stdout);
+        // README "Exit codes": 0 pass, 1 a detected bias
         assert_eq!(
-            out.status.success(),
-            ok,
+            out.status.code(),
+            Some(if ok { 0 } else { 1 }),
             "{defect:?}:\n{stdout}\n{}",
             String::from_utf8_lossy(&out.stderr)
         );

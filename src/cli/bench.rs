@@ -75,6 +75,41 @@ pub struct BenchArgs {
     /// the parent for a fresh process per configuration).
     #[arg(long, hide = true)]
     pub one: bool,
+    /// Print the whole benchmark as one JSON document (README "Benchmarks");
+    /// the rows then go to stderr as they are measured.
+    #[arg(long)]
+    pub json: bool,
+    /// With --json: no rows on stderr while measuring.
+    #[arg(long, short)]
+    pub quiet: bool,
+}
+
+/// One configuration in `mislab bench --json`: the measurement and the
+/// figures derived from it.
+#[derive(Clone, Debug, Serialize)]
+pub struct MeasurementJson {
+    #[serde(flatten)]
+    pub m: Measurement,
+    pub paths_per_s: f64,
+    pub rays_per_s: f64,
+    pub paths_per_cpu_s: f64,
+}
+
+/// The whole benchmark (`mislab bench --json`).
+#[derive(Clone, Debug, Serialize)]
+pub struct BenchJson {
+    pub scene: String,
+    pub width: u32,
+    pub height: u32,
+    pub spp: u32,
+    pub max_vertices: u32,
+    pub seed: u64,
+    pub cores: usize,
+    /// 1, 5 and 15 minute load averages when the benchmark started.
+    pub load_average: [f64; 3],
+    pub measurements: Vec<MeasurementJson>,
+    /// The ratio lines of the text output (scaling, pyramid, SmallVCM).
+    pub ratios: Vec<String>,
 }
 
 /// What one configuration measured (the child's JSON line).
@@ -113,35 +148,37 @@ fn split_pyramid(entry: &str) -> (&str, bool) {
 
 /// Peak resident set size of this process in MB (`VmHWM`), 0 if unknown.
 pub fn peak_rss_mb() -> f64 {
-    peak_rss_mb_of("self")
+    procfs::process::Process::myself().map_or(0.0, |p| peak_rss_mb_of(&p))
 }
 
-/// `VmHWM` of process `pid` ("self" for this one) in MB, 0 if unknown.
-fn peak_rss_mb_of(pid: &str) -> f64 {
-    let status = std::fs::read_to_string(format!("/proc/{pid}/status")).unwrap_or_default();
-    status
-        .lines()
-        .find_map(|l| l.strip_prefix("VmHWM:"))
-        .and_then(|v| v.trim().trim_end_matches("kB").trim().parse::<f64>().ok())
-        .map_or(0.0, |kb| kb / 1024.0)
+/// `VmHWM` of process `p` (`/proc/<pid>/status`, via `procfs`) in MB, 0
+/// if unknown.
+fn peak_rss_mb_of(p: &procfs::process::Process) -> f64 {
+    p.status()
+        .ok()
+        .and_then(|s| s.vmhwm)
+        .map_or(0.0, |kb| kb as f64 / 1024.0)
 }
 
 /// User + system CPU seconds of this process (all threads), 0 if unknown.
 pub fn cpu_seconds() -> f64 {
-    cpu_seconds_of("self")
+    procfs::process::Process::myself().map_or(0.0, |p| cpu_seconds_of(&p))
 }
 
-/// User + system CPU seconds of process `pid` ("self" for this one).
-fn cpu_seconds_of(pid: &str) -> f64 {
-    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).unwrap_or_default();
-    // Fields after the parenthesized command name; utime, stime are 14, 15.
-    let Some(rest) = stat.rsplit_once(')').map(|(_, r)| r) else {
-        return 0.0;
-    };
-    let f: Vec<&str> = rest.split_whitespace().collect();
-    let ticks = |k: usize| f.get(k).and_then(|v| v.parse::<f64>().ok()).unwrap_or(0.0);
-    // `rest` starts at field 3 (state): field m is f[m - 3].
-    (ticks(14 - 3) + ticks(15 - 3)) / 100.0
+/// User + system CPU seconds of process `p` (`utime + stime` of
+/// `/proc/<pid>/stat`, in clock ticks of `procfs::ticks_per_second`).
+fn cpu_seconds_of(p: &procfs::process::Process) -> f64 {
+    p.stat().map_or(0.0, |s| {
+        (s.utime + s.stime) as f64 / procfs::ticks_per_second().max(1) as f64
+    })
+}
+
+/// The 1, 5 and 15 minute load averages (`/proc/loadavg`), zeros if unknown.
+pub fn load_average() -> [f64; 3] {
+    use procfs::Current;
+    procfs::LoadAverage::current().map_or([0.0; 3], |l| {
+        [l.one as f64, l.five as f64, l.fifteen as f64]
+    })
 }
 
 /// The child: one render of one configuration, measured.
@@ -210,14 +247,16 @@ fn smallvcm_one(
         .spawn()
         .with_context(|| format!("cannot run SmallVCM {}", bin.display()))?;
     // taskset exec's SmallVCM in the same process, so the pid is SmallVCM's.
-    let pid = child.id().to_string();
+    let proc = procfs::process::Process::new(child.id() as i32).ok();
     let (mut rss_mb, mut cpu_s) = (0.0f64, 0.0f64);
     let status = loop {
         if let Some(s) = child.try_wait()? {
             break s;
         }
-        rss_mb = rss_mb.max(peak_rss_mb_of(&pid));
-        cpu_s = cpu_s.max(cpu_seconds_of(&pid));
+        if let Some(p) = &proc {
+            rss_mb = rss_mb.max(peak_rss_mb_of(p));
+            cpu_s = cpu_s.max(cpu_seconds_of(p));
+        }
         std::thread::sleep(std::time::Duration::from_millis(20));
     };
     let wall_s = start.elapsed().as_secs_f64();
@@ -360,17 +399,21 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         return Ok(());
     }
     if args.spp == 0 || args.max_vertices < 2 {
-        bail!("--spp must be at least 1 and --max-vertices at least 2");
+        return Err(super::output::usage(
+            "--spp must be at least 1 and --max-vertices at least 2",
+        ));
     }
     for e in &args.estimators {
-        Estimator::parse(split_pyramid(e).0).with_context(|| format!("--estimators '{e}'"))?;
+        super::output::as_usage(
+            Estimator::parse(split_pyramid(e).0).with_context(|| format!("--estimators '{e}'")),
+        )?;
     }
     if args.smallvcm.is_some()
         && (args.scene != "smallvcm-mirror"
             || (args.resolution.width, args.resolution.height) != (512, 512)
             || args.max_vertices != 11)
     {
-        bail!("--smallvcm renders SmallVCM's scene 1 at 512x512 with path length 10: use the default --scene, --resolution and --max-vertices");
+        return Err(super::output::usage("--smallvcm renders SmallVCM's scene 1 at 512x512 with path length 10: use the default --scene, --resolution and --max-vertices"));
     }
     let all = std::thread::available_parallelism().map_or(1, |n| n.get());
     let mut threads = args.threads.clone();
@@ -379,48 +422,72 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     }
     threads.dedup();
     if threads.contains(&0) {
-        bail!("--threads: every count must be at least 1");
+        return Err(super::output::usage(
+            "--threads: every count must be at least 1",
+        ));
     }
     let r = args.resolution;
-    let load = std::fs::read_to_string("/proc/loadavg").unwrap_or_default();
-    println!(
-        "bench    {} at {}x{}, {} spp, max {} vertices, seed {}; {all} cores, load average {}",
-        args.scene,
-        r.width,
-        r.height,
-        args.spp,
-        args.max_vertices,
-        args.seed,
-        load.split_whitespace()
-            .take(3)
-            .collect::<Vec<_>>()
-            .join(" ")
-    );
-    println!(
+    let load = load_average();
+    // With --json, stdout holds only the JSON document; the rows are progress.
+    let say = |line: String| {
+        if !args.json {
+            println!("{line}");
+        } else if !args.quiet {
+            eprintln!("{line}");
+        }
+    };
+    say(format!(
+        "bench    {} at {}x{}, {} spp, max {} vertices, seed {}; {all} cores, load average {:.2} {:.2} {:.2}",
+        args.scene, r.width, r.height, args.spp, args.max_vertices, args.seed, load[0], load[1], load[2]
+    ));
+    say(format!(
         "{:<18} {:>3} {:>11} {:>9} {:>8} {:>8} {:>7} {:>11}   mean R G B",
         "estimator", "thr", "paths/s", "Mrays/s", "RSS MB", "wall s", "CPU s", "paths/CPU-s"
-    );
+    ));
     let mut ms = Vec::new();
     // Thread counts side by side for each estimator, so that a change of
     // machine load affects both members of a ratio alike.
     for e in &args.estimators {
         for &t in &threads {
             let m = spawn_one(args, e.trim(), t)?;
-            println!("{}", row(&m));
+            say(row(&m));
             ms.push(m);
         }
     }
     if let Some(bin) = &args.smallvcm {
         for &t in &threads {
             let m = smallvcm_one(bin, args.spp, t, all)?;
-            println!("{}", row(&m));
+            say(row(&m));
             ms.push(m);
         }
     }
-    for line in ratio_lines(&ms, &threads) {
-        println!("{line}");
+    let ratios = ratio_lines(&ms, &threads);
+    if !args.json {
+        for line in &ratios {
+            println!("{line}");
+        }
+        return Ok(());
     }
-    Ok(())
+    super::output::print_json(&BenchJson {
+        scene: args.scene.clone(),
+        width: r.width,
+        height: r.height,
+        spp: args.spp,
+        max_vertices: args.max_vertices,
+        seed: args.seed,
+        cores: all,
+        load_average: load,
+        measurements: ms
+            .into_iter()
+            .map(|m| MeasurementJson {
+                paths_per_s: m.paths_per_s(),
+                rays_per_s: m.rays_per_s(),
+                paths_per_cpu_s: m.paths_per_cpu_s(),
+                m,
+            })
+            .collect(),
+        ratios,
+    })
 }
 
 #[cfg(test)]

@@ -9,6 +9,8 @@ use clap::Args;
 use mislab::check::{check_dir, results_for_spec, CheckConfig, DEFAULT_ALPHA};
 use mislab::experiment::{RunOptions, Spec};
 
+use super::output::{usage, Failed};
+
 #[derive(Args, Debug)]
 pub struct CheckArgs {
     /// An experiment spec (experiments/X.json) or a results folder (results/X).
@@ -23,8 +25,12 @@ pub struct CheckArgs {
     #[arg(long)]
     pub block: Option<u32>,
     /// No progress bars while running a spec.
-    #[arg(long)]
+    #[arg(long, short)]
     pub quiet: bool,
+    /// Print the report as JSON (the fields of check.json, results/README.md)
+    /// instead of the table.
+    #[arg(long)]
+    pub json: bool,
     /// Worker threads (default: all cores).
     #[arg(long)]
     pub threads: Option<usize>,
@@ -51,7 +57,9 @@ fn results_dir(args: &CheckArgs) -> Result<PathBuf> {
         return Ok(out);
     }
     if args.out.is_some() {
-        anyhow::bail!("--out applies to an experiment spec, not to a results folder");
+        return Err(usage(
+            "--out applies to an experiment spec, not to a results folder",
+        ));
     }
     Ok(args.path.clone())
 }
@@ -60,13 +68,17 @@ fn path_is_spec(p: &Path) -> bool {
     p.is_file() && p.extension().is_some_and(|e| e == "json")
 }
 
-/// Runs the check; an Err (exit status 1) when it fails.
+/// Runs the check; an Err carrying `Failed` (exit status 1) when it
+/// fails, `Usage` (2) for bad arguments.
 pub fn run(args: &CheckArgs) -> Result<()> {
     if !(args.alpha > 0.0 && args.alpha < 1.0) {
-        anyhow::bail!("--alpha must lie in (0, 1), got {}", args.alpha);
+        return Err(usage(format!(
+            "--alpha must lie in (0, 1), got {}",
+            args.alpha
+        )));
     }
     if args.block == Some(0) {
-        anyhow::bail!("--block must be at least 1");
+        return Err(usage("--block must be at least 1"));
     }
     let dir = results_dir(args)?;
     let config = CheckConfig {
@@ -75,8 +87,13 @@ pub fn run(args: &CheckArgs) -> Result<()> {
         ..Default::default()
     };
     let report = check_dir(&dir, &config)?;
-    print!("{}", report.table());
-    println!("wrote {}", dir.join("check.json").display());
+    if args.json {
+        super::output::print_json(&report)?;
+        eprintln!("wrote {}", dir.join("check.json").display());
+    } else {
+        print!("{}", report.table());
+        println!("wrote {}", dir.join("check.json").display());
+    }
     if report.pass {
         Ok(())
     } else {
@@ -85,6 +102,10 @@ pub fn run(args: &CheckArgs) -> Result<()> {
             .iter()
             .map(|r| format!("{} ({}, {})", r.subject, r.test, r.scope))
             .collect();
-        anyhow::bail!("check failed for {}: {}", dir.display(), names.join("; "))
+        Err(anyhow::Error::new(Failed(format!(
+            "check failed for {}: {}",
+            dir.display(),
+            names.join("; ")
+        ))))
     }
 }

@@ -22,7 +22,7 @@ pub struct RunArgs {
     #[arg(long)]
     pub resume: bool,
     /// No progress bars.
-    #[arg(long)]
+    #[arg(long, short)]
     pub quiet: bool,
     /// Refuse to start above this many MiB of accumulators.
     #[arg(long, value_name = "MIB")]
@@ -42,7 +42,8 @@ pub struct ReferenceArgs {
     /// Render again even when a cached reference matches.
     #[arg(long)]
     pub force: bool,
-    #[arg(long)]
+    /// No progress bar.
+    #[arg(long, short)]
     pub quiet: bool,
 }
 

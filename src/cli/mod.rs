@@ -8,12 +8,16 @@
 //! - `plot`: charts and report of a results folder.
 //! - `check`: statistical unbiasedness checks of a results folder.
 //! - `scene`: resolves `--scene` (built-in name or scene file).
+//! - `completions`: shell completion scripts (clap_complete).
+//! - `output`: exit codes, JSON output, the broken-pipe behaviour.
 
 pub mod bench;
 pub mod check;
 pub mod compare;
+pub mod completions;
 pub mod experiment;
 pub mod list;
+pub mod output;
 pub mod plot;
 pub mod render;
 pub mod scene;

@@ -17,6 +17,8 @@ use mislab::image::{write_exr, write_png_preview, Image};
 use mislab::scene::Scene;
 use mislab::transport::{render, Estimator, RenderOutput, RenderSettings};
 
+use super::output::{as_usage, usage};
+
 /// Arguments of `mislab render`.
 #[derive(Args, Debug, Clone)]
 pub struct RenderArgs {
@@ -217,9 +219,10 @@ pub fn apply_overrides(scene: &mut Scene, args: &RenderArgs) -> Result<RenderSet
     })
 }
 
-/// Summary lines about the scene: its one-line summary and its warnings.
-pub fn scene_lines(scene: &Scene) -> Vec<String> {
-    let mut l = vec![format!("scene      {}", scene.summary())];
+/// The scene's warnings (pbrt loader, degenerate triangles), one line
+/// each, for stderr: stdout carries only the results.
+pub fn warning_lines(scene: &Scene) -> Vec<String> {
+    let mut l = Vec::new();
     if scene.degenerate_triangles > 0 {
         l.push(format!(
             "warning    {} degenerate triangles skipped",
@@ -228,6 +231,11 @@ pub fn scene_lines(scene: &Scene) -> Vec<String> {
     }
     l.extend(scene.warnings.iter().map(|w| format!("warning    {w}")));
     l
+}
+
+/// The summary line about the scene.
+pub fn scene_lines(scene: &Scene) -> Vec<String> {
+    vec![format!("scene      {}", scene.summary())]
 }
 
 /// Summary lines about a finished render: estimator, settings, time,
@@ -265,16 +273,23 @@ pub fn output_lines(
 }
 
 pub fn run(args: &RenderArgs) -> Result<()> {
-    let paths = OutputPaths::new(&args.out)?;
+    let paths = as_usage(OutputPaths::new(&args.out))?;
     paths.check_writable()?;
-    let est = Estimator::parse(&args.estimator)
-        .with_context(|| format!("--estimator '{}' (see `mislab list`)", args.estimator))?;
+    let est = as_usage(
+        Estimator::parse(&args.estimator)
+            .with_context(|| format!("--estimator '{}' (see `mislab list`)", args.estimator)),
+    )?;
     if args.threads == Some(0) {
-        bail!("--threads must be at least 1 (omit it to use all cores)");
+        return Err(usage(
+            "--threads must be at least 1 (omit it to use all cores)",
+        ));
     }
     let mut scene = super::scene::resolve(&args.scene)?;
-    let settings = apply_overrides(&mut scene, args)?;
+    let settings = as_usage(apply_overrides(&mut scene, args))?;
     if !args.quiet {
+        for w in warning_lines(&scene) {
+            eprintln!("{w}");
+        }
         // what this estimator cannot produce, said before rendering
         for n in est.coverage_notes(
             scene.camera.is_pinhole(),

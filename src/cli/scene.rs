@@ -50,10 +50,11 @@ pub fn classify(spec: &str) -> Result<SceneSpec> {
             path.display()
         );
     }
-    bail!(
+    // a usage error (exit code 2): the name is wrong, no file is involved
+    Err(super::output::usage(format!(
         "unknown scene '{spec}': not a built-in scene ({}) nor a .pbrt file",
         builtin_names()
-    )
+    )))
 }
 
 /// Loads the scene `spec` refers to.
