@@ -11,6 +11,12 @@
 //! ⌊by·h/K⌋ .. ⌊(by+1)·h/K⌋ (by = 0 is the top row). A ratio whose
 //! denominator is 0 is reported as absent (`-` in text, `null` in JSON),
 //! never as NaN or infinity. Inputs with non-finite pixels are refused.
+//! At the common resolution it also reports the image metrics of A
+//! against the reference B (`mislab::metrics`): MSE, relMSE (ε from
+//! `--epsilon`, default 0.01 as the experiments'), MAE per channel and
+//! their mean, and LDR-FLIP of both images tone-mapped (`--exposure`,
+//! clamp to [0, 1]); `--diff` writes A − B as EXR and `--error-map` the
+//! FLIP map as PNG, like pbrt-v4's `imgtool diff` / `imgtool error`.
 //!
 //! This file is also compiled into `tests/validation.rs` (`#[path]`), so it
 //! depends only on the `mislab` library and external crates.
@@ -20,6 +26,8 @@ use std::path::{Path, PathBuf};
 use anyhow::{bail, Context, Result};
 use clap::Args;
 use mislab::image::{read_exr, Image};
+use mislab::metrics::flip::{ldr_flip, tonemap_ldr, FlipMap, FlipStats, DEFAULT_PPD};
+use mislab::metrics::{error_metrics, ErrorMetrics};
 use serde::Serialize;
 
 /// Arguments of `mislab compare`.
@@ -35,6 +43,50 @@ pub struct CompareArgs {
     /// Print the comparison as JSON instead of text.
     #[arg(long)]
     pub json: bool,
+    /// ε of relMSE = mean of (A − B)² / (B² + ε), B the reference.
+    #[arg(long, default_value_t = 0.01)]
+    pub epsilon: f64,
+    /// Exposure in stops of the tone mapping before FLIP (scale 2^stops, clamp to [0, 1]).
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    pub exposure: f32,
+    /// Pixels per degree of visual angle for FLIP.
+    #[arg(long, default_value_t = DEFAULT_PPD)]
+    pub ppd: f64,
+    /// Write the difference A − B (at the common resolution, linear, signed) to this EXR.
+    #[arg(long, value_name = "FILE.exr")]
+    pub diff: Option<PathBuf>,
+    /// Write the per-pixel FLIP error map to this PNG (grey: black 0, white 1).
+    #[arg(long, value_name = "FILE.png")]
+    pub error_map: Option<PathBuf>,
+}
+
+/// How the metrics are computed (the flags of the same names).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MetricOptions {
+    pub epsilon: f64,
+    pub exposure: f32,
+    pub ppd: f64,
+}
+
+impl Default for MetricOptions {
+    fn default() -> Self {
+        MetricOptions {
+            epsilon: 0.01,
+            exposure: 0.0,
+            ppd: DEFAULT_PPD,
+        }
+    }
+}
+
+/// The image metrics of A against the reference B, at the common
+/// resolution (`mislab::metrics`).
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct Metrics {
+    #[serde(flatten)]
+    pub errors: ErrorMetrics,
+    /// LDR-FLIP of the tone-mapped images (exposure `flip_exposure`).
+    pub flip: FlipStats,
+    pub flip_exposure: f32,
 }
 
 /// Per-channel (R, G, B) values.
@@ -75,6 +127,8 @@ pub struct Comparison {
     pub blocks: u32,
     /// Row-major, `blocks × blocks` entries.
     pub grid: Vec<Block>,
+    /// MSE, relMSE, MAE and FLIP of A against the reference B.
+    pub metrics: Metrics,
 }
 
 /// x / y, or None when y is 0 or the quotient is not finite.
@@ -175,8 +229,31 @@ pub fn block_means(img: &Image, k: u32) -> Result<Vec<Rgb64>> {
     Ok(out)
 }
 
-/// Compares two images already in memory (`pa`, `pb` only label them).
+/// A comparison with what it was computed from: the two images at the
+/// common resolution and the per-pixel FLIP values.
+pub struct Compared {
+    pub comparison: Comparison,
+    pub a: Image,
+    pub b: Image,
+    pub flip: FlipMap,
+}
+
+/// Compares two images already in memory (`pa`, `pb` only label them),
+/// with the default metric options.
+#[cfg(test)]
 pub fn compare_images(a: &Image, b: &Image, pa: &str, pb: &str, k: u32) -> Result<Comparison> {
+    Ok(compare_images_with(a, b, pa, pb, k, MetricOptions::default())?.comparison)
+}
+
+/// Compares two images already in memory (`pa`, `pb` only label them).
+pub fn compare_images_with(
+    a: &Image,
+    b: &Image,
+    pa: &str,
+    pb: &str,
+    k: u32,
+    opts: MetricOptions,
+) -> Result<Compared> {
     for (img, p) in [(a, pa), (b, pb)] {
         let bad = img.count_nonfinite();
         if bad > 0 {
@@ -208,7 +285,13 @@ pub fn compare_images(a: &Image, b: &Image, pa: &str, pb: &str, k: u32) -> Resul
         factor: f,
         mean: m,
     };
-    Ok(Comparison {
+    let errors = error_metrics(&da, &db, opts.epsilon)?;
+    let flip = ldr_flip(
+        &tonemap_ldr(&db, opts.exposure),
+        &tonemap_ldr(&da, opts.exposure),
+        opts.ppd,
+    )?;
+    let comparison = Comparison {
         a: side(a, pa, fa, ma),
         b: side(b, pb, fb, mb),
         width: da.width,
@@ -216,13 +299,29 @@ pub fn compare_images(a: &Image, b: &Image, pa: &str, pb: &str, k: u32) -> Resul
         ratio: ratios(ma, mb),
         blocks: k,
         grid,
+        metrics: Metrics {
+            errors,
+            flip: flip.stats(opts.ppd),
+            flip_exposure: opts.exposure,
+        },
+    };
+    Ok(Compared {
+        comparison,
+        a: da,
+        b: db,
+        flip,
     })
 }
 
+/// Reads an input image, naming it in the error.
+fn read_input(p: &Path, which: &str) -> Result<Image> {
+    read_exr(p).with_context(|| format!("reading {which} = {}", p.display()))
+}
+
 /// Reads both files and compares them.
+#[cfg(test)]
 pub fn compare_files(a: &Path, b: &Path, k: u32) -> Result<Comparison> {
-    let ia = read_exr(a).with_context(|| format!("reading A = {}", a.display()))?;
-    let ib = read_exr(b).with_context(|| format!("reading B = {}", b.display()))?;
+    let (ia, ib) = (read_input(a, "A")?, read_input(b, "B")?);
     compare_images(
         &ia,
         &ib,
@@ -230,6 +329,15 @@ pub fn compare_files(a: &Path, b: &Path, k: u32) -> Result<Comparison> {
         &b.display().to_string(),
         k,
     )
+}
+
+/// The FLIP map as a grey image (linear intensity = ΔE).
+fn flip_image(m: &FlipMap) -> Image {
+    let mut img = Image::new(m.width, m.height);
+    for (p, &v) in img.data.iter_mut().zip(&m.values) {
+        *p = [v; 3];
+    }
+    img
 }
 
 fn fmt3(v: Rgb64) -> String {
@@ -273,15 +381,77 @@ pub fn text_lines(c: &Comparison) -> Vec<String> {
             fmt_ratio(b.ratio)
         ));
     }
+    let m = &c.metrics;
+    let e = &m.errors;
+    l.push("metrics    A against the reference B, per channel R G B | mean".into());
+    l.push(format!(
+        "  MSE      {} | {:.5e}",
+        fmt3(e.mse.rgb),
+        e.mse.all
+    ));
+    l.push(format!(
+        "  relMSE   {} | {:.5e}  (ε = {})",
+        fmt3(e.rel_mse.rgb),
+        e.rel_mse.all,
+        e.epsilon
+    ));
+    l.push(format!(
+        "  MAE      {} | {:.5e}",
+        fmt3(e.mae.rgb),
+        e.mae.all
+    ));
+    l.push(format!(
+        "  FLIP     mean {:.5}, quartiles {:.5} {:.5} {:.5}, max {:.5}  (LDR-FLIP, exposure {} stops, {} ppd)",
+        m.flip.mean, m.flip.q1, m.flip.median, m.flip.q3, m.flip.max, m.flip_exposure, m.flip.ppd
+    ));
     l
 }
 
+/// Checks what the arguments alone can tell (the caller reports a
+/// failure as a usage error, exit code 2).
+pub fn validate(args: &CompareArgs) -> Result<()> {
+    if !(args.epsilon > 0.0 && args.epsilon.is_finite()) {
+        bail!("--epsilon must be a positive number, got {}", args.epsilon);
+    }
+    if !(args.ppd > 0.0 && args.ppd.is_finite()) {
+        bail!("--ppd must be a positive number, got {}", args.ppd);
+    }
+    let ext_is = |p: &Path, e: &str| p.extension().is_some_and(|x| x.eq_ignore_ascii_case(e));
+    if args.diff.as_deref().is_some_and(|p| !ext_is(p, "exr")) {
+        bail!("--diff must name a file ending in .exr");
+    }
+    if args.error_map.as_deref().is_some_and(|p| !ext_is(p, "png")) {
+        bail!("--error-map must name a file ending in .png");
+    }
+    Ok(())
+}
+
+/// Runs the comparison (after [`validate`]).
 pub fn run(args: &CompareArgs) -> Result<()> {
-    let c = compare_files(&args.a, &args.b, args.blocks)?;
+    let (ia, ib) = (read_input(&args.a, "A")?, read_input(&args.b, "B")?);
+    let opts = MetricOptions {
+        epsilon: args.epsilon,
+        exposure: args.exposure,
+        ppd: args.ppd,
+    };
+    let c = compare_images_with(
+        &ia,
+        &ib,
+        &args.a.display().to_string(),
+        &args.b.display().to_string(),
+        args.blocks,
+        opts,
+    )?;
+    if let Some(p) = &args.diff {
+        mislab::image::write_exr(p, &mislab::metrics::difference(&c.a, &c.b)?)?;
+    }
+    if let Some(p) = &args.error_map {
+        mislab::image::write_png_preview(p, &flip_image(&c.flip), 0.0)?;
+    }
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&c)?);
+        println!("{}", serde_json::to_string_pretty(&c.comparison)?);
     } else {
-        for line in text_lines(&c) {
+        for line in text_lines(&c.comparison) {
             println!("{line}");
         }
     }
@@ -381,7 +551,7 @@ mod tests {
             text.contains("box-downsampled 2x2") && text.contains(" -\n"),
             "{text}"
         );
-        assert_eq!(text_lines(&c).len(), 7 + 16);
+        assert_eq!(text_lines(&c).len(), 7 + 16 + 5);
         let json = serde_json::to_value(&c).unwrap();
         assert_eq!(json["grid"][0]["ratio"][2], serde_json::Value::Null);
         assert_eq!(json["a"]["factor"], serde_json::json!([2, 2]));
