@@ -17,8 +17,7 @@
 
 use std::fs;
 use std::io::{Cursor, Write};
-use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::path::Path;
 
 use anyhow::{anyhow, bail, Context, Result};
 
@@ -87,12 +86,14 @@ fn check_shape(img: &Image) -> Result<()> {
     Ok(())
 }
 
-/// The temporary sibling of `path` used for an atomic write:
-/// `.<file name>.<pid>.<counter>.tmp.<ext>` in the same directory (same
-/// file system, so the final rename is atomic). The original extension is
-/// kept last because some encoders pick the format from it.
-fn temp_sibling(path: &Path) -> Result<PathBuf> {
-    static COUNTER: AtomicU64 = AtomicU64::new(0);
+/// Runs `write(tmp)` on a temporary sibling of `path` (a
+/// `tempfile::NamedTempFile` in the same directory, so the final rename
+/// is atomic, named `.<file name>.<random>.tmp.<ext>`: the original
+/// extension is kept last because some encoders pick the format from it),
+/// then persists (renames) it to `path`. On any error the temporary file
+/// is removed and `path` is left as it was (absent or the previous
+/// version).
+fn write_atomically(path: &Path, write: impl FnOnce(&Path) -> Result<()>) -> Result<()> {
     let name = path
         .file_name()
         .ok_or_else(|| anyhow!("output path {} has no file name", path.display()))?
@@ -101,23 +102,31 @@ fn temp_sibling(path: &Path) -> Result<PathBuf> {
         .extension()
         .map(|e| e.to_string_lossy().into_owned())
         .unwrap_or_default();
-    let n = COUNTER.fetch_add(1, Ordering::Relaxed);
-    let tmp = format!(".{name}.{}.{n}.tmp.{ext}", std::process::id());
-    Ok(path.with_file_name(tmp))
-}
-
-/// Runs `write(tmp)` on a temporary sibling of `path`, then renames it to
-/// `path`. On any error the temporary file is removed and `path` is left
-/// as it was (absent or the previous version).
-fn write_atomically(path: &Path, write: impl FnOnce(&Path) -> Result<()>) -> Result<()> {
-    let tmp = temp_sibling(path)?;
-    let result = write(&tmp).and_then(|()| {
-        fs::rename(&tmp, path)
-            .with_context(|| format!("cannot rename {} to {}", tmp.display(), path.display()))
-    });
-    if result.is_err() {
-        let _ = fs::remove_file(&tmp);
-    }
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    };
+    let result: Result<()> = (|| {
+        let (prefix, suffix) = (format!(".{name}."), format!(".tmp.{ext}"));
+        let mut builder = tempfile::Builder::new();
+        builder.prefix(&prefix).suffix(&suffix);
+        // the mode File::create uses (before the umask), not tempfile's 0600
+        #[cfg(unix)]
+        builder.permissions(std::os::unix::fs::PermissionsExt::from_mode(0o666));
+        let tmp = builder
+            .tempfile_in(dir)
+            .with_context(|| format!("cannot create a temporary file in {}", dir.display()))?;
+        write(tmp.path())?;
+        tmp.persist(path).map_err(|e| {
+            anyhow!(
+                "cannot rename {} to {}: {}",
+                e.file.path().display(),
+                path.display(),
+                e.error
+            )
+        })?;
+        Ok(())
+    })();
     result.with_context(|| format!("cannot write {}", path.display()))
 }
 
@@ -260,6 +269,34 @@ pub fn write_png_preview(path: &Path, img: &Image, stops: f32) -> Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::path::PathBuf;
+
+    /// An atomically written file gets the permissions `File::create`
+    /// gives (the umask applied to 0666), not the temporary file's 0600,
+    /// and replaces an existing file without leaving a temporary behind.
+    #[cfg(unix)]
+    #[test]
+    fn atomic_writes_keep_the_usual_permissions() {
+        use std::os::unix::fs::PermissionsExt;
+        let d = scratch_dir("perm");
+        let plain = d.join("plain.txt");
+        fs::write(&plain, b"x").unwrap();
+        let atomic = d.join("atomic.txt");
+        write_bytes_atomically(&atomic, b"first").unwrap();
+        write_bytes_atomically(&atomic, b"second").unwrap();
+        assert_eq!(fs::read(&atomic).unwrap(), b"second");
+        let mode = |p: &Path| fs::metadata(p).unwrap().permissions().mode() & 0o777;
+        assert_eq!(mode(&atomic), mode(&plain));
+        assert_eq!(
+            fs::read_dir(&d).unwrap().count(),
+            2,
+            "no temporary file left"
+        );
+        // a missing directory is an error naming the file, nothing is created
+        let e = write_bytes_atomically(&d.join("no/such/f.txt"), b"x").unwrap_err();
+        assert!(format!("{e:#}").contains("f.txt"), "{e:#}");
+        fs::remove_dir_all(&d).unwrap();
+    }
 
     fn scratch_dir(tag: &str) -> PathBuf {
         let d = std::env::temp_dir().join(format!("mislab-image-{tag}-{}", std::process::id()));
