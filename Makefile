@@ -3,6 +3,7 @@
 
 CARGO ?= cargo
 MISLAB := target/release/mislab
+MISLAB_DIST := target/dist/mislab
 
 .PHONY: run experiments plots check test bench build fmt clippy
 
@@ -21,16 +22,19 @@ CHECK_SPECS ?= experiments/quick.json experiments/furnace.json
 check: build
 	for s in $(CHECK_SPECS); do $(MISLAB) check $$s --quiet || exit 1; done
 
-## The test suite (the command .ci/run runs): optimized like release, without
-## LTO (profile release-test in Cargo.toml), so the test binaries link fast.
+## The test suite (the command .ci/run runs), in the same release profile as
+## `make run`, so the dependency tree built by one is reused by the other
+## (the first run also builds criterion, a dev-dependency).
 test:
-	$(CARGO) test --profile release-test
+	$(CARGO) test --release
 
 ## Whole-render benchmark (`mislab bench`: paths/s, rays/s, peak RSS per
-## estimator and thread count, see README "Benchmarks"), then the criterion
-## micro-benchmarks (BVH traversal, one BDPT sample).
-bench: build
-	$(MISLAB) bench
+## estimator and thread count, see README "Benchmarks") of the fat-LTO
+## `dist` build, then the criterion micro-benchmarks (BVH traversal, one
+## BDPT sample).
+bench:
+	$(CARGO) build --profile dist
+	$(MISLAB_DIST) bench
 	$(CARGO) bench
 
 build:

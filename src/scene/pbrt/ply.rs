@@ -4,6 +4,10 @@
 //! quads (split along the 0–2 diagonal) or larger polygons (fanned).
 //! Every other element and property is skipped. A malformed file is an
 //! error naming the file and what is wrong, never a panic.
+//!
+//! Hand-written on purpose: `ply-rs` and `ply-rs-bw` read the shared
+//! scenes' binary PLYs identically but about 20× slower (README,
+//! "Dependencies").
 
 use anyhow::{bail, Context, Result};
 
