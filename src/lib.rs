@@ -55,11 +55,15 @@
 //!   [`check::suite`] the four tests, [`check::report`] the outcome.
 //! - [`plot`]: charts, image sheets and the HTML/Markdown report of a
 //!   results store (private `charts`, `check`, `colour`, `report`, `sheet`).
+//! - [`metrics`]: image difference metrics of a test image against a
+//!   reference (MSE, relMSE, MAE; [`metrics::flip`] LDR-FLIP), used by
+//!   `mislab compare`.
 //!
 //! The binary (`src/main.rs`) parses arguments and dispatches to the
 //! binary-private `cli` modules, one per command (`render`, `list`, `run` /
 //! `reference` / `show` in `experiment`, `compare`, `plot`, `check`,
-//! `bench`).
+//! `bench` with `rays`, `completions`; `output` the exit codes and JSON
+//! output).
 
 // `!(x > 0.0)` is used on purpose throughout: it is also true for NaN.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
@@ -72,6 +76,7 @@ pub mod image;
 pub mod light;
 pub mod material;
 pub mod math;
+pub mod metrics;
 pub mod plot;
 pub mod rng;
 pub mod sampling;

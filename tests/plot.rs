@@ -278,10 +278,11 @@ fn synthetic(dir: &Path, check: bool) -> Summary {
                 .collect()
         };
         let check = serde_json::json!({
+            "experiment": "synthetic", "scene": "cornell", "groups": [], "tails": [], "notes": [], "z_layout": "blocks",
             "pass": false, "alpha": 0.01, "block": 4, "max_rel_se": 0.03,
             "rows": [
-                {"subject": "balance", "test": "1 reference", "scope": "image", "status": "pass", "p_value": 0.5, "worst": "image, R"},
-                {"subject": "pt", "test": "1 reference", "scope": "4x4", "status": "fail", "p_value": 1e-5, "worst": "(2,2) 4x4, G"}
+                {"subject": "balance", "test": "1 reference", "scope": "image", "status": "pass", "p_value": 0.5, "worst": "image, R", "statistic": 0.7, "units": 3},
+                {"subject": "pt", "test": "1 reference", "scope": "4x4", "status": "fail", "p_value": 1e-5, "worst": "(2,2) 4x4, G", "statistic": 5.1, "units": 42}
             ],
             "left_out": [
                 {"test": "1 reference", "scope": "4x4", "subject": "pt", "left_out": 30, "tested": 42},

@@ -12,7 +12,7 @@ dir=${1:-}
 out=${2:-screenshot.png}
 if [ -z "$dir" ]; then
     tmp=$(mktemp -d)
-    MISLAB_PLOT_OUT="$tmp" cargo test --profile release-test --test plot -- --ignored synthetic_store_for_screenshot >&2
+    MISLAB_PLOT_OUT="$tmp" cargo test --release --test plot -- --ignored synthetic_store_for_screenshot >&2
     dir="$tmp/results/synthetic"
 fi
 [ -f "$dir/report.html" ] || { echo "no $dir/report.html (run: mislab plot $dir)" >&2; exit 1; }

@@ -137,12 +137,12 @@ fn undefined_statistics_are_stored_and_shown_as_na() {
     let d = tmp("zero");
     let out = d.join("x");
     run(&spec("x", ""), None, &opts(&d, &out)).unwrap();
-    // C[0,-1] through a pinhole renders nothing: estimator and reference
+    // C[1,-1] (the light walk hitting the lens) through a pinhole renders nothing: estimator and reference
     // agree exactly, MSE = 0
     let zero = Spec::parse(
         r#"{"name":"x","scene":"furnace","resolution":[8,6],"max_vertices":3,
-           "estimators":["C[0,-1]"],"spp":2,"runs":2,
-           "reference":{"estimator":"C[0,-1]","spp":4,"batches":2}}"#,
+           "estimators":["C[1,-1]"],"spp":2,"runs":2,
+           "reference":{"estimator":"C[1,-1]","spp":4,"batches":2}}"#,
         "zero.json",
     )
     .unwrap();
@@ -160,7 +160,8 @@ fn undefined_statistics_are_stored_and_shown_as_na() {
     assert!(show.status.success());
     let text = String::from_utf8_lossy(&show.stdout);
     assert!(text.contains("n/a"), "{text}");
-    // a closed pipe (`mislab show X | head -1`) ends it quietly, no panic
+    // a closed pipe (`mislab show X | head -1`) ends it quietly, no panic:
+    // the default SIGPIPE action (as in other Unix tools, status 141 in a shell)
     let mut child = Command::new(env!("CARGO_BIN_EXE_mislab"))
         .arg("show")
         .arg(&out)
@@ -172,7 +173,11 @@ fn undefined_statistics_are_stored_and_shown_as_na() {
     let done = child.wait_with_output().unwrap();
     let stderr = String::from_utf8_lossy(&done.stderr);
     assert!(
-        done.status.success() && !stderr.contains("panicked"),
+        {
+            use std::os::unix::process::ExitStatusExt;
+            (done.status.success() || done.status.signal() == Some(13))
+                && !stderr.contains("panicked")
+        },
         "{stderr}"
     );
     let _ = std::fs::remove_dir_all(&d);

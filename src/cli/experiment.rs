@@ -23,7 +23,7 @@ pub struct RunArgs {
     #[arg(long)]
     pub resume: bool,
     /// No progress bars.
-    #[arg(long)]
+    #[arg(long, short)]
     pub quiet: bool,
     /// Refuse to start above this many MiB of accumulators.
     #[arg(long, value_name = "MIB")]
@@ -46,7 +46,8 @@ pub struct ReferenceArgs {
     /// Render again even when a cached reference matches.
     #[arg(long)]
     pub force: bool,
-    #[arg(long)]
+    /// No progress bar.
+    #[arg(long, short)]
     pub quiet: bool,
 }
 

@@ -8,12 +8,16 @@
 //! - `compare`: two EXRs → image and block means, ratios.
 //! - `plot`: charts and report of a results folder.
 //! - `check`: statistical unbiasedness checks of a results folder.
+//! - `completions`: shell completion scripts (clap_complete).
+//! - `output`: exit codes, JSON output, the broken-pipe behaviour.
 
 pub mod bench;
 pub mod check;
 pub mod compare;
+pub mod completions;
 pub mod experiment;
 pub mod list;
+pub mod output;
 pub mod plot;
 pub mod rayfile;
 pub mod rays;

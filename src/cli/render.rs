@@ -19,6 +19,8 @@ use mislab::scene::{self, Scene};
 use mislab::settings::{thread_pool, Overrides, Source};
 use mislab::transport::{render, Estimator, RenderOutput, RenderSettings};
 
+use super::output::as_usage;
+
 /// Arguments of `mislab render`.
 #[derive(Args, Debug, Clone)]
 pub struct RenderArgs {
@@ -207,9 +209,10 @@ impl RenderArgs {
     }
 }
 
-/// Summary lines about the scene: its one-line summary and its warnings.
-pub fn scene_lines(scene: &Scene) -> Vec<String> {
-    let mut l = vec![format!("scene      {}", scene.summary())];
+/// The scene's warnings (pbrt loader, degenerate triangles), one line
+/// each, for stderr: stdout carries only the results.
+pub fn warning_lines(scene: &Scene) -> Vec<String> {
+    let mut l = Vec::new();
     if scene.degenerate_triangles > 0 {
         l.push(format!(
             "warning    {} degenerate triangles skipped",
@@ -218,6 +221,11 @@ pub fn scene_lines(scene: &Scene) -> Vec<String> {
     }
     l.extend(scene.warnings.iter().map(|w| format!("warning    {w}")));
     l
+}
+
+/// The summary line about the scene.
+pub fn scene_lines(scene: &Scene) -> Vec<String> {
+    vec![format!("scene      {}", scene.summary())]
 }
 
 /// Summary lines about a finished render: estimator, settings, time,
@@ -255,19 +263,33 @@ pub fn output_lines(
 }
 
 pub fn run(args: &RenderArgs) -> Result<()> {
-    let paths = OutputPaths::new(&args.out)?;
+    let paths = as_usage(OutputPaths::new(&args.out))?;
     paths.check_writable()?;
-    let est = Estimator::parse(&args.estimator)
-        .with_context(|| format!("--estimator '{}' (see `mislab list`)", args.estimator))?;
+    let est = as_usage(
+        Estimator::parse(&args.estimator)
+            .with_context(|| format!("--estimator '{}' (see `mislab list`)", args.estimator)),
+    )?;
     let overrides = args.overrides();
-    overrides.validate(Source::Cli)?;
-    let mut scene = scene::resolve(&args.scene, None)?.load()?;
+    as_usage(overrides.validate(Source::Cli))?;
+    // An unknown built-in name is a usage error (exit 2); a scene file that
+    // is missing or unreadable is an input error (exit 3).
+    let source = scene::resolve(&args.scene, None);
+    let names_a_file = args.scene.ends_with(".pbrt") || args.scene.contains('/');
+    let source = if names_a_file {
+        source?
+    } else {
+        as_usage(source)?
+    };
+    let mut scene = source.load()?;
     let effective = overrides.apply(&mut scene, Source::Cli)?;
     let settings = RenderSettings {
         pyramid: args.pyramid,
         ..RenderSettings::new(effective.spp, effective.max_vertices, args.seed)
     };
     if !args.quiet {
+        for w in warning_lines(&scene) {
+            eprintln!("{w}");
+        }
         // what this estimator cannot produce, said before rendering
         for n in est.coverage_notes(
             scene.camera.is_pinhole(),

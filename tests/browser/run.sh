@@ -8,10 +8,12 @@ set -eu
 cd "$(dirname "$0")/../.."
 if ! command -v chromium >/dev/null || ! command -v chromedriver >/dev/null; then
     if command -v apt-get >/dev/null && [ "$(id -u)" = 0 ]; then
-        DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends chromium chromium-driver >&2
+        # a fresh machine may have no package lists yet: update once, then install
+        DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends chromium chromium-driver >&2 \
+            || { apt-get update >&2 && DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends chromium chromium-driver >&2; }
     else
         echo "browser test skipped: chromium/chromedriver missing and apt-get unavailable (need root)"
         exit 0
     fi
 fi
-MISLAB_BROWSER_REQUIRED=1 exec cargo test --profile release-test --test browser -- --nocapture
+MISLAB_BROWSER_REQUIRED=1 exec cargo test --release --test browser -- --nocapture
