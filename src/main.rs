@@ -24,6 +24,10 @@ enum Command {
     Bench(cli::bench::BenchArgs),
     /// Run an experiment spec: R independent runs of every estimator, statistics, results store.
     Run(cli::experiment::RunArgs),
+    /// Merge the shards of `mislab run --shard K/N` (<out>.shards/) into the results store <out>.
+    Merge(cli::merge::MergeArgs),
+    /// Write (and with --submit, submit) the Slurm job array that runs an experiment in N shards, and its merge.
+    Slurm(cli::slurm::SlurmArgs),
     /// Render (or find in the cache) the reference of an experiment alone.
     Reference(cli::experiment::ReferenceArgs),
     /// Statistical unbiasedness checks of a results folder or an experiment spec (run if missing).
@@ -47,6 +51,8 @@ fn main() -> std::process::ExitCode {
         Command::List => cli::list::run(),
         Command::Bench(args) => cli::bench::run(&args),
         Command::Run(args) => cli::experiment::run_cmd(&args),
+        Command::Merge(args) => cli::merge::run(&args),
+        Command::Slurm(args) => cli::slurm::run(&args),
         Command::Reference(args) => cli::experiment::reference_cmd(&args),
         Command::Check(args) => cli::check::run(&args),
         Command::Show { dir } => cli::experiment::show_cmd(&dir),

@@ -33,6 +33,9 @@ pub struct RunArgs {
     /// Worker threads (default: all cores).
     #[arg(long)]
     pub threads: Option<usize>,
+    /// Render only shard K of N (0 <= K < N) into <out>.shards/K/; `mislab merge <out>` combines them.
+    #[arg(long, value_name = "K/N")]
+    pub shard: Option<String>,
 }
 
 #[derive(Args, Debug)]
@@ -57,7 +60,7 @@ pub fn load(spec: Option<&Path>) -> Result<(Spec, Option<PathBuf>)> {
     }
 }
 
-fn pool(threads: Option<usize>) -> Result<rayon::ThreadPool> {
+pub fn pool(threads: Option<usize>) -> Result<rayon::ThreadPool> {
     rayon::ThreadPoolBuilder::new()
         .num_threads(threads.unwrap_or(0))
         .build()
@@ -65,6 +68,11 @@ fn pool(threads: Option<usize>) -> Result<rayon::ThreadPool> {
 }
 
 pub fn run_cmd(args: &RunArgs) -> Result<()> {
+    let shard = args
+        .shard
+        .as_deref()
+        .map(mislab::experiment::shard::parse_shard)
+        .transpose()?;
     let (spec, dir) = load(args.spec.as_deref())?;
     let opts = RunOptions {
         out: args.out.clone(),
@@ -73,6 +81,14 @@ pub fn run_cmd(args: &RunArgs) -> Result<()> {
         max_memory_mib: args.max_memory,
         ..Default::default()
     };
+    if let Some((k, n)) = shard {
+        let d = pool(args.threads)?
+            .install(|| mislab::experiment::shard::run_shard(&spec, dir.as_deref(), &opts, k, n))?;
+        if !args.quiet {
+            println!("shard {k}/{n} in {}", d.display());
+        }
+        return Ok(());
+    }
     let out = pool(args.threads)?.install(|| run(&spec, dir.as_deref(), &opts))?;
     let results = mislab::experiment::Results::load(&out)?;
     if !args.quiet {
@@ -86,7 +102,7 @@ pub fn run_cmd(args: &RunArgs) -> Result<()> {
 }
 
 /// Charts and report of the results folder (`mislab::plot`).
-fn plots(out: &Path, quiet: bool) -> Result<()> {
+pub fn plots(out: &Path, quiet: bool) -> Result<()> {
     let files = mislab::plot::plot_all(out)
         .with_context(|| format!("drawing the charts of {}", out.display()))?;
     if !quiet {

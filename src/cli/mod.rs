@@ -7,6 +7,8 @@
 //! - `compare`: two EXRs → image and block means, ratios.
 //! - `plot`: charts and report of a results folder.
 //! - `check`: statistical unbiasedness checks of a results folder.
+//! - `merge`: the shards of a sharded experiment into its results store.
+//! - `slurm`: the Slurm job array (and merge job) of a sharded experiment.
 //! - `scene`: resolves `--scene` (built-in name or scene file).
 
 pub mod bench;
@@ -14,9 +16,11 @@ pub mod check;
 pub mod compare;
 pub mod experiment;
 pub mod list;
+pub mod merge;
 pub mod plot;
 pub mod render;
 pub mod scene;
+pub mod slurm;
 
 #[cfg(test)]
 mod tests;

@@ -90,9 +90,7 @@ pub fn obtain(
             variance,
         });
     }
-    let text = key_text(spec, scene_id, scene, max_vertices);
-    let key = format!("{:016x}", hash_key(&[hash_str(&text)]));
-    let dir = cache.join(&key);
+    let (_, _, dir) = cache_entry(spec, scene_id, scene, max_vertices, cache);
     if !force && dir.join("info.json").is_file() {
         let load = || -> Result<Reference> {
             let info: ReferenceInfo =
@@ -128,18 +126,70 @@ pub fn obtain(
     let mut stats = PixelStats::new((w * h) as usize);
     let mut nonfinite = 0;
     for k in 0..b {
-        let seed = hash_key(&[spec.seed, hash_str("reference"), k as u64]);
-        let out = render(
-            scene,
-            &est,
-            &RenderSettings::new(per, max_vertices, seed),
-            &|_| {},
-        );
+        let out = render_batch(spec, scene, &est, max_vertices, k);
         nonfinite += out.nonfinite;
         stats.add(&out.image);
         bar.inc(1);
     }
     bar.finish_and_clear();
+    store_rendered(
+        spec,
+        scene,
+        &est,
+        &cache_entry(spec, scene_id, scene, max_vertices, cache),
+        &stats,
+        nonfinite,
+    )
+}
+
+/// Where the reference of `spec` is cached: (key text, key, folder).
+pub(crate) fn cache_entry(
+    spec: &Spec,
+    scene_id: &str,
+    scene: &Scene,
+    max_vertices: u32,
+    cache: &Path,
+) -> (String, String, PathBuf) {
+    let text = key_text(spec, scene_id, scene, max_vertices);
+    let key = format!("{:016x}", hash_key(&[hash_str(&text)]));
+    let dir = cache.join(&key);
+    (text, key, dir)
+}
+
+/// Batch `k` of the reference: spp / batches passes with seed
+/// hash(base seed, "reference", k). Batches are folded in order k = 0, 1, …
+/// (here, and by `merge` from shards).
+pub(crate) fn render_batch(
+    spec: &Spec,
+    scene: &Scene,
+    est: &Estimator,
+    max_vertices: u32,
+    k: u32,
+) -> crate::transport::RenderOutput {
+    let per = spec.reference.spp / spec.reference.batches;
+    let seed = hash_key(&[spec.seed, hash_str("reference"), k as u64]);
+    render(
+        scene,
+        est,
+        &RenderSettings::new(per, max_vertices, seed),
+        &|_| {},
+    )
+}
+
+/// Writes the folded batches into the cache `entry` and returns the
+/// reference exactly as the cache holds it.
+pub(crate) fn store_rendered(
+    spec: &Spec,
+    scene: &Scene,
+    est: &Estimator,
+    entry: &(String, String, PathBuf),
+    stats: &PixelStats,
+    nonfinite: u64,
+) -> Result<Reference> {
+    let (text, key, dir) = entry;
+    let (w, h) = (scene.camera.width, scene.camera.height);
+    let b = spec.reference.batches;
+    let per = spec.reference.spp / b;
     if nonfinite > 0 {
         eprintln!("warning: the reference dropped {nonfinite} NaN/Inf contributions");
     }

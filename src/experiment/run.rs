@@ -117,7 +117,7 @@ pub fn prepare_scene(spec: &Spec, spec_dir: Option<&Path>) -> Result<(Scene, Str
 }
 
 /// Pass counts of the convergence curve: 1, 2, 4, …, spp.
-fn levels(spp: u32) -> Vec<u32> {
+pub(crate) fn levels(spp: u32) -> Vec<u32> {
     let mut v: Vec<u32> = (0..32)
         .map(|k| 1u32 << k)
         .take_while(|&k| k < spp)
@@ -128,7 +128,7 @@ fn levels(spp: u32) -> Vec<u32> {
 
 /// Which estimator carries the pyramid: `balance` when listed, else the
 /// first combination in the list, else the first estimator.
-fn pyramid_owner(ests: &[Estimator]) -> usize {
+pub(crate) fn pyramid_owner(ests: &[Estimator]) -> usize {
     ests.iter()
         .position(|e| e.rule() == Combination::Balance)
         .or_else(|| ests.iter().position(|e| e.rule() != Combination::Single))
@@ -161,7 +161,7 @@ pub(crate) struct Accum {
 }
 
 impl Accum {
-    fn new(spec_hash: &str, pixels: usize, nlevels: usize, strategies: usize) -> Accum {
+    pub(crate) fn new(spec_hash: &str, pixels: usize, nlevels: usize, strategies: usize) -> Accum {
         Accum {
             header: Header {
                 spec_hash: spec_hash.into(),
@@ -326,11 +326,7 @@ pub fn run(spec: &Spec, spec_dir: Option<&Path>, opts: &RunOptions) -> Result<Pa
         }
     }
     let spec_json = serde_json::to_string_pretty(spec)?;
-    let spec_hash = format!(
-        "{:016x}|{:?}",
-        hash_key(&[hash_str(&spec_json), hash_str(&scene_id)]),
-        opts.defect
-    );
+    let spec_hash = spec_hash(&spec_json, &scene_id, opts.defect);
     if partial.exists() && !opts.resume {
         std::fs::remove_dir_all(&partial)
             .with_context(|| format!("cannot clear {}", partial.display()))?;
@@ -379,15 +375,16 @@ pub fn run(spec: &Spec, spec_dir: Option<&Path>, opts: &RunOptions) -> Result<Pa
                 bail!("stopped after {runs_this_call} runs as asked (resume with --resume)");
             }
             let r = acc.header.runs_done;
-            let seed = hash_key(&[spec.seed, hash_str(&name), r as u64]);
-            let mut st = RenderSettings::new(spec.spp, max_vertices, seed);
-            st.pyramid = nstrat > 0;
-            st.oracle = nstrat > 0;
-            st.snapshots = lv.clone();
-            st.defect = opts.defect;
-            let t0 = Instant::now();
-            let output = render(&scene, est, &st, &|_| {});
-            let dt = t0.elapsed().as_secs_f64();
+            let (output, dt) = render_run(
+                &scene,
+                spec,
+                est,
+                r,
+                max_vertices,
+                nstrat > 0,
+                &lv,
+                opts.defect,
+            );
             update(&mut acc, &output, &reference, spec.epsilon, dt);
             acc.save(&ckpt)?;
             runs_this_call += 1;
@@ -409,31 +406,79 @@ pub fn run(spec: &Spec, spec_dir: Option<&Path>, opts: &RunOptions) -> Result<Pa
         &reference,
         &lv,
     )?;
+    std::fs::remove_dir_all(&state_dir).ok();
+    publish(&out, &partial, &spec_json, &summary)?;
+    Ok(out)
+}
+
+/// The checkpoints' and shards' identity of an experiment: a hash of the
+/// spec as run and of the scene's identity, and the injected defect.
+pub(crate) fn spec_hash(spec_json: &str, scene_id: &str, defect: Defect) -> String {
+    format!(
+        "{:016x}|{:?}",
+        hash_key(&[hash_str(spec_json), hash_str(scene_id)]),
+        defect
+    )
+}
+
+/// Renders run `r` of `est` (seed hash(base seed, name, r)), timed alone:
+/// the one place a run's settings are made, for `run` and for shards.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn render_run(
+    scene: &Scene,
+    spec: &Spec,
+    est: &Estimator,
+    r: u32,
+    max_vertices: u32,
+    pyramid: bool,
+    levels: &[u32],
+    defect: Defect,
+) -> (crate::transport::RenderOutput, f64) {
+    let seed = hash_key(&[spec.seed, hash_str(&est.name()), r as u64]);
+    let mut st = RenderSettings::new(spec.spp, max_vertices, seed);
+    st.pyramid = pyramid;
+    st.oracle = pyramid;
+    st.snapshots = levels.to_vec();
+    st.defect = defect;
+    let t0 = Instant::now();
+    let output = render(scene, est, &st, &|_| {});
+    (output, t0.elapsed().as_secs_f64())
+}
+
+/// Writes spec.json and summary.json into the finished `partial` folder
+/// and swaps it in for `out` in one rename (a failure overwrites nothing).
+pub(crate) fn publish(
+    out: &Path,
+    partial: &Path,
+    spec_json: &str,
+    summary: &super::Summary,
+) -> Result<()> {
     write_bytes_atomically(&partial.join("spec.json"), spec_json.as_bytes())?;
     write_bytes_atomically(
         &partial.join("summary.json"),
-        serde_json::to_string_pretty(&summary)?.as_bytes(),
+        serde_json::to_string_pretty(summary)?.as_bytes(),
     )?;
-    std::fs::remove_dir_all(&state_dir).ok();
     // Swap the finished folder in.
     let old = PathBuf::from(format!("{}.old", out.display()));
     if old.exists() {
         std::fs::remove_dir_all(&old)?;
     }
     if out.exists() {
-        std::fs::rename(&out, &old)
+        std::fs::rename(out, &old)
             .with_context(|| format!("cannot move the previous {} aside", out.display()))?;
     }
-    std::fs::rename(&partial, &out)
+    std::fs::rename(partial, out)
         .with_context(|| format!("cannot move {} to {}", partial.display(), out.display()))?;
     if old.exists() {
         std::fs::remove_dir_all(&old).ok();
     }
-    Ok(out)
+    Ok(())
 }
 
-/// Folds one run into the accumulators.
-fn update(
+/// Folds one run into the accumulators. Runs are folded in the canonical
+/// order (`shard`'s module docs): estimator by estimator, run 0, 1, …, R−1,
+/// whether they were rendered here or read back from shards.
+pub(crate) fn update(
     acc: &mut Accum,
     out: &crate::transport::RenderOutput,
     reference: &Reference,

@@ -1,0 +1,329 @@
+//! `mislab merge <out>`: combines the shards in `<out>.shards/` into the
+//! results store `<out>`, bit-identical to `mislab run` on one machine:
+//! the units are folded in the canonical order (`shard`'s module docs)
+//! with the same `run::update` and `reference::store_rendered`.
+//!
+//! Everything is checked before anything is written: every shard's
+//! manifest (same N, same spec hash, no shard K ≥ N), every unit present
+//! exactly once (a unit claimed by two shards is refused), and the spec
+//! still giving the same hash (the scene file unchanged). Missing or
+//! unfinished shards are listed with the `sbatch --array=…` line that
+//! reruns only those. Checksums are tested as each unit is read; the store
+//! is written to `<out>.partial` and swapped in at the end, so an error at
+//! any point leaves `<out>` as it was.
+
+use std::collections::{BTreeMap, HashMap};
+use std::path::{Path, PathBuf};
+
+use anyhow::{bail, Context, Result};
+
+use super::reference::{self, Reference};
+use super::run::{memory_estimate, publish, update, Accum};
+use super::shard::{shards_dir, Manifest, Plan, Unit};
+use super::store::write_store;
+use super::unit_file;
+use super::Spec;
+use crate::stats::accum::PixelStats;
+use crate::transport::bdpt::Defect;
+use crate::transport::Estimator;
+
+/// How to merge (not part of the spec).
+#[derive(Clone, Debug, Default)]
+pub struct MergeOptions {
+    pub quiet: bool,
+    /// Where references are cached; default `results/references`.
+    pub references: Option<PathBuf>,
+    /// Test-only injected defect the shards were rendered with.
+    #[doc(hidden)]
+    pub defect: Defect,
+}
+
+/// The shards found, checked for consistency.
+struct Found {
+    plan: Plan,
+    shards: u32,
+    /// unit → (shard, file)
+    files: HashMap<Unit, (u32, PathBuf)>,
+}
+
+/// The `sbatch` line that reruns shards `missing` (sorted), given the
+/// array script of `<out>.slurm/` when there is one.
+pub fn rerun_line(out: &Path, missing: &[u32]) -> String {
+    let list = missing
+        .iter()
+        .map(|k| k.to_string())
+        .collect::<Vec<_>>()
+        .join(",");
+    let script = PathBuf::from(format!("{}.slurm", out.display())).join("array.sbatch");
+    format!("sbatch --array={list} {}", script.display())
+}
+
+fn find(out: &Path, opts: &MergeOptions) -> Result<Found> {
+    let dir = shards_dir(out);
+    let entries = std::fs::read_dir(&dir).with_context(|| {
+        format!(
+            "no shards to merge: cannot read {} (run `mislab run SPEC --shard K/N` first)",
+            dir.display()
+        )
+    })?;
+    let mut manifests: BTreeMap<u32, Option<Manifest>> = BTreeMap::new();
+    for e in entries {
+        let e = e?;
+        let name = e.file_name().to_string_lossy().to_string();
+        let Ok(k) = name.parse::<u32>() else { continue };
+        let path = e.path().join("shard.json");
+        manifests.insert(
+            k,
+            if path.is_file() {
+                Some(Manifest::read(&path)?)
+            } else {
+                None
+            },
+        );
+    }
+    let first = manifests
+        .values()
+        .flatten()
+        .next()
+        .with_context(|| format!("no shard manifest (K/shard.json) in {}", dir.display()))?
+        .clone();
+    let n = first.shards;
+    for (k, m) in manifests.iter() {
+        let Some(m) = m else { continue };
+        if m.shards != n {
+            bail!(
+                "shards made with different N: shard {} says {} shards, shard {k} says {}; rerun every shard with one N (delete {} first)",
+                first.shard,
+                n,
+                m.shards,
+                dir.display()
+            );
+        }
+        if m.spec_hash != first.spec_hash {
+            bail!(
+                "shards of different specs: shard {} has spec hash {}, shard {k} has {}; delete {} and rerun the shards of one spec",
+                first.shard,
+                first.spec_hash,
+                m.spec_hash,
+                dir.display()
+            );
+        }
+        if m.shard != *k {
+            bail!(
+                "{}/{k}/shard.json says it is shard {}",
+                dir.display(),
+                m.shard
+            );
+        }
+    }
+    if let Some(k) = manifests.keys().find(|&&k| k >= n) {
+        bail!(
+            "{}/{k} is shard {k}, but the shards were made with N = {n} (0..{})",
+            dir.display(),
+            n - 1
+        );
+    }
+    let spec = Spec::parse(&first.spec, "the shards' spec")?;
+    let plan = Plan::new(&spec, first.spec_dir.as_deref(), opts.defect)?;
+    if plan.spec_hash != first.spec_hash {
+        bail!(
+            "the shards have spec hash {}, but their spec now hashes to {} (the scene file or the renderer changed since); rerun the shards",
+            first.spec_hash,
+            plan.spec_hash
+        );
+    }
+    // Every unit file of every shard, each unit exactly once.
+    let mut files: HashMap<Unit, (u32, PathBuf)> = HashMap::new();
+    for &k in manifests.keys() {
+        let sd = dir.join(k.to_string());
+        let mut names: Vec<PathBuf> = std::fs::read_dir(&sd)
+            .with_context(|| format!("cannot read {}", sd.display()))?
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .filter(|p| p.extension().is_some_and(|x| x == "unit"))
+            .collect();
+        names.sort();
+        for path in names {
+            let h = unit_file::read_header(&path)?;
+            if h.spec_hash != plan.spec_hash || h.shards != n {
+                bail!(
+                    "{} belongs to another spec or N (hash {}, {} shards)",
+                    path.display(),
+                    h.spec_hash,
+                    h.shards
+                );
+            }
+            if let Some((other, _)) = files.get(&h.unit) {
+                bail!(
+                    "two shards claim the same unit {}: shard {other} and shard {k} (delete the wrong copy)",
+                    h.unit.file_name()
+                );
+            }
+            files.insert(h.unit, (k, path));
+        }
+    }
+    let assignment = plan.assignment(n);
+    let mut missing: Vec<u32> = (0..n)
+        .filter(|k| !matches!(manifests.get(k), Some(Some(m)) if m.complete))
+        .collect();
+    for (u, &k) in plan.units.iter().zip(&assignment) {
+        if !files.contains_key(u) && !missing.contains(&k) {
+            missing.push(k);
+        }
+    }
+    missing.sort();
+    if !missing.is_empty() {
+        let describe = |k: u32| match manifests.get(&k) {
+            None => format!("shard {k}: missing (never started)"),
+            Some(None) => format!("shard {k}: no manifest (failed at start)"),
+            Some(Some(m)) if !m.complete => {
+                let done = m
+                    .units
+                    .iter()
+                    .filter(|f| dir.join(k.to_string()).join(f).is_file())
+                    .count();
+                format!(
+                    "shard {k}: incomplete, {done} of {} units (failed or still running)",
+                    m.units.len()
+                )
+            }
+            Some(Some(_)) => format!("shard {k}: unit files missing"),
+        };
+        let list: Vec<String> = missing.iter().map(|&k| describe(k)).collect();
+        bail!(
+            "cannot merge {}: {} of {n} shards are not complete:\n  {}\nrerun only those (units already written are kept, --resume):\n  {}\nthen merge again",
+            out.display(),
+            missing.len(),
+            list.join("\n  "),
+            rerun_line(out, &missing)
+        );
+    }
+    Ok(Found {
+        plan,
+        shards: n,
+        files,
+    })
+}
+
+/// Reads one unit back (checksum tested): its render and time, or None
+/// for a "cached" reference batch.
+fn load(found: &Found, unit: &Unit) -> Result<Option<(crate::transport::RenderOutput, f64)>> {
+    let (_, path) = &found.files[unit];
+    let (h, payload) = unit_file::read(path)?;
+    if h.content == "cached" {
+        return Ok(None);
+    }
+    let decoded = unit_file::decode(&payload)
+        .with_context(|| format!("{}: corrupt payload", path.display()))?;
+    Ok(Some(decoded))
+}
+
+/// The reference: the spec's file, the cache, or the shards' batches
+/// folded in order b = 0, 1, … and cached.
+fn reference_of(found: &Found, opts: &MergeOptions) -> Result<Reference> {
+    let p = &found.plan;
+    let cache = opts
+        .references
+        .clone()
+        .unwrap_or_else(reference::default_cache);
+    let entry = reference::cache_entry(&p.spec, &p.scene_id, &p.scene, p.max_vertices, &cache);
+    if p.spec.reference.path.is_some() || entry.2.join("info.json").is_file() {
+        return reference::obtain(
+            &p.spec,
+            p.spec_dir.as_deref(),
+            &p.scene_id,
+            &p.scene,
+            p.max_vertices,
+            &cache,
+            true,
+            false,
+        );
+    }
+    let (w, h) = (p.scene.camera.width, p.scene.camera.height);
+    let mut stats = PixelStats::new((w * h) as usize);
+    let mut nonfinite = 0;
+    for batch in 0..p.spec.reference.batches {
+        let unit = Unit::Reference { batch };
+        match load(found, &unit)? {
+            Some((out, _)) => {
+                nonfinite += out.nonfinite;
+                stats.add(&out.image);
+            }
+            None => bail!(
+                "reference batch {batch} was skipped as cached (shard {}), but the cache {} no longer holds it; rerun that shard without --resume",
+                found.files[&unit].0,
+                entry.2.display()
+            ),
+        }
+    }
+    let est = Estimator::parse(&p.spec.reference.estimator)?;
+    reference::store_rendered(&p.spec, &p.scene, &est, &entry, &stats, nonfinite)
+}
+
+/// Merges `<out>.shards/` into `<out>` and returns `<out>`.
+pub fn merge(out: &Path, opts: &MergeOptions) -> Result<PathBuf> {
+    let found = find(out, opts)?;
+    let p = &found.plan;
+    let (w, h) = (p.scene.camera.width, p.scene.camera.height);
+    let pixels = (w * h) as usize;
+    if !opts.quiet {
+        let mib = memory_estimate(pixels, p.estimators.len(), p.strategies.len()).div_ceil(1 << 20);
+        eprintln!(
+            "merging {} shards of {} ({} units) into {}; accumulators need {mib} MiB",
+            found.shards,
+            p.spec.name,
+            p.units.len(),
+            out.display()
+        );
+    }
+    let reference = reference_of(&found, opts)?;
+    let mut accums = Vec::new();
+    for (e, est) in p.estimators.iter().enumerate() {
+        let nstrat = if p.pyramid_owner == Some(e) {
+            p.strategies.len()
+        } else {
+            0
+        };
+        let mut acc = Accum::new(&p.spec_hash, pixels, p.levels.len(), nstrat);
+        for run in 0..p.spec.runs {
+            let unit = Unit::Run {
+                estimator: e,
+                name: est.name(),
+                run,
+            };
+            let (output, dt) = load(&found, &unit)?
+                .with_context(|| format!("{} holds no render", unit.file_name()))?;
+            if output.image.width != w || output.pyramid.len() != nstrat {
+                bail!(
+                    "{}: {}x{} with {} pyramid strategies, the experiment renders {w}x{h} with {nstrat}",
+                    found.files[&unit].1.display(),
+                    output.image.width,
+                    output.image.height,
+                    output.pyramid.len()
+                );
+            }
+            update(&mut acc, &output, &reference, p.spec.epsilon, dt);
+        }
+        accums.push(acc);
+    }
+    let partial = PathBuf::from(format!("{}.partial", out.display()));
+    if partial.exists() {
+        std::fs::remove_dir_all(&partial)
+            .with_context(|| format!("cannot clear {}", partial.display()))?;
+    }
+    std::fs::create_dir_all(&partial)
+        .with_context(|| format!("cannot create {}", partial.display()))?;
+    let summary = write_store(
+        &p.spec,
+        &partial,
+        &p.scene,
+        p.max_vertices,
+        &p.estimators,
+        p.pyramid_owner,
+        &p.strategies,
+        &accums,
+        &reference,
+        &p.levels,
+    )?;
+    publish(out, &partial, &p.spec_json, &summary)?;
+    Ok(out.to_path_buf())
+}
