@@ -2,6 +2,8 @@
 //! renders (each render's image mean is one sample).
 #![allow(dead_code)]
 
+pub mod store;
+
 use statrs::distribution::{ContinuousCDF, StudentsT};
 
 /// Mean and standard error of the mean.

@@ -1,0 +1,44 @@
+//! Comparing results stores in tests: every file's bytes, summary.json
+//! without the figures that are timings (or derived from them) and the
+//! reference's origin (rendered or cached).
+
+use std::path::Path;
+
+/// Every file of a results folder with its bytes, summary.json without
+/// its timing fields.
+pub fn contents(dir: &Path) -> Vec<(String, Vec<u8>)> {
+    let mut out = Vec::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                stack.push(p);
+            } else {
+                let rel = p.strip_prefix(dir).unwrap().display().to_string();
+                let mut bytes = std::fs::read(&p).unwrap();
+                if rel == "summary.json" {
+                    let mut v: serde_json::Value = serde_json::from_slice(&bytes).unwrap();
+                    v["reference"]["source"] = serde_json::Value::Null;
+                    for e in v["estimators"].as_array_mut().unwrap() {
+                        for k in [
+                            "time",
+                            "efficiency",
+                            "efficiency_mse",
+                            "relative_efficiency",
+                        ] {
+                            e[k] = serde_json::Value::Null;
+                        }
+                        for c in e["convergence"].as_array_mut().unwrap() {
+                            c["time_s"] = serde_json::Value::Null;
+                        }
+                    }
+                    bytes = serde_json::to_vec(&v).unwrap();
+                }
+                out.push((rel, bytes));
+            }
+        }
+    }
+    out.sort();
+    out
+}
