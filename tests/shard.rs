@@ -204,3 +204,71 @@ fn bad_shards_are_refused_and_overwrite_nothing() {
     assert!(e.contains("different specs"), "{e}");
     assert!(contents(&out) == good, "a refused merge changed the store");
 }
+
+/// `mislab slurm`: the scripts, `--shards 0`, and `--submit` without
+/// sbatch (the message says Slurm is needed and the scripts are written).
+#[test]
+fn slurm_scripts_and_their_refusals() {
+    let d = tmp("cli");
+    let spec_path = d.join("tiny.json");
+    std::fs::write(&spec_path, serde_json::to_string(&spec(9)).unwrap()).unwrap();
+    let empty = d.join("empty-path");
+    std::fs::create_dir_all(&empty).unwrap();
+    let mislab = |args: &[&str]| {
+        let o = std::process::Command::new(env!("CARGO_BIN_EXE_mislab"))
+            .args(args)
+            .current_dir(&d)
+            .env("PATH", &empty)
+            .output()
+            .unwrap();
+        (
+            o.status.success(),
+            String::from_utf8_lossy(&o.stderr).to_string(),
+        )
+    };
+    let spec_arg = spec_path.to_str().unwrap();
+    let (ok, err) = mislab(&["slurm", spec_arg, "--shards", "0"]);
+    assert!(!ok && err.contains("--shards must be at least 1"), "{err}");
+    assert!(!d.join("results").exists(), "--shards 0 wrote something");
+    let (ok, err) = mislab(&["run", spec_arg, "--shard", "2/2"]);
+    assert!(!ok && err.contains("K must be below N"), "{err}");
+    let (ok, err) = mislab(&[
+        "slurm",
+        spec_arg,
+        "--shards",
+        "2",
+        "--partition",
+        "short",
+        "--time",
+        "0:10:00",
+        "--cpus-per-task",
+        "2",
+        "--submit",
+    ]);
+    assert!(!ok, "--submit without sbatch succeeded");
+    assert!(
+        err.contains("sbatch not found")
+            && err.contains("Slurm is needed for --submit")
+            && err.contains("the scripts were written anyway"),
+        "{err}"
+    );
+    let array = std::fs::read_to_string(d.join("results/tiny.slurm/array.sbatch")).unwrap();
+    for line in [
+        "#SBATCH --array=0-1\n",
+        "#SBATCH --cpus-per-task=2\n",
+        "#SBATCH --partition=short\n",
+        "#SBATCH --time=0:10:00\n",
+        "--shard \"$SLURM_ARRAY_TASK_ID/2\" --threads \"${SLURM_CPUS_PER_TASK:-1}\" --resume",
+        &format!("'{}'", spec_path.display()),
+    ] {
+        assert!(
+            array.contains(line),
+            "array.sbatch lacks {line:?}:\n{array}"
+        );
+    }
+    let merge = std::fs::read_to_string(d.join("results/tiny.slurm/merge.sbatch")).unwrap();
+    assert!(
+        merge.contains(" merge '") && merge.contains("results/tiny'"),
+        "{merge}"
+    );
+}
