@@ -35,7 +35,10 @@
 //! - [`experiment`]: [`experiment::spec`] experiment specs;
 //!   [`mod@experiment::run`] independent seeded runs; [`experiment::reference`]
 //!   the cached reference image; [`experiment::results`] the results store's
-//!   layout and summary (its writer is the private `store`).
+//!   layout and summary (its writer is the private `store`);
+//!   [`experiment::shard`] units of work, their assignment to shards and
+//!   `run --shard K/N`; [`experiment::unit_file`] a unit's file in a shard;
+//!   [`experiment::merge`] shards into the store, bit-identical to one machine.
 //! - [`check`]: statistical unbiasedness tests of a results store:
 //!   [`check::data`] what it reads, [`check::stats`] Welch's t and Šidák,
 //!   [`check::suite`] the four tests, [`check::report`] the outcome.

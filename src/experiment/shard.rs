@@ -418,6 +418,41 @@ mod tests {
         assert!(parse_shard("-1/3").is_err());
     }
 
+    /// Why a canonical order: merging per-shard partial sums (Chan et
+    /// al.) gives the same statistics only up to rounding, so a merge of
+    /// accumulators could not be bit-identical; folding the same units in
+    /// the same order is.
+    #[test]
+    fn partial_sums_differ_in_the_last_bits_one_fold_order_does_not() {
+        use crate::image::Image;
+        use crate::stats::accum::PixelStats;
+        let mut rng = crate::rng::Sampler::new(&[5]);
+        let imgs: Vec<Image> = (0..7)
+            .map(|_| Image {
+                width: 4,
+                height: 1,
+                data: (0..4)
+                    .map(|_| [rng.next_f32() * 3.0, rng.next_f32(), rng.next_f32() * 0.1])
+                    .collect(),
+            })
+            .collect();
+        let fold = |list: &[Image]| {
+            let mut st = PixelStats::new(4);
+            for i in list {
+                st.add(i);
+            }
+            st
+        };
+        let all = fold(&imgs);
+        assert_eq!(fold(&imgs), all);
+        let mut split = fold(&imgs[..3]);
+        split.merge(&fold(&imgs[3..]));
+        assert!(split.mean != all.mean || split.m2 != all.m2);
+        for (a, b) in split.m2.iter().zip(&all.m2) {
+            assert!((a - b).abs() <= 1e-12 * b.abs().max(1.0));
+        }
+    }
+
     #[test]
     fn assignment_balances_cost_better_than_round_robin() {
         // 4 expensive units and 12 cheap ones, the expensive ones first (as
