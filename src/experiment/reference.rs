@@ -203,7 +203,7 @@ pub(crate) fn store_rendered(
         source: "rendered".into(),
         mean: mean_img.mean(),
     };
-    std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     write_exr(&dir.join("mean.exr"), &mean_img)?;
     write_exr(&dir.join("variance.exr"), &to_image(w, h, &variance))?;
     write_bytes_atomically(&dir.join("key.txt"), text.as_bytes())?;

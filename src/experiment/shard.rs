@@ -283,7 +283,11 @@ pub fn run_shard(
     if n == 0 || k >= n {
         bail!("shard {k}/{n}: K must be below N and N at least 1");
     }
-    let plan = Plan::new(spec, spec_dir, opts.defect)?;
+    // The spec's folder made absolute, so that the scene's identity (and
+    // so the spec hash) is the same for every shard and for `merge`,
+    // wherever they run from.
+    let spec_dir = spec_dir.map(std::path::absolute).transpose()?;
+    let plan = Plan::new(spec, spec_dir.as_deref(), opts.defect)?;
     let out = opts
         .out
         .clone()
@@ -320,7 +324,7 @@ pub fn run_shard(
         shard: k,
         shards: n,
         spec: plan.spec_json.clone(),
-        spec_dir: spec_dir.map(std::path::absolute).transpose()?,
+        spec_dir: spec_dir.clone(),
         units: mine.iter().map(|u| u.file_name()).collect(),
         complete: false,
     };
