@@ -183,6 +183,15 @@ fn bad_shards_are_refused_and_overwrite_nothing() {
     std::fs::write(&f, &bytes).unwrap();
     assert!(contents(&out) == good, "a refused merge changed the store");
 
+    // a half-written temporary file left by a killed task is ignored
+    std::fs::write(
+        shards_dir(&out)
+            .join("1")
+            .join(".run-e00-pt-r00000.unit.77.0.tmp.unit"),
+        &bytes[..10],
+    )
+    .unwrap();
+
     // a unit claimed by two shards
     let u = unit_of(0);
     let copy = shards_dir(&out).join("1").join(u.file_name().unwrap());
@@ -190,6 +199,11 @@ fn bad_shards_are_refused_and_overwrite_nothing() {
     let e = err_of(merge(&out, &mopts(&refs)));
     assert!(e.contains("two shards claim the same unit"), "{e}");
     std::fs::remove_file(&copy).unwrap();
+    merge(&out, &mopts(&refs)).unwrap();
+    assert!(
+        contents(&out) == good,
+        "merging the same shards again changed the store"
+    );
 
     // a shard of another N
     run_shard(&s, None, &o, 2, 3).unwrap();

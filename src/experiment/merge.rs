@@ -140,6 +140,11 @@ fn find(out: &Path, opts: &MergeOptions) -> Result<Found> {
             .with_context(|| format!("cannot read {}", sd.display()))?
             .filter_map(|e| e.ok().map(|e| e.path()))
             .filter(|p| p.extension().is_some_and(|x| x == "unit"))
+            // `.<name>.<pid>.<n>.tmp.unit`: a write a killed task left behind
+            .filter(|p| {
+                !p.file_name()
+                    .is_some_and(|f| f.to_string_lossy().starts_with('.'))
+            })
             .collect();
         names.sort();
         for path in names {
