@@ -1,6 +1,12 @@
 //! The pyramid film: per-pixel sums of every strategy C[i,j] (unweighted,
 //! weighted and, with the oracle, the second-moment estimate), kept per
 //! row tile of the render, and their conversion to images.
+//!
+//! The sums are f64 ([`PyrSum`], 24 bytes per accumulator: 48 bytes per
+//! pixel per strategy, 72 with the oracle). f32 sums would halve that
+//! (balance+pyramid at 512², 11 vertices: 847 → 439 MB peak), but their
+//! rounding shows: the zero-variance strategies of `tests/furnace.rs`
+//! then miss their closed form by 1e-9 at t ≈ 12.
 
 use rayon::prelude::*;
 
@@ -20,7 +26,26 @@ pub(super) struct PyramidFilm {
     pub(super) slot_of: Vec<u16>,
     pub(super) slots: usize,
     pub(super) stride: usize,
-    pub(super) tiles: Vec<Vec<[f64; 3]>>,
+    pub(super) tiles: Vec<Vec<PyrSum>>,
+}
+
+/// One accumulator of the pyramid (RGB).
+pub(super) type PyrSum = [f64; 3];
+
+/// `acc += v` for an f32 contribution.
+#[inline]
+pub(super) fn add_value(acc: &mut PyrSum, v: [f32; 3]) {
+    for c in 0..3 {
+        acc[c] += v[c] as f64;
+    }
+}
+
+/// `acc += v` for an f64 term (the oracle's second moment).
+#[inline]
+pub(super) fn add_term(acc: &mut PyrSum, v: [f64; 3]) {
+    for c in 0..3 {
+        acc[c] += v[c];
+    }
 }
 
 pub(super) const NO_SLOT: u16 = u16::MAX;
@@ -57,7 +82,7 @@ impl PyramidFilm {
                 } else {
                     (rows * w) as usize * slots * stride
                 };
-                written_zeros(len)
+                written_zeros(len, [0.0f64; 3])
             })
             .collect();
         PyramidFilm {
@@ -128,7 +153,7 @@ impl PyramidFilm {
 #[inline(never)]
 fn convert_tile(
     out: &mut [Vec<&mut [[f32; 3]]>],
-    sums: &[[f64; 3]],
+    sums: &[PyrSum],
     used: &[usize],
     slots: usize,
     stride: usize,
@@ -152,9 +177,9 @@ fn convert_tile(
 /// threads: 27% of all samples in `native_write_msr` and
 /// `smp_call_function_many_cond` under `do_wp_page`). Writing the zeros
 /// first maps each page once, writable, with no flush.
-pub(super) fn written_zeros(len: usize) -> Vec<[f64; 3]> {
+pub(super) fn written_zeros<T: Copy>(len: usize, zero: T) -> Vec<T> {
     let mut v = Vec::with_capacity(len);
-    v.resize(len, [0.0; 3]);
+    v.resize(len, zero);
     v
 }
 
