@@ -17,7 +17,7 @@ def exrs(root):
     return out
 
 # figures that are timings or derived from them, and the reference's origin
-TIMED = ("time", "time_s", "efficiency", "efficiency_mse", "relative_efficiency", "source")
+TIMED = ("time", "time_s", "runs_time_s", "pass_per_run_s", "efficiency", "efficiency_mse", "relative_efficiency", "source")
 
 def strip(x):
     if isinstance(x, dict):
