@@ -18,7 +18,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{bail, Context, Result};
 
 use super::reference::{self, Reference};
-use super::run::{memory_estimate, publish, update, Accum};
+use super::run::{memory_estimate, publish, update, write_first_run, Accum};
 use super::shard::{shards_dir, Manifest, Plan, Unit};
 use super::store::write_store;
 use super::unit_file;
@@ -211,7 +211,9 @@ fn find(out: &Path, opts: &MergeOptions) -> Result<Found> {
 
 /// Reads one unit back (checksum tested): its render and time, or None
 /// for a "cached" reference batch.
-fn load(found: &Found, unit: &Unit) -> Result<Option<(crate::transport::RenderOutput, f64)>> {
+type Decoded = (crate::transport::RenderOutput, f64, Option<f64>);
+
+fn load(found: &Found, unit: &Unit) -> Result<Option<Decoded>> {
     let (_, path) = &found.files[unit];
     let (h, payload) = unit_file::read(path)?;
     if h.content == "cached" {
@@ -249,7 +251,7 @@ fn reference_of(found: &Found, opts: &MergeOptions) -> Result<Reference> {
     for batch in 0..p.spec.reference.batches {
         let unit = Unit::Reference { batch };
         match load(found, &unit)? {
-            Some((out, _)) => {
+            Some((out, _, _)) => {
                 nonfinite += out.nonfinite;
                 stats.add(&out.image);
             }
@@ -281,6 +283,13 @@ pub fn merge(out: &Path, opts: &MergeOptions) -> Result<PathBuf> {
         );
     }
     let reference = reference_of(&found, opts)?;
+    let partial = PathBuf::from(format!("{}.partial", out.display()));
+    if partial.exists() {
+        std::fs::remove_dir_all(&partial)
+            .with_context(|| format!("cannot clear {}", partial.display()))?;
+    }
+    std::fs::create_dir_all(&partial)
+        .with_context(|| format!("cannot create {}", partial.display()))?;
     let mut accums = Vec::new();
     for (e, est) in p.estimators.iter().enumerate() {
         let nstrat = if p.pyramid_owner == Some(e) {
@@ -295,7 +304,7 @@ pub fn merge(out: &Path, opts: &MergeOptions) -> Result<PathBuf> {
                 name: est.name(),
                 run,
             };
-            let (output, dt) = load(&found, &unit)?
+            let (output, dt, pyramid_time) = load(&found, &unit)?
                 .with_context(|| format!("{} holds no render", unit.file_name()))?;
             if output.image.width != w || output.pyramid.len() != nstrat {
                 bail!(
@@ -306,17 +315,16 @@ pub fn merge(out: &Path, opts: &MergeOptions) -> Result<PathBuf> {
                     output.pyramid.len()
                 );
             }
+            if let Some(t) = pyramid_time {
+                acc.header.pyramid_times.push(t);
+            }
+            if run == 0 {
+                write_first_run(&partial, &est.name(), &output.image)?;
+            }
             update(&mut acc, &output, &reference, p.spec.epsilon, dt);
         }
         accums.push(acc);
     }
-    let partial = PathBuf::from(format!("{}.partial", out.display()));
-    if partial.exists() {
-        std::fs::remove_dir_all(&partial)
-            .with_context(|| format!("cannot clear {}", partial.display()))?;
-    }
-    std::fs::create_dir_all(&partial)
-        .with_context(|| format!("cannot create {}", partial.display()))?;
     let summary = write_store(
         &p.spec,
         &partial,

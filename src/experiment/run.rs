@@ -389,8 +389,7 @@ pub fn run(spec: &Spec, spec_dir: Option<&Path>, opts: &RunOptions) -> Result<Pa
                 bail!("stopped after {runs_this_call} runs as asked (resume with --resume)");
             }
             let r = acc.header.runs_done;
-<<<<<<< HEAD
-            let (output, dt) = render_run(
+            let (output, dt, pyramid_time) = render_run(
                 &scene,
                 spec,
                 est,
@@ -400,43 +399,12 @@ pub fn run(spec: &Spec, spec_dir: Option<&Path>, opts: &RunOptions) -> Result<Pa
                 &lv,
                 opts.defect,
             );
-=======
-            let seed = hash_key(&[spec.seed, hash_str(&name), r as u64]);
-            let mut st = RenderSettings::new(spec.spp, max_vertices, seed);
-            st.snapshots = lv.clone();
-            st.defect = opts.defect;
-            // The estimator's own run, timed alone (its image and
-            // snapshots are those of the pyramid pass below, same seed).
-            let t0 = Instant::now();
-            let mut output = render(&scene, est, &st, &|_| {});
-            let dt = t0.elapsed().as_secs_f64();
-            if nstrat > 0 {
-                // The pyramid pass: same seed, so the same image, plus every
-                // strategy's contribution; timed apart so the estimator's
-                // efficiency is that of the estimator alone.
-                let snapshot_times: Vec<f64> = output.snapshots.iter().map(|s| s.2).collect();
-                st.pyramid = true;
-                st.oracle = true;
-                let t1 = Instant::now();
-                output = render(&scene, est, &st, &|_| {});
-                acc.header.pyramid_times.push(t1.elapsed().as_secs_f64());
-                for (s, t) in output.snapshots.iter_mut().zip(snapshot_times) {
-                    s.2 = t;
-                }
+            if let Some(t) = pyramid_time {
+                acc.header.pyramid_times.push(t);
             }
             if r == 0 {
-                // The first run's image, for the report's viewer.
-                let first = partial
-                    .join("estimators")
-                    .join(slug(&name))
-                    .join("run0.exr");
-                if let Some(d) = first.parent() {
-                    std::fs::create_dir_all(d)
-                        .with_context(|| format!("cannot create {}", d.display()))?;
-                }
-                crate::image::write_exr(&first, &output.image)?;
+                write_first_run(&partial, &name, &output.image)?;
             }
->>>>>>> main
             update(&mut acc, &output, &reference, spec.epsilon, dt);
             acc.save(&ckpt)?;
             runs_this_call += 1;
@@ -473,8 +441,12 @@ pub(crate) fn spec_hash(spec_json: &str, scene_id: &str, defect: Defect) -> Stri
     )
 }
 
-/// Renders run `r` of `est` (seed hash(base seed, name, r)), timed alone:
-/// the one place a run's settings are made, for `run` and for shards.
+/// Renders run `r` of `est` (seed hash(base seed, name, r)): the one
+/// place a run's settings are made, for `run` and for shards. Returns the
+/// render, the time of the estimator's own run alone, and, for the pyramid
+/// owner, the time of the pyramid pass (same seed, so the same image, plus
+/// every strategy's contribution; its snapshots carry the times of the
+/// run alone).
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn render_run(
     scene: &Scene,
@@ -485,16 +457,41 @@ pub(crate) fn render_run(
     pyramid: bool,
     levels: &[u32],
     defect: Defect,
-) -> (crate::transport::RenderOutput, f64) {
+) -> (crate::transport::RenderOutput, f64, Option<f64>) {
     let seed = hash_key(&[spec.seed, hash_str(&est.name()), r as u64]);
     let mut st = RenderSettings::new(spec.spp, max_vertices, seed);
-    st.pyramid = pyramid;
-    st.oracle = pyramid;
     st.snapshots = levels.to_vec();
     st.defect = defect;
     let t0 = Instant::now();
-    let output = render(scene, est, &st, &|_| {});
-    (output, t0.elapsed().as_secs_f64())
+    let mut output = render(scene, est, &st, &|_| {});
+    let dt = t0.elapsed().as_secs_f64();
+    if !pyramid {
+        return (output, dt, None);
+    }
+    let snapshot_times: Vec<f64> = output.snapshots.iter().map(|s| s.2).collect();
+    st.pyramid = true;
+    st.oracle = true;
+    let t1 = Instant::now();
+    output = render(scene, est, &st, &|_| {});
+    let pt = t1.elapsed().as_secs_f64();
+    for (s, t) in output.snapshots.iter_mut().zip(snapshot_times) {
+        s.2 = t;
+    }
+    (output, dt, Some(pt))
+}
+
+/// The first run's image, for the report's viewer:
+/// `estimators/<slug>/run0.exr` of the store being written.
+pub(crate) fn write_first_run(
+    partial: &Path,
+    name: &str,
+    image: &crate::image::Image,
+) -> Result<()> {
+    let first = partial.join("estimators").join(slug(name)).join("run0.exr");
+    if let Some(d) = first.parent() {
+        std::fs::create_dir_all(d).with_context(|| format!("cannot create {}", d.display()))?;
+    }
+    crate::image::write_exr(&first, image)
 }
 
 /// Writes spec.json and summary.json into the finished `partial` folder

@@ -377,10 +377,10 @@ pub fn run_shard(
                     plan.max_vertices,
                     *batch,
                 );
-                unit_file::encode(&out, t0.elapsed().as_secs_f64())
+                unit_file::encode(&out, t0.elapsed().as_secs_f64(), None)
             }
             Unit::Run { estimator, run, .. } => {
-                let (out, dt) = render_run(
+                let (out, dt, pt) = render_run(
                     &plan.scene,
                     &plan.spec,
                     &plan.estimators[*estimator],
@@ -390,7 +390,7 @@ pub fn run_shard(
                     &plan.levels,
                     opts.defect,
                 );
-                unit_file::encode(&out, dt)
+                unit_file::encode(&out, dt, pt)
             }
         };
         unit_file::write(&path, header, &payload)?;

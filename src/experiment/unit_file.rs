@@ -16,7 +16,8 @@
 //! then image, u32 count + (string, image, image) per pyramid strategy,
 //! u32 count + image per oracle entry, u64 nonfinite, u64 rays, u32 count +
 //! string per note, u32 count + (u32 passes, image, f64 time) per snapshot,
-//! f64 seconds of the whole render. "cached" marks a reference batch that
+//! f64 seconds of the estimator's run alone, u32 1 + f64 seconds of the
+//! pyramid pass for the pyramid owner's runs (else u32 0, f64 0). "cached" marks a reference batch that
 //! was not rendered because the reference was already in the cache (empty
 //! payload). The checksum ([`checksum`]) covers the payload; a truncated
 //! or altered file is refused.
@@ -135,7 +136,7 @@ impl Reader<'_> {
 }
 
 /// The payload bytes of a rendered unit.
-pub fn encode(out: &RenderOutput, seconds: f64) -> Vec<u8> {
+pub fn encode(out: &RenderOutput, seconds: f64, pyramid_seconds: Option<f64>) -> Vec<u8> {
     let mut w = Writer(Vec::new());
     w.image(&out.image);
     w.u32(out.pyramid.len() as u32);
@@ -161,11 +162,13 @@ pub fn encode(out: &RenderOutput, seconds: f64) -> Vec<u8> {
         w.f64(*t);
     }
     w.f64(seconds);
+    w.u32(pyramid_seconds.is_some() as u32);
+    w.f64(pyramid_seconds.unwrap_or(0.0));
     w.0
 }
 
 /// The render and its time back from payload bytes (`encode`'s inverse).
-pub fn decode(bytes: &[u8]) -> Result<(RenderOutput, f64)> {
+pub fn decode(bytes: &[u8]) -> Result<(RenderOutput, f64, Option<f64>)> {
     let mut r = Reader(bytes);
     let image = r.image()?;
     let pyramid = (0..r.u32()?)
@@ -181,6 +184,8 @@ pub fn decode(bytes: &[u8]) -> Result<(RenderOutput, f64)> {
         .map(|_| Ok((r.u32()?, r.image()?, r.f64()?)))
         .collect::<Result<Vec<_>>>()?;
     let seconds = r.f64()?;
+    let has_pyramid_time = r.u32()? == 1;
+    let pyramid_seconds = r.f64()?;
     ensure!(
         r.0.is_empty(),
         "{} bytes after the payload's end",
@@ -197,6 +202,7 @@ pub fn decode(bytes: &[u8]) -> Result<(RenderOutput, f64)> {
             snapshots,
         },
         seconds,
+        has_pyramid_time.then_some(pyramid_seconds),
     ))
 }
 
@@ -289,9 +295,10 @@ mod tests {
             rays: 12345,
             snapshots: vec![(1, img(0.5), 0.25), (2, img(0.6), 0.5)],
         };
-        let bytes = encode(&out, 1.5);
-        let (back, t) = decode(&bytes).unwrap();
-        assert_eq!(encode(&back, t), bytes);
+        let bytes = encode(&out, 1.5, Some(2.5));
+        let (back, t, pt) = decode(&bytes).unwrap();
+        assert_eq!(encode(&back, t, pt), bytes);
+        assert_eq!(pt, Some(2.5));
         assert_eq!(back.image.data, out.image.data);
         assert_eq!(t, 1.5);
         // truncation and one flipped bit change the checksum
