@@ -19,7 +19,7 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Mutex, OnceLock};
 
-use mislab::check::stats::Estimate;
+use mislab::check::welch::Estimate;
 use mislab::check::{
     check, units, CheckConfig, CheckInput, EstimatorData, Report, Scope, StrategyData, Test,
 };
@@ -27,6 +27,7 @@ use mislab::experiment::{run, Results, RunOptions, Spec};
 use mislab::image::Image;
 use mislab::transport::bdpt::Defect;
 use mislab::transport::render::pyramid_strategies;
+use mislab::transport::Strategy;
 use mislab::transport::{render, Estimator, RenderSettings};
 use statrs::distribution::{Binomial, DiscreteCDF};
 
@@ -230,10 +231,10 @@ fn memory_input(scene_name: &str, size: Size, estimators: &[&str], seed: u64) ->
             }
         }
         if with_pyramid {
-            for (k, &(i, j)) in strategies.iter().enumerate() {
+            for (k, &st) in strategies.iter().enumerate() {
                 pyramid.push(StrategyData {
-                    i,
-                    j,
+                    i: st.i(),
+                    j: st.j(),
                     unweighted: un[k].estimate(),
                     weighted: Some(wt[k].estimate()),
                     second_moment: Some(m2[k].estimate().mean),
@@ -253,8 +254,7 @@ fn memory_input(scene_name: &str, size: Size, estimators: &[&str], seed: u64) ->
         let st = RenderSettings::new(size.ref_spp / 16, mv, seed * 7919 + 50_000 + b);
         reference.add(&render(&scene, &balance, &st, &|_| {}).image);
     }
-    let mut notes = Vec::new();
-    let (has_delta, furnace) = mislab::check::data::scene_facts(scene_name, &mut notes);
+    let facts = scene.facts();
     let mut input = CheckInput {
         experiment: "memory".into(),
         scene: scene_name.into(),
@@ -267,9 +267,9 @@ fn memory_input(scene_name: &str, size: Size, estimators: &[&str], seed: u64) ->
         reference: Some(("balance".into(), reference.estimate())),
         estimators: data,
         pyramid,
-        has_delta,
-        furnace,
-        notes,
+        has_delta: Some(facts.has_delta),
+        furnace: facts.analytic,
+        notes: Vec::new(),
     };
     input.apply_oracle();
     input
@@ -430,15 +430,14 @@ fn injected_defects_make_check_fail() {
             "(a) C[0,1] x 1.02",
             &cornell,
             Defect::ScaleStrategy {
-                i: 0,
-                j: 1,
+                st: Strategy::new(0, 1),
                 factor: 1.02,
             },
         ),
         (
             "(b) no cosine in C[1,1]",
             &cornell,
-            Defect::DropConnectionCosine { i: 1, j: 1 },
+            Defect::DropConnectionCosine(Strategy::new(1, 1)),
         ),
         (
             "(c) weights of n=4 sum to 0.98",
@@ -453,7 +452,7 @@ fn injected_defects_make_check_fail() {
         (
             "(b) furnace: no cosine in C[1,1]",
             &furnace,
-            Defect::DropConnectionCosine { i: 1, j: 1 },
+            Defect::DropConnectionCosine(Strategy::new(1, 1)),
         ),
         (
             "(c) furnace: weights of n=4 x 0.98",
@@ -499,8 +498,7 @@ fn smallest_detected_bias() {
     type MakeDefect = fn(f64) -> Defect;
     let defects: [(&str, MakeDefect); 2] = [
         ("C[0,1] x f", |f| Defect::ScaleStrategy {
-            i: 0,
-            j: 1,
+            st: Strategy::new(0, 1),
             factor: f as f32,
         }),
         ("weights n=4 x f", |f| Defect::ScaleWeights {

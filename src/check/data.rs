@@ -1,13 +1,12 @@
 //! What `check` reads: the estimates of a results store (results/README.md),
 //! independent of the files, so that tests can also build them in memory.
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 
-use super::stats::Estimate;
+use super::welch::Estimate;
 use crate::experiment::Results;
 use crate::image::Image;
-use crate::scene::builtin::{FURNACE_ALBEDO, FURNACE_LE};
-use crate::transport::Estimator;
+use crate::transport::{Estimator, Strategy};
 
 /// One estimator of the experiment.
 #[derive(Clone, Debug)]
@@ -33,27 +32,16 @@ pub struct StrategyData {
 
 impl StrategyData {
     pub fn name(&self) -> String {
-        format!("C[{},{}]", self.i, self.j)
+        Strategy::new(self.i, self.j).to_string()
     }
     /// Number of path vertices n = i + j + 2.
     pub fn n(&self) -> u32 {
-        (self.i + self.j + 2) as u32
+        Strategy::new(self.i, self.j).n() as u32
     }
 }
 
-/// The closed form of a furnace: a path of n vertices contributes Le·a^(n−2).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Furnace {
-    pub le: f64,
-    pub albedo: f64,
-}
-
-impl Furnace {
-    /// Le·a^(n−2).
-    pub fn per_length(&self, n: u32) -> f64 {
-        self.le * self.albedo.powi(n as i32 - 2)
-    }
-}
+/// The closed form of a furnace (recorded in the store's scene facts).
+pub use crate::scene::Furnace;
 
 /// Everything the four tests need.
 #[derive(Clone, Debug)]
@@ -71,9 +59,9 @@ pub struct CheckInput {
     pub estimators: Vec<EstimatorData>,
     pub pyramid: Vec<StrategyData>,
     /// Does the scene have delta materials (strategies then cover
-    /// different paths)? None when the scene could not be loaded.
+    /// different paths)? None when unknown.
     pub has_delta: Option<bool>,
-    /// The closed form, when the scene is the built-in furnace.
+    /// The closed form, when the scene has one (the furnace).
     pub furnace: Option<Furnace>,
     /// Things the reader should know (skipped parts).
     pub notes: Vec<String>,
@@ -88,9 +76,9 @@ pub fn covered_lengths(estimator: &str, pinhole: bool, max_vertices: u32) -> Opt
     Some(
         (2..=max_vertices)
             .filter(|&n| match e {
-                Estimator::Strategy { i, j } => (i + j + 2) as u32 == n && !(pinhole && j == -1),
+                Estimator::Strategy(st) => st.n() as u32 == n && !(pinhole && st.j() == -1),
                 Estimator::Combined(_) => true,
-                _ => !(pinhole && e.chosen(n as usize) == Some(n as usize)),
+                _ => !(pinhole && e.chosen(n as usize).is_some_and(|st| st.j() == -1)),
             })
             .collect(),
     )
@@ -100,9 +88,7 @@ pub fn covered_lengths(estimator: &str, pinhole: bool, max_vertices: u32) -> Opt
 /// (`pt`, `nee`, a family, a lone C[i,j]); None for combinations and
 /// names that do not parse.
 fn single_technique(name: &str) -> Option<Estimator> {
-    Estimator::parse(name)
-        .ok()
-        .filter(|e| e.rule() == crate::transport::mis::Combination::Single)
+    Estimator::parse(name).ok().filter(|e| e.rule().is_none())
 }
 
 /// Does `estimator` cover every path (so that it estimates the same image
@@ -183,7 +169,6 @@ impl CheckInput {
                 });
             }
         }
-        let (has_delta, furnace) = scene_facts(&s.scene, &mut notes);
         let mut input = CheckInput {
             experiment: s.experiment.clone(),
             scene: s.scene.clone(),
@@ -196,8 +181,8 @@ impl CheckInput {
             reference: Some(reference),
             estimators,
             pyramid,
-            has_delta,
-            furnace,
+            has_delta: Some(s.scene_facts.has_delta),
+            furnace: s.scene_facts.analytic,
             notes,
         };
         input.apply_oracle();
@@ -287,11 +272,10 @@ impl CheckInput {
             };
             let mut sum = vec![[0.0f64; 3]; e.estimate.var_mean.data.len()];
             for n in 2..=self.max_vertices {
-                let Some(s) = est.chosen(n as usize) else {
+                let Some(st) = est.chosen(n as usize) else {
                     continue;
                 };
-                let i = s as i32 - 1;
-                if let Some(k) = index(i, n as i32 - 2 - i) {
+                if let Some(k) = index(st.i(), st.j()) {
                     for (a, b) in sum.iter_mut().zip(&oracle[k]) {
                         for c in 0..3 {
                             a[c] += b[c];
@@ -305,26 +289,5 @@ impl CheckInput {
             "variance oracle: more than twice the runs' variance in {:.2}% of the pixel-channels of single strategies and single-technique estimators",
             100.0 * raised as f64 / total.max(1) as f64
         ));
-    }
-}
-
-/// Whether the scene has delta materials, and its closed form if it is
-/// the built-in furnace (loads the scene; never renders).
-pub fn scene_facts(scene: &str, notes: &mut Vec<String>) -> (Option<bool>, Option<Furnace>) {
-    if scene == "furnace" {
-        let f = Furnace {
-            le: FURNACE_LE as f64,
-            albedo: FURNACE_ALBEDO as f64,
-        };
-        return (Some(false), Some(f));
-    }
-    match crate::scene::load_scene(scene).with_context(|| format!("loading scene '{scene}'")) {
-        Ok(sc) => (Some(sc.has_delta_material()), None),
-        Err(e) => {
-            notes.push(format!(
-                "scene unavailable ({e:#}): test 2 skipped, coverage taken from the estimator names"
-            ));
-            (None, None)
-        }
     }
 }

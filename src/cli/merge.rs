@@ -17,11 +17,15 @@ pub struct MergeArgs {
     /// Do not draw the charts and the report at the end.
     #[arg(long)]
     pub no_plots: bool,
+    /// Replace <out> even when it is not a mislab results folder.
+    #[arg(long)]
+    pub force: bool,
 }
 
 pub fn run(args: &MergeArgs) -> Result<()> {
     let opts = MergeOptions {
         quiet: args.quiet,
+        force: args.force,
         ..Default::default()
     };
     let out = merge(&args.out, &opts)?;

@@ -76,7 +76,7 @@ fn load_shapes(spec: &str) -> Result<(Vec<Shape>, Bvh, f64)> {
         return Ok((shapes, bvh, start.elapsed().as_secs_f64()));
     }
     let start = Instant::now();
-    let scene = super::scene::resolve(spec)?;
+    let scene = mislab::scene::resolve(spec, None)?.load()?;
     // The scene's own BVH; its build time is part of the load.
     Ok((scene.shapes, scene.bvh, start.elapsed().as_secs_f64()))
 }

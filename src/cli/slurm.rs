@@ -138,7 +138,7 @@ pub fn run(args: &SlurmArgs) -> Result<()> {
     }
     let (spec, dir) = super::experiment::load(Some(&args.spec))?;
     // the whole spec is checked (scene, estimators) before anything is written
-    let plan = Plan::new(&spec, dir.as_deref(), Default::default())?;
+    let plan = Plan::new(&spec, dir.as_deref(), mislab::experiment::shard::NO_DEFECT)?;
     if plan.units.len() < args.shards as usize {
         eprintln!(
             "note: {} shards for {} units: shards {}..{} get no work",

@@ -1,7 +1,7 @@
 //! `mislab merge <out>`: combines the shards in `<out>.shards/` into the
 //! results store `<out>`, bit-identical to `mislab run` on one machine:
 //! the units are folded in the canonical order (`shard`'s module docs)
-//! with the same `run::update` and `reference::store_rendered`.
+//! with the same `checkpoint::update` and `reference::store_rendered`.
 //!
 //! Everything is checked before anything is written: every shard's
 //! manifest (same N, same spec hash, no shard K ≥ N), every unit present
@@ -9,21 +9,25 @@
 //! still giving the same hash (the scene file unchanged). Missing or
 //! unfinished shards are listed with the `sbatch --array=…` line that
 //! reruns only those. Checksums are tested as each unit is read; the store
-//! is written to `<out>.partial` and swapped in at the end, so an error at
-//! any point leaves `<out>` as it was.
+//! is written to `<out>.partial`, read back and only then swapped in
+//! (`run::publish`, the same path as `mislab run`: `outdir::OutDir` locks
+//! `<out>` and replaces only a mislab store), so an error at any point
+//! leaves `<out>` as it was.
 
 use std::collections::{BTreeMap, HashMap};
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
 
+use super::checkpoint::{update, Accum};
+use super::outdir::OutDir;
 use super::reference::{self, Reference};
-use super::run::{memory_estimate, publish, update, write_first_run, Accum};
+use super::run::{carries_pyramid, memory_estimate, publish, write_first_run};
 use super::shard::{shards_dir, Manifest, Plan, Unit};
-use super::store::write_store;
 use super::unit_file;
 use super::Spec;
 use crate::stats::accum::PixelStats;
+#[cfg(feature = "negative-controls")]
 use crate::transport::bdpt::Defect;
 use crate::transport::Estimator;
 
@@ -33,9 +37,22 @@ pub struct MergeOptions {
     pub quiet: bool,
     /// Where references are cached; default `results/references`.
     pub references: Option<PathBuf>,
+    /// Replace `<out>` even when it is not a mislab store (`outdir::OutDir`).
+    pub force: bool,
     /// Test-only injected defect the shards were rendered with.
+    #[cfg(feature = "negative-controls")]
     #[doc(hidden)]
     pub defect: Defect,
+}
+
+impl MergeOptions {
+    /// The injected defect's name, which ends the spec hash.
+    fn defect_name(&self) -> String {
+        #[cfg(feature = "negative-controls")]
+        return format!("{:?}", self.defect);
+        #[cfg(not(feature = "negative-controls"))]
+        super::shard::NO_DEFECT.into()
+    }
 }
 
 /// The shards found, checked for consistency.
@@ -124,7 +141,7 @@ fn find(out: &Path, opts: &MergeOptions) -> Result<Found> {
         );
     }
     let spec = Spec::parse(&first.spec, "the shards' spec")?;
-    let plan = Plan::new(&spec, first.spec_dir.as_deref(), opts.defect)?;
+    let plan = Plan::new(&spec, first.spec_dir.as_deref(), &opts.defect_name())?;
     if plan.spec_hash != first.spec_hash {
         bail!(
             "the shards have spec hash {}, but their spec now hashes to {} (the scene file or the renderer changed since); rerun the shards",
@@ -227,26 +244,16 @@ fn load(found: &Found, unit: &Unit) -> Result<Option<Decoded>> {
 /// The reference: the spec's file, the cache, or the shards' batches
 /// folded in order b = 0, 1, … and cached.
 fn reference_of(found: &Found, opts: &MergeOptions) -> Result<Reference> {
-    let p = &found.plan;
+    let p = &found.plan.prepared;
     let cache = opts
         .references
         .clone()
         .unwrap_or_else(reference::default_cache);
-    let entry = reference::cache_entry(&p.spec, &p.scene_id, &p.scene, p.max_vertices, &cache);
+    let entry = reference::cache_entry(p, &cache);
     if p.spec.reference.path.is_some() || entry.2.join("info.json").is_file() {
-        return reference::obtain(
-            &p.spec,
-            p.spec_dir.as_deref(),
-            &p.scene_id,
-            &p.scene,
-            p.max_vertices,
-            &cache,
-            true,
-            false,
-        );
+        return reference::obtain(p, &cache, true, false);
     }
-    let (w, h) = (p.scene.camera.width, p.scene.camera.height);
-    let mut stats = PixelStats::new((w * h) as usize);
+    let mut stats = PixelStats::new(p.pixels());
     let mut nonfinite = 0;
     for batch in 0..p.spec.reference.batches {
         let unit = Unit::Reference { batch };
@@ -263,41 +270,39 @@ fn reference_of(found: &Found, opts: &MergeOptions) -> Result<Reference> {
         }
     }
     let est = Estimator::parse(&p.spec.reference.estimator)?;
-    reference::store_rendered(&p.spec, &p.scene, &est, &entry, &stats, nonfinite)
+    reference::store_rendered(p, &est, &entry, &stats, nonfinite)
 }
 
 /// Merges `<out>.shards/` into `<out>` and returns `<out>`.
 pub fn merge(out: &Path, opts: &MergeOptions) -> Result<PathBuf> {
     let found = find(out, opts)?;
-    let p = &found.plan;
-    let (w, h) = (p.scene.camera.width, p.scene.camera.height);
-    let pixels = (w * h) as usize;
+    let plan = &found.plan;
+    let p = &plan.prepared;
+    let (w, h) = p.size();
+    let pixels = p.pixels();
     if !opts.quiet {
         let mib = memory_estimate(pixels, p.estimators.len(), p.strategies.len()).div_ceil(1 << 20);
         eprintln!(
             "merging {} shards of {} ({} units) into {}; accumulators need {mib} MiB",
             found.shards,
             p.spec.name,
-            p.units.len(),
+            plan.units.len(),
             out.display()
         );
     }
+    // Locked, and refused when `<out>` is not mislab's, before anything is
+    // written.
+    let dir = OutDir::open(out, opts.force)?;
     let reference = reference_of(&found, opts)?;
-    let partial = PathBuf::from(format!("{}.partial", out.display()));
-    if partial.exists() {
-        std::fs::remove_dir_all(&partial)
-            .with_context(|| format!("cannot clear {}", partial.display()))?;
-    }
-    std::fs::create_dir_all(&partial)
-        .with_context(|| format!("cannot create {}", partial.display()))?;
+    dir.start(false)?;
     let mut accums = Vec::new();
     for (e, est) in p.estimators.iter().enumerate() {
-        let nstrat = if p.pyramid_owner == Some(e) {
+        let nstrat = if carries_pyramid(p, e) {
             p.strategies.len()
         } else {
             0
         };
-        let mut acc = Accum::new(&p.spec_hash, pixels, p.levels.len(), nstrat);
+        let mut acc = Accum::new(&plan.spec_hash, pixels, p.levels.len(), nstrat);
         for run in 0..p.spec.runs {
             let unit = Unit::Run {
                 estimator: e,
@@ -319,24 +324,12 @@ pub fn merge(out: &Path, opts: &MergeOptions) -> Result<PathBuf> {
                 acc.header.pyramid_times.push(t);
             }
             if run == 0 {
-                write_first_run(&partial, &est.name(), &output.image)?;
+                write_first_run(&dir.partial, &est.name(), &output.image)?;
             }
             update(&mut acc, &output, &reference, p.spec.epsilon, dt);
         }
         accums.push(acc);
     }
-    let summary = write_store(
-        &p.spec,
-        &partial,
-        &p.scene,
-        p.max_vertices,
-        &p.estimators,
-        p.pyramid_owner,
-        &p.strategies,
-        &accums,
-        &reference,
-        &p.levels,
-    )?;
-    publish(out, &partial, &p.spec_json, &summary)?;
-    Ok(out.to_path_buf())
+    publish(p, &dir, &plan.spec_json, &accums, &reference)?;
+    Ok(dir.out.clone())
 }

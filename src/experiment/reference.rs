@@ -10,11 +10,10 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 
+use super::prepared::Prepared;
 use super::results::ReferenceInfo;
-use super::Spec;
 use crate::image::{read_exr, write_bytes_atomically, write_exr};
 use crate::rng::{hash_key, hash_str};
-use crate::scene::Scene;
 use crate::stats::accum::{flat, to_image, PixelStats};
 use crate::transport::{render, Estimator, RenderSettings, TRANSPORT_VERSION};
 
@@ -26,18 +25,21 @@ pub struct Reference {
 }
 
 /// Everything the reference depends on, as one line (hashed into the key).
-pub fn key_text(spec: &Spec, scene_id: &str, scene: &Scene, max_vertices: u32) -> String {
-    let c = &scene.camera;
+pub fn key_text(p: &Prepared) -> String {
+    let c = &p.scene.camera;
+    let r = &p.spec.reference;
     format!(
-        "transport {TRANSPORT_VERSION}|scene {scene_id}|{}x{}|max_vertices {max_vertices}|lens {} focus {}|estimator {}|spp {}|batches {}|seed {}",
+        "transport {TRANSPORT_VERSION}|scene {}|{}x{}|max_vertices {}|lens {} focus {}|estimator {}|spp {}|batches {}|seed {}",
+        p.scene_id,
         c.width,
         c.height,
+        p.max_vertices(),
         c.lens_radius,
         c.focus_distance,
-        Estimator::parse(&spec.reference.estimator).map(|e| e.name()).unwrap_or_default(),
-        spec.reference.spp,
-        spec.reference.batches,
-        spec.seed
+        Estimator::parse(&r.estimator).map(|e| e.name()).unwrap_or_default(),
+        r.spp,
+        r.batches,
+        p.spec.seed
     )
 }
 
@@ -48,22 +50,13 @@ fn style(what: &str) -> ProgressStyle {
     .expect("valid progress template")
 }
 
-/// The reference for `spec`: from the spec's EXR, from the cache, or
-/// rendered now (and cached).
-#[allow(clippy::too_many_arguments)]
-pub fn obtain(
-    spec: &Spec,
-    spec_dir: Option<&Path>,
-    scene_id: &str,
-    scene: &Scene,
-    max_vertices: u32,
-    cache: &Path,
-    quiet: bool,
-    force: bool,
-) -> Result<Reference> {
-    let (w, h) = (scene.camera.width, scene.camera.height);
-    if let Some(p) = &spec.reference.path {
-        let path = spec.resolve(p, spec_dir);
+/// The reference of the prepared experiment: from the spec's EXR, from
+/// the cache folder `cache`, or rendered now (and cached).
+pub fn obtain(p: &Prepared, cache: &Path, quiet: bool, force: bool) -> Result<Reference> {
+    let spec = &p.spec;
+    let (w, h) = p.size();
+    if let Some(file) = &spec.reference.path {
+        let path = p.resolve(file);
         let img =
             read_exr(&path).with_context(|| format!("reading the reference {}", path.display()))?;
         if (img.width, img.height) != (w, h) {
@@ -90,7 +83,8 @@ pub fn obtain(
             variance,
         });
     }
-    let (_, _, dir) = cache_entry(spec, scene_id, scene, max_vertices, cache);
+    let entry = cache_entry(p, cache);
+    let dir = &entry.2;
     if !force && dir.join("info.json").is_file() {
         let load = || -> Result<Reference> {
             let info: ReferenceInfo =
@@ -126,31 +120,18 @@ pub fn obtain(
     let mut stats = PixelStats::new((w * h) as usize);
     let mut nonfinite = 0;
     for k in 0..b {
-        let out = render_batch(spec, scene, &est, max_vertices, k);
+        let out = render_batch(p, &est, k);
         nonfinite += out.nonfinite;
         stats.add(&out.image);
         bar.inc(1);
     }
     bar.finish_and_clear();
-    store_rendered(
-        spec,
-        scene,
-        &est,
-        &cache_entry(spec, scene_id, scene, max_vertices, cache),
-        &stats,
-        nonfinite,
-    )
+    store_rendered(p, &est, &entry, &stats, nonfinite)
 }
 
-/// Where the reference of `spec` is cached: (key text, key, folder).
-pub(crate) fn cache_entry(
-    spec: &Spec,
-    scene_id: &str,
-    scene: &Scene,
-    max_vertices: u32,
-    cache: &Path,
-) -> (String, String, PathBuf) {
-    let text = key_text(spec, scene_id, scene, max_vertices);
+/// Where the reference of `p` is cached: (key text, key, folder).
+pub(crate) fn cache_entry(p: &Prepared, cache: &Path) -> (String, String, PathBuf) {
+    let text = key_text(p);
     let key = format!("{:016x}", hash_key(&[hash_str(&text)]));
     let dir = cache.join(&key);
     (text, key, dir)
@@ -160,18 +141,16 @@ pub(crate) fn cache_entry(
 /// hash(base seed, "reference", k). Batches are folded in order k = 0, 1, …
 /// (here, and by `merge` from shards).
 pub(crate) fn render_batch(
-    spec: &Spec,
-    scene: &Scene,
+    p: &Prepared,
     est: &Estimator,
-    max_vertices: u32,
     k: u32,
 ) -> crate::transport::RenderOutput {
-    let per = spec.reference.spp / spec.reference.batches;
-    let seed = hash_key(&[spec.seed, hash_str("reference"), k as u64]);
+    let per = p.spec.reference.spp / p.spec.reference.batches;
+    let seed = hash_key(&[p.spec.seed, hash_str("reference"), k as u64]);
     render(
-        scene,
+        &p.scene,
         est,
-        &RenderSettings::new(per, max_vertices, seed),
+        &RenderSettings::new(per, p.max_vertices(), seed),
         &|_| {},
     )
 }
@@ -179,17 +158,16 @@ pub(crate) fn render_batch(
 /// Writes the folded batches into the cache `entry` and returns the
 /// reference exactly as the cache holds it.
 pub(crate) fn store_rendered(
-    spec: &Spec,
-    scene: &Scene,
+    p: &Prepared,
     est: &Estimator,
     entry: &(String, String, PathBuf),
     stats: &PixelStats,
     nonfinite: u64,
 ) -> Result<Reference> {
     let (text, key, dir) = entry;
-    let (w, h) = (scene.camera.width, scene.camera.height);
-    let b = spec.reference.batches;
-    let per = spec.reference.spp / b;
+    let (w, h) = p.size();
+    let b = p.spec.reference.batches;
+    let per = p.spec.reference.spp / b;
     if nonfinite > 0 {
         eprintln!("warning: the reference dropped {nonfinite} NaN/Inf contributions");
     }

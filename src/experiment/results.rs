@@ -20,7 +20,32 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result};
 use serde::{Deserialize, Serialize};
 
-use crate::image::{read_exr, Image};
+use super::Spec;
+use crate::image::{read_exr, write_bytes_atomically, Image};
+use crate::scene::SceneFacts;
+
+/// Reading figures that JSON holds as null: serde_json writes a NaN or
+/// an infinity (the efficiency of an estimator with zero error, 1/0) as
+/// null, and these read it back as NaN, which reports show as "n/a".
+pub mod nullable {
+    use serde::{Deserialize, Deserializer};
+
+    fn or_nan(x: Option<f64>) -> f64 {
+        x.unwrap_or(f64::NAN)
+    }
+
+    pub fn f64<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+        Option::<f64>::deserialize(d).map(or_nan)
+    }
+
+    pub fn rgb<'de, D: Deserializer<'de>>(d: D) -> Result<[f64; 3], D::Error> {
+        <[Option<f64>; 3]>::deserialize(d).map(|a| a.map(or_nan))
+    }
+
+    pub fn list<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<f64>, D::Error> {
+        Vec::<Option<f64>>::deserialize(d).map(|v| v.into_iter().map(or_nan).collect())
+    }
+}
 
 /// File-name form of an estimator name: `:` becomes `-`.
 pub fn slug(name: &str) -> String {
@@ -37,14 +62,19 @@ pub struct ReferenceInfo {
     pub key: String,
     /// "rendered", "cached" or `"file:<path>"`.
     pub source: String,
+    #[serde(deserialize_with = "nullable::rgb")]
     pub mean: [f64; 3],
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 pub struct Timing {
+    #[serde(deserialize_with = "nullable::f64")]
     pub median_s: f64,
+    #[serde(deserialize_with = "nullable::f64")]
     pub min_s: f64,
+    #[serde(deserialize_with = "nullable::f64")]
     pub max_s: f64,
+    #[serde(deserialize_with = "nullable::list")]
     pub per_run_s: Vec<f64>,
     /// True when the time is that of a pass shared with other outputs
     /// (stores before the pyramid pass was timed apart).
@@ -56,8 +86,11 @@ pub struct Timing {
 pub struct ConvergencePoint {
     pub spp: u32,
     /// Median over runs of the time to reach this many passes.
+    #[serde(deserialize_with = "nullable::f64")]
     pub time_s: f64,
+    #[serde(deserialize_with = "nullable::f64")]
     pub mse: f64,
+    #[serde(deserialize_with = "nullable::f64")]
     pub rel_mse: f64,
     /// Every run's MSE, relMSE and time at this point (the spread bands
     /// of the convergence chart; empty in older stores).
@@ -73,26 +106,37 @@ pub struct ConvergencePoint {
 pub struct EstimatorSummary {
     pub name: String,
     pub slug: String,
+    #[serde(deserialize_with = "nullable::rgb")]
     pub image_mean: [f64; 3],
     /// Mean over pixels and channels of the one-run variance s²_p.
+    #[serde(deserialize_with = "nullable::f64")]
     pub variance_mean: f64,
     /// Mean over pixels and channels of the per-pixel MSE.
+    #[serde(deserialize_with = "nullable::f64")]
     pub mse: f64,
     /// Mean over pixels and channels of the per-pixel relMSE.
+    #[serde(deserialize_with = "nullable::f64")]
     pub rel_mse: f64,
     /// Mean over pixels and channels of m_p − I*_p, and its standard error.
+    #[serde(deserialize_with = "nullable::f64")]
     pub bias: f64,
+    #[serde(deserialize_with = "nullable::f64")]
     pub bias_se: f64,
     pub time: Timing,
     /// 1 / (relMSE · median time).
+    #[serde(deserialize_with = "nullable::f64")]
     pub efficiency: f64,
     /// 1 / (MSE · median time).
+    #[serde(deserialize_with = "nullable::f64")]
     pub efficiency_mse: f64,
     /// efficiency / the best efficiency of the experiment.
+    #[serde(deserialize_with = "nullable::f64")]
     pub relative_efficiency: f64,
+    #[serde(deserialize_with = "nullable::f64")]
     pub rays_per_run: f64,
     pub nonfinite: u64,
     /// max over pixels of (largest single-run value / mean): a heavy-tail warning figure.
+    #[serde(deserialize_with = "nullable::f64")]
     pub max_sample_ratio: f64,
     pub notes: Vec<String>,
     pub convergence: Vec<ConvergencePoint>,
@@ -106,9 +150,13 @@ pub struct StrategySummary {
     pub s: i32,
     pub t: i32,
     pub n: i32,
+    #[serde(deserialize_with = "nullable::rgb")]
     pub unweighted_mean: [f64; 3],
+    #[serde(deserialize_with = "nullable::rgb")]
     pub weighted_mean: [f64; 3],
+    #[serde(deserialize_with = "nullable::f64")]
     pub unweighted_variance_mean: f64,
+    #[serde(deserialize_with = "nullable::f64")]
     pub weighted_variance_mean: f64,
 }
 
@@ -128,15 +176,29 @@ pub struct PyramidSummary {
     pub pass_per_run_s: Vec<f64>,
 }
 
+/// Version of the store's layout and of `summary.json`. A reader refuses
+/// a store of another version (`Results::load`); `mislab check SPEC`
+/// runs such a store again. 1: the first versioned store (scene identity
+/// and facts recorded, so that no reader loads the scene).
+pub const SCHEMA_VERSION: u32 = 1;
+
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 pub struct Summary {
+    /// [`SCHEMA_VERSION`] of the mislab that wrote it.
+    pub schema_version: u32,
     pub mislab_version: String,
     /// `transport::TRANSPORT_VERSION` of the renderer that wrote it (stored
     /// results of another version are stale).
     #[serde(default)]
     pub transport_version: String,
     pub experiment: String,
+    /// The scene's name.
     pub scene: String,
+    /// `SceneSource::identity`: `builtin:<name>` or `file:<path>#<hash>`.
+    pub scene_id: String,
+    /// What readers need to know about the scene (delta materials, the
+    /// analytic answer), so that none of them loads it.
+    pub scene_facts: SceneFacts,
     pub width: u32,
     pub height: u32,
     pub max_vertices: u32,
@@ -145,6 +207,7 @@ pub struct Summary {
     /// R, completed runs.
     pub runs: u32,
     pub seed: u64,
+    #[serde(deserialize_with = "nullable::f64")]
     pub epsilon: f64,
     pub pinhole: bool,
     pub reference: ReferenceInfo,
@@ -152,6 +215,16 @@ pub struct Summary {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub pyramid: Option<PyramidSummary>,
     pub timings_note: String,
+}
+
+impl Summary {
+    /// Writes `dir/summary.json` (atomically).
+    pub fn write(&self, dir: &Path) -> Result<()> {
+        write_bytes_atomically(
+            &dir.join("summary.json"),
+            serde_json::to_string_pretty(self)?.as_bytes(),
+        )
+    }
 }
 
 /// A results folder, opened for reading.
@@ -162,7 +235,8 @@ pub struct Results {
 
 impl Results {
     /// Opens `dir/summary.json`; errors name the file (and the JSON line
-    /// and column).
+    /// and column). A summary of another schema version (or none: written
+    /// before the store was versioned) is refused with what to do.
     pub fn load(dir: &Path) -> Result<Results> {
         let path = dir.join("summary.json");
         let text = std::fs::read_to_string(&path).with_context(|| {
@@ -171,18 +245,49 @@ impl Results {
                 path.display()
             )
         })?;
-        let summary: Summary = serde_json::from_str(&text).map_err(|e| {
+        let corrupt = |e: serde_json::Error| {
             anyhow::anyhow!(
                 "{}:{}:{}: corrupt summary: {e}",
                 path.display(),
                 e.line(),
                 e.column()
             )
-        })?;
+        };
+        #[derive(Deserialize)]
+        struct Version {
+            schema_version: Option<u32>,
+        }
+        let version: Version = serde_json::from_str(&text).map_err(corrupt)?;
+        if version.schema_version != Some(SCHEMA_VERSION) {
+            let found = version
+                .schema_version
+                .map_or("no schema version (an older mislab)".to_string(), |v| {
+                    format!("schema version {v}")
+                });
+            anyhow::bail!(
+                "{} has {found}, this mislab reads version {SCHEMA_VERSION}: run the experiment again (`mislab run SPEC`, or `mislab check SPEC`, which reruns it)",
+                path.display()
+            );
+        }
+        let summary: Summary = serde_json::from_str(&text).map_err(corrupt)?;
         Ok(Results {
             dir: dir.to_path_buf(),
             summary,
         })
+    }
+
+    /// Is `dir` a store of this schema and transport version, with the
+    /// variance oracle wherever it has a pyramid, written from exactly
+    /// `spec` (its `spec.json`)? `mislab check SPEC` reruns it otherwise.
+    pub fn is_current(dir: &Path, spec: &Spec) -> bool {
+        let stored = std::fs::read_to_string(dir.join("spec.json"))
+            .ok()
+            .and_then(|t| Spec::parse(&t, "stored spec.json").ok());
+        let current = Results::load(dir).is_ok_and(|r| {
+            r.summary.transport_version == crate::transport::TRANSPORT_VERSION
+                && r.summary.pyramid.as_ref().is_none_or(|p| p.oracle)
+        });
+        stored.as_ref() == Some(spec) && current
     }
 
     /// Reads an EXR of the store by its path relative to the folder.

@@ -18,7 +18,7 @@
 //! **Canonical accumulation order.** A unit's file holds what it rendered
 //! exactly (f32 images, counts, times), not a partial sum. The accumulators
 //! are only ever formed by folding units in canonical order, the same
-//! Welford updates `run::update` and `PixelStats::add` apply on one
+//! Welford updates `checkpoint::update` and `PixelStats::add` apply on one
 //! machine: reference batches b = 0, 1, …, then for every estimator runs
 //! r = 0, 1, …, R−1. `mislab run` folds each unit right after rendering
 //! it; `mislab merge` folds the units read back from the shards. Both give
@@ -36,15 +36,15 @@ use anyhow::{bail, Context, Result};
 use serde::{Deserialize, Serialize};
 
 use super::results::slug;
-use super::run::{pyramid_owner, render_run, spec_hash, RunOptions};
+use super::run::{render_run, spec_hash, RunOptions};
 use super::unit_file::{self, UnitHeader};
-use super::{reference, Spec};
+use super::{reference, Prepared, Spec};
 use crate::image::write_bytes_atomically;
-use crate::scene::Scene;
-use crate::transport::bdpt::Defect;
 use crate::transport::mis::Combination;
-use crate::transport::render::pyramid_strategies;
 use crate::transport::Estimator;
+
+/// The defect name of a spec hash without an injected defect.
+pub const NO_DEFECT: &str = "None";
 
 /// Version of the shard manifest format (`shard.json`).
 pub const SHARD_FORMAT_VERSION: u32 = 1;
@@ -110,38 +110,25 @@ pub fn shards_dir(out: &Path) -> PathBuf {
 
 /// An experiment resolved far enough to list, assign and render its units.
 pub struct Plan {
-    pub spec: Spec,
-    pub spec_dir: Option<PathBuf>,
+    /// The spec's scene and settings, validated (as `mislab run` makes them).
+    pub prepared: Prepared,
     pub spec_json: String,
     pub spec_hash: String,
-    pub scene: Scene,
-    pub scene_id: String,
-    pub max_vertices: u32,
-    pub estimators: Vec<Estimator>,
-    pub pyramid_owner: Option<usize>,
-    pub strategies: Vec<(i32, i32)>,
-    pub levels: Vec<u32>,
     /// Every unit, in canonical order.
     pub units: Vec<Unit>,
 }
 
 impl Plan {
-    pub fn new(spec: &Spec, spec_dir: Option<&Path>, defect: Defect) -> Result<Plan> {
-        spec.validate()?;
-        let (scene, scene_id, max_vertices) = super::run::prepare_scene(spec, spec_dir)?;
+    /// `defect`: the injected defect's name, which ends the spec hash
+    /// ([`NO_DEFECT`] outside the negative controls).
+    pub fn new(spec: &Spec, spec_dir: Option<&Path>, defect: &str) -> Result<Plan> {
+        let prepared = Prepared::new(spec, spec_dir)?;
         let spec_json = serde_json::to_string_pretty(spec)?;
-        let estimators = spec.parsed_estimators();
-        let pyramid_owner = spec.pyramid.then(|| pyramid_owner(&estimators));
-        let strategies = if spec.pyramid {
-            pyramid_strategies(max_vertices)
-        } else {
-            Vec::new()
-        };
         let mut units = Vec::new();
         if spec.reference.path.is_none() {
             units.extend((0..spec.reference.batches).map(|batch| Unit::Reference { batch }));
         }
-        for (e, est) in estimators.iter().enumerate() {
+        for (e, est) in prepared.estimators.iter().enumerate() {
             units.extend((0..spec.runs).map(|run| Unit::Run {
                 estimator: e,
                 name: est.name(),
@@ -149,17 +136,9 @@ impl Plan {
             }));
         }
         Ok(Plan {
-            spec_hash: spec_hash(&spec_json, &scene_id, defect),
-            spec: spec.clone(),
-            spec_dir: spec_dir.map(Path::to_path_buf),
+            spec_hash: spec_hash(&spec_json, &prepared.scene_id, defect),
+            prepared,
             spec_json,
-            scene,
-            scene_id,
-            max_vertices,
-            levels: super::run::levels(spec.spp),
-            estimators,
-            pyramid_owner,
-            strategies,
             units,
         })
     }
@@ -182,8 +161,8 @@ pub fn sample_cost(est: &Estimator, max_vertices: u32) -> f64 {
     let m = max_vertices as f64;
     match est {
         Estimator::FamilyI(-1) => m,
-        Estimator::Combined(Combination::Single) | Estimator::Nee => 1.5 * m,
-        Estimator::Strategy { .. } | Estimator::FamilyI(_) | Estimator::FamilyJ(_) => 2.0 * m,
+        Estimator::Nee => 1.5 * m,
+        Estimator::Strategy(_) | Estimator::FamilyI(_) | Estimator::FamilyJ(_) => 2.0 * m,
         Estimator::Combined(_) => 2.0 * m + 0.5 * m * m,
     }
 }
@@ -192,22 +171,23 @@ pub fn sample_cost(est: &Estimator, max_vertices: u32) -> f64 {
 /// owner's runs ×1.6 (the pyramid and the variance oracle; measured on
 /// quick.json, balance with against without).
 pub fn unit_cost(plan: &Plan, unit: &Unit) -> f64 {
-    let pixels = (plan.scene.camera.width * plan.scene.camera.height) as f64;
+    let p = &plan.prepared;
+    let pixels = p.pixels() as f64;
     match unit {
         Unit::Reference { .. } => {
-            let est = Estimator::parse(&plan.spec.reference.estimator)
+            let est = Estimator::parse(&p.spec.reference.estimator)
                 .unwrap_or(Estimator::Combined(Combination::Balance));
-            let per = (plan.spec.reference.spp / plan.spec.reference.batches.max(1)) as f64;
-            pixels * per * sample_cost(&est, plan.max_vertices)
+            let per = (p.spec.reference.spp / p.spec.reference.batches.max(1)) as f64;
+            pixels * per * sample_cost(&est, p.max_vertices())
         }
         Unit::Run { estimator, .. } => {
-            let factor = if plan.pyramid_owner == Some(*estimator) {
+            let factor = if p.pyramid_owner == Some(*estimator) {
                 1.6
             } else {
                 1.0
             };
-            let est = &plan.estimators[*estimator];
-            pixels * plan.spec.spp as f64 * sample_cost(est, plan.max_vertices) * factor
+            let est = &p.estimators[*estimator];
+            pixels * p.spec.spp as f64 * sample_cost(est, p.max_vertices()) * factor
         }
     }
 }
@@ -287,11 +267,8 @@ pub fn run_shard(
     // so the spec hash) is the same for every shard and for `merge`,
     // wherever they run from.
     let spec_dir = spec_dir.map(std::path::absolute).transpose()?;
-    let plan = Plan::new(spec, spec_dir.as_deref(), opts.defect)?;
-    let out = opts
-        .out
-        .clone()
-        .unwrap_or_else(|| PathBuf::from("results").join(&spec.name));
+    let plan = Plan::new(spec, spec_dir.as_deref(), &opts.defect_name())?;
+    let out = opts.out_dir(spec);
     let dir = shards_dir(&out).join(k.to_string());
     let manifest_path = dir.join("shard.json");
     if opts.resume && manifest_path.is_file() {
@@ -330,13 +307,8 @@ pub fn run_shard(
     };
     manifest.write(&manifest_path)?;
     let cache = opts.reference_cache();
-    let ref_entry = reference::cache_entry(
-        &plan.spec,
-        &plan.scene_id,
-        &plan.scene,
-        plan.max_vertices,
-        &cache,
-    );
+    let p = &plan.prepared;
+    let ref_entry = reference::cache_entry(p, &cache);
     let (mut rendered, mut kept) = (0u32, 0u32);
     for unit in &mine {
         let path = dir.join(unit.file_name());
@@ -368,28 +340,13 @@ pub fn run_shard(
                 Vec::new()
             }
             Unit::Reference { batch } => {
-                let est = Estimator::parse(&plan.spec.reference.estimator)?;
+                let est = Estimator::parse(&p.spec.reference.estimator)?;
                 let t0 = std::time::Instant::now();
-                let out = reference::render_batch(
-                    &plan.spec,
-                    &plan.scene,
-                    &est,
-                    plan.max_vertices,
-                    *batch,
-                );
+                let out = reference::render_batch(p, &est, *batch);
                 unit_file::encode(&out, t0.elapsed().as_secs_f64(), None)
             }
             Unit::Run { estimator, run, .. } => {
-                let (out, dt, pt) = render_run(
-                    &plan.scene,
-                    &plan.spec,
-                    &plan.estimators[*estimator],
-                    *run,
-                    plan.max_vertices,
-                    plan.pyramid_owner == Some(*estimator),
-                    &plan.levels,
-                    opts.defect,
-                );
+                let (out, dt, pt) = render_run(p, *estimator, *run, opts);
                 unit_file::encode(&out, dt, pt)
             }
         };

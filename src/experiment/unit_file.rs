@@ -8,7 +8,7 @@
 //! then     payload_bytes bytes: the unit's RenderOutput and its time
 //! ```
 //!
-//! The payload is everything `run::update` folds from one run (or the
+//! The payload is everything `checkpoint::update` folds from one run (or the
 //! reference from one batch), exactly as rendered: images as f32 little
 //! endian, counts as u64, times as f64, so that folding it back gives the
 //! same bits as folding the render directly. Encoding, all little endian:

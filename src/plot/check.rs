@@ -8,13 +8,15 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use anyhow::{anyhow, Context, Result};
+use anyhow::Result;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use serde::Deserialize;
 use statrs::distribution::{ContinuousCDF, Normal};
 
 use super::{pe, save, Figure, SANS};
+use crate::check::report::LeftOut;
+use crate::check::Report;
 use crate::experiment::Results;
 
 /// Fewer values than this are drawn as points, not as a density.
@@ -32,18 +34,6 @@ pub struct CheckRow {
     pub worst: String,
 }
 
-/// What the CLT guard left out of one (test, scope, subject)
-/// (`check::report::LeftOut`).
-#[derive(Clone, Debug, Default, PartialEq, Deserialize)]
-#[serde(default)]
-pub struct LeftOut {
-    pub test: String,
-    pub scope: String,
-    pub subject: String,
-    pub left_out: usize,
-    pub tested: usize,
-}
-
 /// The parts of `check.json` the plots and the report use (every field
 /// optional, so that older files still draw what they have).
 #[derive(Clone, Debug, Default, PartialEq, Deserialize)]
@@ -59,24 +49,8 @@ pub struct CheckData {
     /// Per estimator, test 1 blocks [x, y, w, h] the CLT guard left out.
     pub guard_blocks: BTreeMap<String, Vec<[u32; 4]>>,
     /// Test 1 block z-scores per estimator (serde_json writes NaN as null).
-    #[serde(deserialize_with = "finite_z")]
     pub z_scores: BTreeMap<String, Vec<f64>>,
     pub notes: Vec<String>,
-}
-
-fn finite_z<'de, D: serde::Deserializer<'de>>(
-    d: D,
-) -> Result<BTreeMap<String, Vec<f64>>, D::Error> {
-    let raw: BTreeMap<String, Vec<Option<f64>>> = BTreeMap::deserialize(d)?;
-    Ok(raw
-        .into_iter()
-        .map(|(k, v)| {
-            (
-                k,
-                v.into_iter().flatten().filter(|x| x.is_finite()).collect(),
-            )
-        })
-        .collect())
 }
 
 impl CheckData {
@@ -102,24 +76,43 @@ impl CheckData {
     }
 }
 
-/// Reads `dir/check.json` if present; a file that does not parse is an
-/// error naming it.
+/// Reads `dir/check.json` if present, through the store's one typed
+/// reader (`check::Report::read`; a corrupt file is an error naming it),
+/// keeping the fields the charts and the report use. Non-finite z-scores
+/// (stored as null) are left out.
 pub fn read_check(dir: &Path) -> Result<Option<CheckData>> {
-    let path = dir.join("check.json");
-    if !path.exists() {
+    let Some(r) = Report::read(dir)? else {
         return Ok(None);
-    }
-    let text = std::fs::read_to_string(&path)
-        .with_context(|| format!("cannot read {}", path.display()))?;
-    let c: CheckData = serde_json::from_str(&text).map_err(|e| {
-        anyhow!(
-            "{}:{}:{}: corrupt check file: {e}",
-            path.display(),
-            e.line(),
-            e.column()
-        )
-    })?;
-    Ok(Some(c))
+    };
+    let word = |v: serde_json::Value| v.as_str().map(str::to_owned).unwrap_or_default();
+    let rows = r
+        .rows
+        .into_iter()
+        .map(|row| CheckRow {
+            status: word(serde_json::to_value(row.status).unwrap_or_default()),
+            subject: row.subject,
+            test: row.test,
+            scope: row.scope,
+            p_value: row.p_value,
+            worst: row.worst,
+        })
+        .collect();
+    let z_scores = r
+        .z_scores
+        .into_iter()
+        .map(|(name, zs)| (name, zs.into_iter().filter(|x| x.is_finite()).collect()))
+        .collect();
+    Ok(Some(CheckData {
+        pass: Some(r.pass),
+        alpha: r.alpha,
+        block: r.block,
+        max_rel_se: r.max_rel_se,
+        rows,
+        left_out: r.left_out,
+        guard_blocks: r.guard_blocks,
+        z_scores,
+        notes: r.notes,
+    }))
 }
 
 /// N(0,1) density φ(z) = exp(−z²/2) / √(2π).

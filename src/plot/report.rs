@@ -376,6 +376,18 @@ pub fn write(
 
 /// Writes `<results>/index.html`: every sub-folder with a `summary.json`
 /// (sorted by name), linking its report when there is one.
+/// The title that marks an index written by mislab.
+const INDEX_TITLE: &str = "<title>mislab experiments</title>";
+
+/// May `write_index` write `results/index.html`: there is none, or the
+/// one there is mislab's (its title)?
+pub fn is_index_ours(results: &Path) -> bool {
+    match std::fs::read_to_string(results.join("index.html")) {
+        Ok(text) => text.contains(INDEX_TITLE),
+        Err(_) => !results.join("index.html").exists(),
+    }
+}
+
 pub fn write_index(results: &Path) -> Result<PathBuf> {
     let mut dirs: Vec<PathBuf> = std::fs::read_dir(results)
         .with_context(|| format!("cannot list {}", results.display()))?
