@@ -48,7 +48,10 @@
 //!   the cached reference image; [`experiment::results`] the results store's
 //!   layout, schema version, summary and its typed reader (its writer is the
 //!   private `store`); [`experiment::outdir`] the output folder: normalised,
-//!   locked, replaced only when it is mislab's.
+//!   locked, replaced only when it is mislab's;
+//!   [`experiment::shard`] units of work, their assignment to shards and
+//!   `run --shard K/N`; [`experiment::unit_file`] a unit's file in a shard;
+//!   [`experiment::merge`] shards into the store, bit-identical to one machine.
 //! - [`check`]: statistical unbiasedness tests of a results store:
 //!   [`check::data`] what it reads (the store only), [`check::welch`]
 //!   estimates, blocks and Welch's t,

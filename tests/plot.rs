@@ -5,7 +5,7 @@
 //! The checkers (tag balance, link existence, PNG structure) each have a
 //! negative control that they must reject.
 //!
-//! `MISLAB_PLOT_OUT=<dir> cargo test --profile release-test --test plot -- --ignored`
+//! `MISLAB_PLOT_OUT=<dir> cargo test --release --test plot -- --ignored`
 //! leaves a synthetic store with its plots in `<dir>/results/synthetic`
 //! (used by tests/screenshot.sh).
 

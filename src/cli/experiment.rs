@@ -37,6 +37,9 @@ pub struct RunArgs {
     /// Replace --out even when it is not a mislab results folder.
     #[arg(long)]
     pub force: bool,
+    /// Render only shard K of N (0 <= K < N) into <out>.shards/K/; `mislab merge <out>` combines them.
+    #[arg(long, value_name = "K/N")]
+    pub shard: Option<String>,
 }
 
 #[derive(Args, Debug)]
@@ -63,6 +66,11 @@ pub fn load(spec: Option<&Path>) -> Result<(Spec, Option<PathBuf>)> {
 }
 
 pub fn run_cmd(args: &RunArgs) -> Result<()> {
+    let shard = args
+        .shard
+        .as_deref()
+        .map(mislab::experiment::shard::parse_shard)
+        .transpose()?;
     let (spec, dir) = load(args.spec.as_deref())?;
     let opts = RunOptions {
         out: args.out.clone(),
@@ -72,6 +80,14 @@ pub fn run_cmd(args: &RunArgs) -> Result<()> {
         force: args.force,
         ..Default::default()
     };
+    if let Some((k, n)) = shard {
+        let d = thread_pool(args.threads, Source::Cli)?
+            .install(|| mislab::experiment::shard::run_shard(&spec, dir.as_deref(), &opts, k, n))?;
+        if !args.quiet {
+            println!("shard {k}/{n} in {}", d.display());
+        }
+        return Ok(());
+    }
     let out =
         thread_pool(args.threads, Source::Cli)?.install(|| run(&spec, dir.as_deref(), &opts))?;
     let results = mislab::experiment::Results::load(&out)?;
@@ -86,7 +102,7 @@ pub fn run_cmd(args: &RunArgs) -> Result<()> {
 }
 
 /// Charts and report of the results folder (`mislab::plot`).
-fn plots(out: &Path, quiet: bool) -> Result<()> {
+pub fn plots(out: &Path, quiet: bool) -> Result<()> {
     let files = mislab::plot::plot_all(out)
         .with_context(|| format!("drawing the charts of {}", out.display()))?;
     if !quiet {

@@ -10,6 +10,8 @@
 //! - `check`: statistical unbiasedness checks of a results folder.
 //! - `completions`: shell completion scripts (clap_complete).
 //! - `output`: exit codes, JSON output, the broken-pipe behaviour.
+//! - `merge`: the shards of a sharded experiment into its results store.
+//! - `slurm`: the Slurm job array (and merge job) of a sharded experiment.
 
 pub mod bench;
 pub mod check;
@@ -18,10 +20,12 @@ pub mod completions;
 pub mod experiment;
 pub mod list;
 pub mod output;
+pub mod merge;
 pub mod plot;
 pub mod rayfile;
 pub mod rays;
 pub mod render;
+pub mod slurm;
 
 #[cfg(test)]
 mod tests;

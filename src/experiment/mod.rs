@@ -8,13 +8,16 @@
 //! (the output folder: normalised, locked, replaced only when mislab's).
 
 mod checkpoint;
+pub mod merge;
 pub mod outdir;
 pub mod prepared;
 pub mod reference;
 pub mod results;
 pub mod run;
+pub mod shard;
 pub mod spec;
 mod store;
+pub mod unit_file;
 
 pub use prepared::Prepared;
 pub use results::{Results, Summary};

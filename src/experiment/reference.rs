@@ -53,7 +53,7 @@ fn style(what: &str) -> ProgressStyle {
 /// The reference of the prepared experiment: from the spec's EXR, from
 /// the cache folder `cache`, or rendered now (and cached).
 pub fn obtain(p: &Prepared, cache: &Path, quiet: bool, force: bool) -> Result<Reference> {
-    let (spec, scene, max_vertices) = (&p.spec, &p.scene, p.max_vertices());
+    let spec = &p.spec;
     let (w, h) = p.size();
     if let Some(file) = &spec.reference.path {
         let path = p.resolve(file);
@@ -83,9 +83,8 @@ pub fn obtain(p: &Prepared, cache: &Path, quiet: bool, force: bool) -> Result<Re
             variance,
         });
     }
-    let text = key_text(p);
-    let key = format!("{:016x}", hash_key(&[hash_str(&text)]));
-    let dir = cache.join(&key);
+    let entry = cache_entry(p, cache);
+    let dir = &entry.2;
     if !force && dir.join("info.json").is_file() {
         let load = || -> Result<Reference> {
             let info: ReferenceInfo =
@@ -121,18 +120,54 @@ pub fn obtain(p: &Prepared, cache: &Path, quiet: bool, force: bool) -> Result<Re
     let mut stats = PixelStats::new((w * h) as usize);
     let mut nonfinite = 0;
     for k in 0..b {
-        let seed = hash_key(&[spec.seed, hash_str("reference"), k as u64]);
-        let out = render(
-            scene,
-            &est,
-            &RenderSettings::new(per, max_vertices, seed),
-            &|_| {},
-        );
+        let out = render_batch(p, &est, k);
         nonfinite += out.nonfinite;
         stats.add(&out.image);
         bar.inc(1);
     }
     bar.finish_and_clear();
+    store_rendered(p, &est, &entry, &stats, nonfinite)
+}
+
+/// Where the reference of `p` is cached: (key text, key, folder).
+pub(crate) fn cache_entry(p: &Prepared, cache: &Path) -> (String, String, PathBuf) {
+    let text = key_text(p);
+    let key = format!("{:016x}", hash_key(&[hash_str(&text)]));
+    let dir = cache.join(&key);
+    (text, key, dir)
+}
+
+/// Batch `k` of the reference: spp / batches passes with seed
+/// hash(base seed, "reference", k). Batches are folded in order k = 0, 1, …
+/// (here, and by `merge` from shards).
+pub(crate) fn render_batch(
+    p: &Prepared,
+    est: &Estimator,
+    k: u32,
+) -> crate::transport::RenderOutput {
+    let per = p.spec.reference.spp / p.spec.reference.batches;
+    let seed = hash_key(&[p.spec.seed, hash_str("reference"), k as u64]);
+    render(
+        &p.scene,
+        est,
+        &RenderSettings::new(per, p.max_vertices(), seed),
+        &|_| {},
+    )
+}
+
+/// Writes the folded batches into the cache `entry` and returns the
+/// reference exactly as the cache holds it.
+pub(crate) fn store_rendered(
+    p: &Prepared,
+    est: &Estimator,
+    entry: &(String, String, PathBuf),
+    stats: &PixelStats,
+    nonfinite: u64,
+) -> Result<Reference> {
+    let (text, key, dir) = entry;
+    let (w, h) = p.size();
+    let b = p.spec.reference.batches;
+    let per = p.spec.reference.spp / b;
     if nonfinite > 0 {
         eprintln!("warning: the reference dropped {nonfinite} NaN/Inf contributions");
     }
@@ -146,7 +181,7 @@ pub fn obtain(p: &Prepared, cache: &Path, quiet: bool, force: bool) -> Result<Re
         source: "rendered".into(),
         mean: mean_img.mean(),
     };
-    std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     write_exr(&dir.join("mean.exr"), &mean_img)?;
     write_exr(&dir.join("variance.exr"), &to_image(w, h, &variance))?;
     write_bytes_atomically(&dir.join("key.txt"), text.as_bytes())?;

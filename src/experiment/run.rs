@@ -10,7 +10,8 @@
 //! gives bit-identical results; only the timings differ); the finished
 //! folder is read back and then replaces `<out>` (`outdir::OutDir`: the
 //! folder locked for the run, only a mislab store replaced), so a failed
-//! run overwrites nothing.
+//! run overwrites nothing. `publish` is that last step, shared with
+//! `merge`; `render_run` renders one run, shared with the shards.
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -56,6 +57,15 @@ pub struct RunOptions {
 }
 
 impl RunOptions {
+    /// The injected defect's name, which ends the spec hash ("None"
+    /// without the feature, as with it).
+    pub(crate) fn defect_name(&self) -> String {
+        #[cfg(feature = "negative-controls")]
+        return format!("{:?}", self.defect);
+        #[cfg(not(feature = "negative-controls"))]
+        "None".into()
+    }
+
     /// The reference cache folder (default `results/references`).
     pub fn reference_cache(&self) -> PathBuf {
         self.references
@@ -104,7 +114,7 @@ pub fn run(spec: &Spec, spec_dir: Option<&Path>, opts: &RunOptions) -> Result<Pa
     let (scene, max_vertices) = (&p.scene, p.max_vertices());
     let (w, h) = p.size();
     let pixels = p.pixels();
-    let (ests, owner, strategies) = (&p.estimators, p.pyramid_owner, &p.strategies);
+    let (ests, strategies) = (&p.estimators, &p.strategies);
     let mem = memory_estimate(pixels, ests.len(), strategies.len());
     let mib = mem.div_ceil(1 << 20);
     if !opts.quiet {
@@ -143,15 +153,7 @@ pub fn run(spec: &Spec, spec_dir: Option<&Path>, opts: &RunOptions) -> Result<Pa
         }
     }
     let spec_json = serde_json::to_string_pretty(spec)?;
-    // The defect's name ends the key ("None" without the feature, as with it).
-    #[cfg(feature = "negative-controls")]
-    let defect = format!("{:?}", opts.defect);
-    #[cfg(not(feature = "negative-controls"))]
-    let defect = "None";
-    let spec_hash = format!(
-        "{:016x}|{defect}",
-        hash_key(&[hash_str(&spec_json), hash_str(&p.scene_id)]),
-    );
+    let spec_hash = spec_hash(&spec_json, &p.scene_id, &opts.defect_name());
     dir.start(opts.resume)?;
     let state_dir = partial.join("state");
     std::fs::create_dir_all(&state_dir)
@@ -173,7 +175,7 @@ pub fn run(spec: &Spec, spec_dir: Option<&Path>, opts: &RunOptions) -> Result<Pa
     let mut runs_this_call = 0u32;
     for (k, est) in ests.iter().enumerate() {
         let name = est.name();
-        let nstrat = if owner == Some(k) {
+        let nstrat = if carries_pyramid(&p, k) {
             strategies.len()
         } else {
             0
@@ -197,43 +199,12 @@ pub fn run(spec: &Spec, spec_dir: Option<&Path>, opts: &RunOptions) -> Result<Pa
                 bail!("stopped after {runs_this_call} runs as asked (resume with --resume)");
             }
             let r = acc.header.runs_done;
-            let seed = hash_key(&[spec.seed, hash_str(&name), r as u64]);
-            let mut st = RenderSettings::new(spec.spp, max_vertices, seed);
-            st.snapshots = lv.clone();
-            #[cfg(feature = "negative-controls")]
-            {
-                st.defect = opts.defect;
-            }
-            // The estimator's own run, timed alone (its image and
-            // snapshots are those of the pyramid pass below, same seed).
-            let t0 = Instant::now();
-            let mut output = render(scene, est, &st, &|_| {});
-            let dt = t0.elapsed().as_secs_f64();
-            if nstrat > 0 {
-                // The pyramid pass: same seed, so the same image, plus every
-                // strategy's contribution; timed apart so the estimator's
-                // efficiency is that of the estimator alone.
-                let snapshot_times: Vec<f64> = output.snapshots.iter().map(|s| s.2).collect();
-                st.pyramid = true;
-                st.oracle = true;
-                let t1 = Instant::now();
-                output = render(scene, est, &st, &|_| {});
-                acc.header.pyramid_times.push(t1.elapsed().as_secs_f64());
-                for (s, t) in output.snapshots.iter_mut().zip(snapshot_times) {
-                    s.2 = t;
-                }
+            let (output, dt, pyramid_time) = render_run(&p, k, r, opts);
+            if let Some(t) = pyramid_time {
+                acc.header.pyramid_times.push(t);
             }
             if r == 0 {
-                // The first run's image, for the report's viewer.
-                let first = partial
-                    .join("estimators")
-                    .join(slug(&name))
-                    .join("run0.exr");
-                if let Some(d) = first.parent() {
-                    std::fs::create_dir_all(d)
-                        .with_context(|| format!("cannot create {}", d.display()))?;
-                }
-                crate::image::write_exr(&first, &output.image)?;
+                write_first_run(partial, &name, &output.image)?;
             }
             update(&mut acc, &output, &reference, spec.epsilon, dt);
             acc.save(&ckpt)?;
@@ -243,8 +214,93 @@ pub fn run(spec: &Spec, spec_dir: Option<&Path>, opts: &RunOptions) -> Result<Pa
         accums.push(acc);
     }
     bar.finish_and_clear();
+    std::fs::remove_dir_all(&state_dir).ok();
+    publish(&p, &dir, &spec_json, &accums, &reference)?;
+    Ok(out.clone())
+}
 
-    let summary = write_store(&p, partial, &accums, &reference)?;
+/// The checkpoints' and shards' identity of an experiment: a hash of the
+/// spec as run and of the scene's identity, and the injected defect's name.
+pub(crate) fn spec_hash(spec_json: &str, scene_id: &str, defect: &str) -> String {
+    format!(
+        "{:016x}|{defect}",
+        hash_key(&[hash_str(spec_json), hash_str(scene_id)]),
+    )
+}
+
+/// Renders run `r` of estimator `k` of `p` (seed hash(base seed, name,
+/// r)): the one place a run's settings are made, for `run` and for shards.
+/// Returns the render, the time of the estimator's own run alone, and, for
+/// the pyramid owner, the time of the pyramid pass (same seed, so the same
+/// image, plus every strategy's contribution; timed apart so that the
+/// estimator's efficiency is that of the estimator alone; its snapshots
+/// carry the times of the run alone).
+pub(crate) fn render_run(
+    p: &Prepared,
+    k: usize,
+    r: u32,
+    opts: &RunOptions,
+) -> (crate::transport::RenderOutput, f64, Option<f64>) {
+    let est = &p.estimators[k];
+    let seed = hash_key(&[p.spec.seed, hash_str(&est.name()), r as u64]);
+    let mut st = RenderSettings::new(p.spec.spp, p.max_vertices(), seed);
+    st.snapshots = p.levels.clone();
+    #[cfg(feature = "negative-controls")]
+    {
+        st.defect = opts.defect;
+    }
+    #[cfg(not(feature = "negative-controls"))]
+    let _ = opts;
+    let t0 = Instant::now();
+    let mut output = render(&p.scene, est, &st, &|_| {});
+    let dt = t0.elapsed().as_secs_f64();
+    if !carries_pyramid(p, k) {
+        return (output, dt, None);
+    }
+    let snapshot_times: Vec<f64> = output.snapshots.iter().map(|s| s.2).collect();
+    st.pyramid = true;
+    st.oracle = true;
+    let t1 = Instant::now();
+    output = render(&p.scene, est, &st, &|_| {});
+    let pt = t1.elapsed().as_secs_f64();
+    for (s, t) in output.snapshots.iter_mut().zip(snapshot_times) {
+        s.2 = t;
+    }
+    (output, dt, Some(pt))
+}
+
+/// Whether estimator `k` renders the strategy pyramid.
+pub(crate) fn carries_pyramid(p: &Prepared, k: usize) -> bool {
+    p.pyramid_owner == Some(k) && !p.strategies.is_empty()
+}
+
+/// The first run's image, for the report's viewer:
+/// `estimators/<slug>/run0.exr` of the store being written.
+pub(crate) fn write_first_run(
+    partial: &Path,
+    name: &str,
+    image: &crate::image::Image,
+) -> Result<()> {
+    let first = partial.join("estimators").join(slug(name)).join("run0.exr");
+    if let Some(d) = first.parent() {
+        std::fs::create_dir_all(d).with_context(|| format!("cannot create {}", d.display()))?;
+    }
+    crate::image::write_exr(&first, image)
+}
+
+/// Writes the store of the folded `accums` into `dir.partial` (images,
+/// spec.json, summary.json), reads it back, and only then installs it as
+/// `dir.out` (a failure at any point replaces nothing). The one way a
+/// store is finished, for `run` and for `merge`.
+pub(crate) fn publish(
+    p: &Prepared,
+    dir: &OutDir,
+    spec_json: &str,
+    accums: &[Accum],
+    reference: &reference::Reference,
+) -> Result<()> {
+    let (out, partial) = (&dir.out, &dir.partial);
+    let summary = write_store(p, partial, accums, reference)?;
     write_bytes_atomically(&partial.join("spec.json"), spec_json.as_bytes())?;
     summary.write(partial)?;
     // The new store must read back before it replaces anything.
@@ -255,9 +311,7 @@ pub fn run(spec: &Spec, spec_dir: Option<&Path>, opts: &RunOptions) -> Result<Pa
             out.display()
         )
     })?;
-    std::fs::remove_dir_all(&state_dir).ok();
-    dir.install()?;
-    Ok(out.clone())
+    dir.install()
 }
 
 /// Renders (or finds in the cache) the reference of `spec` alone and
