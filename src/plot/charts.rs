@@ -44,16 +44,7 @@ pub(crate) fn axis_format(lo: f64, hi: f64) -> impl Fn(&f64) -> String {
 /// The range of positive finite values, widened by `pad` on a log scale
 /// (a factor), or None.
 fn log_bounds(values: impl IntoIterator<Item = f64>, pad: f64) -> Option<(f64, f64)> {
-    let (mut lo, mut hi) = (f64::INFINITY, 0f64);
-    for v in values {
-        if v.is_finite() && v > 0.0 {
-            lo = lo.min(v);
-            hi = hi.max(v);
-        }
-    }
-    if hi <= 0.0 {
-        return None;
-    }
+    let (lo, hi) = super::positive_extent(values)?;
     if hi <= lo * 1.0001 {
         return Some((lo / 2.0, hi * 2.0));
     }

@@ -255,9 +255,8 @@ pub(crate) fn fmt_num(v: f64) -> String {
     format!("{m:.2}×{}", pow10_label(e))
 }
 
-/// A positive range `[10^floor(log10 lo), 10^ceil(log10 hi)]` around the
-/// positive finite values, or None if there are none.
-pub(crate) fn decade_range(values: impl IntoIterator<Item = f64>) -> Option<(f64, f64)> {
+/// The smallest and largest positive finite values, or None if there are none.
+pub(crate) fn positive_extent(values: impl IntoIterator<Item = f64>) -> Option<(f64, f64)> {
     let (mut lo, mut hi) = (f64::INFINITY, 0f64);
     for v in values {
         if v.is_finite() && v > 0.0 {
@@ -265,9 +264,13 @@ pub(crate) fn decade_range(values: impl IntoIterator<Item = f64>) -> Option<(f64
             hi = hi.max(v);
         }
     }
-    if hi <= 0.0 {
-        return None;
-    }
+    (hi > 0.0).then_some((lo, hi))
+}
+
+/// A positive range `[10^floor(log10 lo), 10^ceil(log10 hi)]` around the
+/// positive finite values, or None if there are none.
+pub(crate) fn decade_range(values: impl IntoIterator<Item = f64>) -> Option<(f64, f64)> {
+    let (lo, hi) = positive_extent(values)?;
     let a = 10f64.powf(lo.log10().floor());
     let mut b = 10f64.powf(hi.log10().ceil());
     if b <= a {
