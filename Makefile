@@ -26,10 +26,12 @@ check: build
 ## `make run`, so the dependency tree built by one is reused by the other
 ## (the first run also builds criterion, a dev-dependency); then the report
 ## viewer in a real headless Chromium (tests/browser/run.sh installs it with
-## apt-get when missing).
+## apt-get when missing); then the cluster test against a real single-node
+## Slurm (tests/slurm/run.sh installs slurm-wlm and munge when missing).
 test:
 	$(CARGO) test --release
 	bash tests/browser/run.sh
+	bash tests/slurm/run.sh
 
 ## Whole-render benchmark (`mislab bench`: paths/s, rays/s, peak RSS per
 ## estimator and thread count, see README "Benchmarks") of the fat-LTO
