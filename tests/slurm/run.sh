@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
-# Cluster test against a real Slurm (no mock), called by `make test` (what .ci/run runs) after
-# `make test`. Brings up a single-node Slurm on this host
+# Cluster test against a real Slurm (no mock), called by `make test` (what
+# .ci/run runs) after the cargo tests. Brings up a single-node Slurm on this host
 # (tests/slurm/cluster.sh) and stops the daemons it started on every exit
 # path. Then:
 #   1. a trivial job array runs every index;
