@@ -21,6 +21,7 @@
 //! deterministic sample/eval/pdf identities and the albedo test.
 
 mod common;
+use common::wo_at;
 
 use glam::DVec3;
 use mislab::material::conductor::fresnel_conductor;
@@ -49,17 +50,6 @@ fn gold(kind: MicrofacetKind, alpha: f32) -> Conductor {
         Rgb::new(0.200438, 0.924033, 1.102212),
         Rgb::new(3.912949, 2.452848, 2.142188),
     )
-}
-
-/// Outgoing direction at polar angle `deg` (negative: below the surface).
-fn wo_at(deg: f32) -> Vec3 {
-    let t = deg.abs().to_radians();
-    let w = spherical_direction(t.cos(), 0.7);
-    if deg < 0.0 {
-        Vec3::new(w.x, w.y, -w.z)
-    } else {
-        w
-    }
 }
 
 fn sample_wi(m: &dyn Bsdf, wo: Vec3, r: &mut Sampler) -> Option<Vec3> {

@@ -10,14 +10,15 @@
 //! Run with `--nocapture` to see the p-values.
 
 mod common;
+use common::wo_at;
 
 use glam::DVec3;
 use mislab::material::dielectric::fresnel_dielectric;
 use mislab::material::phong::phong_albedo;
 use mislab::material::{Bsdf, Dielectric, Diffuse, Mirror, Mode, Phong, Sum};
-use mislab::math::{spherical_direction, Rgb, Vec2, Vec3};
+use mislab::math::{Rgb, Vec2, Vec3};
 use mislab::rng::Sampler;
-use mislab::stats::chi2::{direction_gof, sidak, GofResult};
+use mislab::stats::chi2::{sidak, GofResult};
 
 const ALPHA: f64 = 0.01;
 /// Chi-square tests in this file that must pass.
@@ -28,29 +29,8 @@ fn level() -> f64 {
     sidak(ALPHA, M_TESTS)
 }
 
-/// Outgoing direction at polar angle `deg` (negative: below the surface).
-fn wo_at(deg: f32) -> Vec3 {
-    let t = deg.to_radians();
-    let w = spherical_direction(t.cos(), 0.7);
-    if deg < 0.0 {
-        Vec3::new(w.x, w.y, -w.z)
-    } else {
-        w
-    }
-}
-
 fn gof(m: &dyn Bsdf, wo: Vec3, seed: u64, pdf: &dyn Fn(Vec3) -> f64) -> GofResult {
-    direction_gof(
-        N,
-        80,
-        160,
-        seed,
-        |r| {
-            m.sample(wo, r.next_f32(), r.next_2d(), Mode::Radiance)
-                .map(|s| s.wi)
-        },
-        pdf,
-    )
+    common::bsdf_gof(m, wo, N, seed, pdf)
 }
 
 fn accept(name: &str, r: &GofResult) {

@@ -26,14 +26,14 @@
 
 mod common;
 
-use common::{image_mean, mean_se, sidak, t_test, welch};
+use common::{image_mean, mean_se, sidak, t_test, welch, wo_at};
 use mislab::camera::Camera;
 use mislab::material::{Bsdf, Diffuse, DiffuseTransmission, Mode, RoughDielectric};
-use mislab::math::{spherical_direction, Rgb, Vec3};
+use mislab::math::{Rgb, Vec3};
 use mislab::rng::Sampler;
 use mislab::sampling::{uniform_sphere, uniform_sphere_pdf};
 use mislab::scene::{Emission, SceneBuilder, SceneDefaults};
-use mislab::stats::chi2::{direction_gof, GofResult};
+use mislab::stats::chi2::GofResult;
 use mislab::transport::{render, Estimator, RenderSettings};
 
 const ALPHA: f64 = 0.01;
@@ -45,29 +45,8 @@ fn level() -> f64 {
     sidak(ALPHA, M_TESTS)
 }
 
-/// Outgoing direction at polar angle `deg` (negative: below the surface).
-fn wo_at(deg: f32) -> Vec3 {
-    let t = deg.to_radians();
-    let w = spherical_direction(t.cos().abs(), 0.7);
-    if deg < 0.0 {
-        Vec3::new(w.x, w.y, -w.z)
-    } else {
-        w
-    }
-}
-
 fn gof(m: &dyn Bsdf, wo: Vec3, seed: u64, pdf: &dyn Fn(Vec3) -> f64) -> GofResult {
-    direction_gof(
-        N,
-        80,
-        160,
-        seed,
-        |r| {
-            m.sample(wo, r.next_f32(), r.next_2d(), Mode::Radiance)
-                .map(|s| s.wi)
-        },
-        pdf,
-    )
+    common::bsdf_gof(m, wo, N, seed, pdf)
 }
 
 fn check_gof(name: &str, m: &dyn Bsdf, wo: Vec3, seed: u64) {

@@ -83,3 +83,41 @@ pub fn gof_reject(name: &str, r: &mislab::stats::chi2::GofResult, level: f64) {
         "negative control {name} was not rejected: {r:?}"
     );
 }
+
+/// Outgoing direction at polar angle `deg` (negative: below the surface),
+/// azimuth 0.7 rad, for the material tests.
+pub fn wo_at(deg: f32) -> mislab::math::Vec3 {
+    let w = mislab::math::spherical_direction(deg.abs().to_radians().cos(), 0.7);
+    if deg < 0.0 {
+        mislab::math::Vec3::new(w.x, w.y, -w.z)
+    } else {
+        w
+    }
+}
+
+/// χ² goodness of fit of `m.sample` (radiance mode) at `wo` against `pdf`:
+/// `n` samples on the 80×160 direction grid of `direction_gof`.
+pub fn bsdf_gof(
+    m: &dyn mislab::material::Bsdf,
+    wo: mislab::math::Vec3,
+    n: usize,
+    seed: u64,
+    pdf: &dyn Fn(mislab::math::Vec3) -> f64,
+) -> mislab::stats::chi2::GofResult {
+    mislab::stats::chi2::direction_gof(
+        n,
+        80,
+        160,
+        seed,
+        |r| {
+            m.sample(
+                wo,
+                r.next_f32(),
+                r.next_2d(),
+                mislab::material::Mode::Radiance,
+            )
+            .map(|s| s.wi)
+        },
+        pdf,
+    )
+}
