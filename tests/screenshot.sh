@@ -2,7 +2,7 @@
 # Screenshot of an experiment report in headless Chromium (not run by
 # `cargo test`). Usage:
 #   tests/screenshot.sh [results/X] [out.png]
-# Without a folder, writes the synthetic store of tests/plot.rs (with its
+# Without a folder, writes the synthetic store of tests/it/plot.rs (with its
 # plots) under a temporary directory and shoots that. Installs Debian's
 # `chromium` with apt-get when it is missing and we are root.
 set -eu
@@ -12,7 +12,7 @@ dir=${1:-}
 out=${2:-screenshot.png}
 if [ -z "$dir" ]; then
     tmp=$(mktemp -d)
-    MISLAB_PLOT_OUT="$tmp" cargo test --release --test plot -- --ignored synthetic_store_for_screenshot >&2
+    MISLAB_PLOT_OUT="$tmp" cargo test --release --test it -- --ignored plot::synthetic_store_for_screenshot >&2
     dir="$tmp/results/synthetic"
 fi
 [ -f "$dir/report.html" ] || { echo "no $dir/report.html (run: mislab plot $dir)" >&2; exit 1; }

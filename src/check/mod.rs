@@ -49,7 +49,7 @@
 //! into one block the covariance is second order for sparse splats. Sums
 //! of weighted strategy images use the Cauchy–Schwarz bound (Σ sd)². The
 //! false-positive rate of the whole machinery is measured in
-//! tests/check.rs.
+//! tests/it/check.rs.
 //!
 //! **CLT guard and variance oracle.** A comparison is made only where
 //! each side's relative standard error is at most `max_rel_se` (the
@@ -64,7 +64,7 @@
 //! the balance heuristic's estimate of its second moment ∫ f²/p_m from
 //! the samples of all strategies (`bdpt::oracle_terms`;
 //! `pyramid/<C>/unweighted/second_moment.exr`), which sees those paths
-//! through the strategies that sample them well; tests/oracle.rs checks
+//! through the strategies that sample them well; tests/it/oracle.rs checks
 //! that it equals each strategy's own second moment where all sample
 //! well. The guard judges the larger of the runs' variance and the
 //! oracle's (for a single-technique estimator, the sum over its

@@ -18,7 +18,7 @@
 //! clamp to [0, 1]); `--diff` writes A − B as EXR and `--error-map` the
 //! FLIP map as PNG, like pbrt-v4's `imgtool diff` / `imgtool error`.
 //!
-//! This file is also compiled into `tests/validation.rs` (`#[path]`), so it
+//! This file is also compiled into the integration tests (`tests/it/main.rs`, `#[path]`), so it
 //! depends only on the `mislab` library and external crates.
 
 use std::path::{Path, PathBuf};

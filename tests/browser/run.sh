@@ -1,5 +1,5 @@
 #!/bin/sh
-# The report viewer in headless Chromium (tests/browser.rs): installs
+# The report viewer in headless Chromium (tests/it/browser.rs): installs
 # Debian's chromium and chromium-driver with apt-get when they are
 # missing, then runs the test with MISLAB_BROWSER_REQUIRED=1 so that it
 # fails rather than skips. Without apt-get (and without the browser) it
@@ -16,4 +16,4 @@ if ! command -v chromium >/dev/null || ! command -v chromedriver >/dev/null; the
         exit 0
     fi
 fi
-MISLAB_BROWSER_REQUIRED=1 exec cargo test --release --test browser -- --nocapture
+MISLAB_BROWSER_REQUIRED=1 exec cargo test --release --test it browser:: -- --nocapture

@@ -5,7 +5,7 @@
 //! The sums are f64 ([`PyrSum`], 24 bytes per accumulator: 48 bytes per
 //! pixel per strategy, 72 with the oracle). f32 sums would halve that
 //! (balance+pyramid at 512², 11 vertices: 847 → 439 MB peak), but their
-//! rounding shows: the zero-variance strategies of `tests/furnace.rs`
+//! rounding shows: the zero-variance strategies of `tests/it/furnace.rs`
 //! then miss their closed form by 1e-9 at t ≈ 12.
 
 use rayon::prelude::*;

@@ -12,7 +12,7 @@ use mislab::experiment::shard::{run_shard, shards_dir};
 use mislab::experiment::unit_file;
 use mislab::experiment::{run, RunOptions, Spec};
 
-mod common;
+use crate::common;
 use common::store::contents;
 
 fn tmp(name: &str) -> PathBuf {

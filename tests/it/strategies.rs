@@ -6,7 +6,7 @@
 //! α = 0.01 with Šidák's correction over all strategies; the negative
 //! control (a dropped cosine in C[1,1]) must be rejected.
 
-mod common;
+use crate::common;
 
 use common::{image_mean, sidak, t_test};
 use mislab::scene::builtin::builtin;

@@ -13,7 +13,7 @@
 //! at family-wise α = 0.01. Negative control: the oracle without its
 //! density ratio p_t/p_m (`Defect::OracleWithoutRatio`) must be rejected.
 
-mod common;
+use crate::common;
 
 use common::{sidak, t_test};
 use mislab::scene::builtin::furnace_with;

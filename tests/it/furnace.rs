@@ -8,7 +8,7 @@
 //! controls: the same machinery must reject a dropped connection cosine
 //! and a dropped Russian-roulette factor.
 
-mod common;
+use crate::common;
 
 use common::{image_mean, sidak, t_test};
 use mislab::scene::builtin::furnace_with;

@@ -24,7 +24,7 @@
 //! with a negative control (the target off by 3 %) that must fail. Fixed
 //! seeds.
 
-mod common;
+use crate::common;
 
 use common::{image_mean, mean_se, sidak, t_test, welch, wo_at};
 use mislab::camera::Camera;

@@ -9,7 +9,7 @@
 //! 4.5σ tolerance (two-sided p ≈ 7e-6 each). Fixed seeds throughout.
 //! Run with `--nocapture` to see the p-values.
 
-mod common;
+use crate::common;
 use common::wo_at;
 
 use glam::DVec3;

@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 
 use mislab::experiment::{run, Results, RunOptions, Spec};
 
-mod common;
+use crate::common;
 use common::store::contents;
 
 fn tmp(name: &str) -> PathBuf {

@@ -31,13 +31,8 @@
 //! around the glass egg (two RGB renders at 256 spp differ by 14 % in
 //! that block), so a test would need far more than this file's CI budget.
 
-mod common;
-#[allow(dead_code)]
-#[path = "../src/cli/compare.rs"]
-mod compare;
-#[allow(dead_code)]
-#[path = "common/reference.rs"]
-mod reference;
+use crate::common::reference;
+use crate::compare;
 
 use std::path::{Path, PathBuf};
 

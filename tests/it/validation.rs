@@ -13,13 +13,8 @@
 //! The block arithmetic (box downsampling, block means) is that of `mislab
 //! compare`, compiled in from `src/cli/compare.rs`.
 
-mod common;
-#[allow(dead_code)]
-#[path = "../src/cli/compare.rs"]
-mod compare;
-#[allow(dead_code)]
-#[path = "common/reference.rs"]
-mod reference;
+use crate::common;
+use crate::common::reference;
 
 use std::path::PathBuf;
 

@@ -6,7 +6,7 @@
 //! p below that same per-test level. Fixed seeds throughout.
 //! Run with `--nocapture` to see the p-values.
 
-mod common;
+use crate::common;
 
 use mislab::math::{Vec2, Vec3, PI};
 use mislab::sampling::*;

@@ -1,14 +1,13 @@
 //! Comparison of renders with an independent reference image (Tungsten's
-//! or pbrt-v4's), shared by `tests/validation.rs` and
-//! `tests/validation_pbrt.rs`: the reference's block means at the render's
+//! or pbrt-v4's), shared by `tests/it/validation.rs` and
+//! `tests/it/validation_pbrt.rs`: the reference's block means at the render's
 //! resolution, their noise from the reference's own pixel noise, a
 //! pixel-filter allowance, and the per-quantity test
 //! |ours − ref| ≤ t·sqrt(SE_ours² + SE_ref²) + filter + extra allowance
 //! over the K × K block means and the image mean.
 //!
-//! Needs the test crate to declare `mod common;` and `mod compare;` (the
-//! block arithmetic of `mislab compare`, compiled in from
-//! `src/cli/compare.rs`).
+//! Uses the crate's `compare` module (the block arithmetic of `mislab
+//! compare`, compiled in from `src/cli/compare.rs` by `main.rs`).
 
 use mislab::image::Image;
 use statrs::distribution::{ContinuousCDF, StudentsT};

@@ -20,7 +20,7 @@
 //! Jacobian |det M| / |M w|³ of that map. They are also covered by the
 //! deterministic sample/eval/pdf identities and the albedo test.
 
-mod common;
+use crate::common;
 use common::wo_at;
 
 use glam::DVec3;

@@ -1,0 +1,33 @@
+//! The integration tests, one test binary with a module per subject (one
+//! link of the library instead of one per file; README "Tests").
+//!
+//! Run one subject with `cargo test --release --test it <module>::`, e.g.
+//! `cargo test --release --test it furnace::`. The statistical tests state
+//! their seed and significance level in their own module docs.
+
+mod common;
+#[allow(dead_code)]
+#[path = "../../src/cli/compare.rs"]
+mod compare;
+
+mod browser;
+mod builtin;
+mod bvh;
+mod check;
+mod cli;
+mod conductor;
+mod experiment;
+mod furnace;
+mod lights_camera;
+mod materials;
+mod mis_weights;
+mod oracle;
+mod pbrt;
+mod pbrt_materials;
+mod plot;
+mod sampling;
+mod shard;
+mod store_safety;
+mod strategies;
+mod validation;
+mod validation_pbrt;
