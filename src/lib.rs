@@ -19,6 +19,8 @@
 //! - [`material`]: the [`material::Bsdf`] trait and one file per BSDF
 //!   (`diffuse`, `diffuse_transmission`, `phong`, `mirror`, `dielectric`,
 //!   `rough_dielectric`, `microfacet`, `conductor`, `sum`).
+//! - [`lpe`]: light path expressions over the vertex classes L, D, G, S,
+//!   E, compiled into one automaton (path classes; `parse`, `dfa`).
 //! - [`light`]: diffuse area emitters, light sampling p(y) = L(y)/L.
 //! - [`camera`]: the thin-lens camera, the lens vertex y_0, the importance W_e.
 //! - [`scene`]: shapes, materials, emitters, camera and BVH together;
@@ -77,6 +79,7 @@ pub mod experiment;
 pub mod geometry;
 pub mod image;
 pub mod light;
+pub mod lpe;
 pub mod material;
 pub mod math;
 pub mod metrics;

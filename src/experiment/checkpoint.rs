@@ -49,6 +49,9 @@ pub(crate) struct Accum {
     /// Per pyramid strategy, the runs' variance-oracle second moments
     /// (`RenderOutput::oracle`; only the mean is used).
     pub oracle: Vec<PixelStats>,
+    /// Per path class ("other" last): the runs' class images and their
+    /// squared error against the reference's class image (`with_classes`).
+    pub classes: Vec<(PixelStats, ErrorStats)>,
 }
 
 impl Accum {
@@ -74,7 +77,17 @@ impl Accum {
                 .map(|_| (PixelStats::new(pixels), PixelStats::new(pixels)))
                 .collect(),
             oracle: (0..strategies).map(|_| PixelStats::new(pixels)).collect(),
+            classes: Vec::new(),
         }
+    }
+
+    /// The accumulators of `classes` path classes added.
+    pub(crate) fn with_classes(mut self, classes: usize) -> Accum {
+        let pixels = self.stats.mean.len() / 3;
+        self.classes = (0..classes)
+            .map(|_| (PixelStats::new(pixels), ErrorStats::new(pixels)))
+            .collect();
+        self
     }
 
     fn arrays(&self) -> Vec<&Vec<f64>> {
@@ -89,6 +102,9 @@ impl Accum {
         }
         for o in &self.oracle {
             v.extend([&o.mean, &o.m2]);
+        }
+        for (s, e) in &self.classes {
+            v.extend([&s.mean, &s.m2, &e.sq_err, &e.max]);
         }
         v
     }
@@ -113,7 +129,8 @@ impl Accum {
             .with_context(|| format!("corrupt checkpoint {}", path.display()))?;
         let values = from_bytes(&bytes[nl + 1..]);
         let len = fresh.stats.mean.len();
-        if values.len() != len * (4 + 4 * fresh.pyramid.len() + 2 * fresh.oracle.len()) {
+        let arrays = 4 + 4 * fresh.pyramid.len() + 2 * fresh.oracle.len() + 4 * fresh.classes.len();
+        if values.len() != len * arrays {
             bail!(
                 "checkpoint {} does not match the experiment's size",
                 path.display()
@@ -151,6 +168,18 @@ impl Accum {
                 m2: next(),
             };
         }
+        for (s, e) in fresh.classes.iter_mut() {
+            *s = PixelStats {
+                n,
+                mean: next(),
+                m2: next(),
+            };
+            *e = ErrorStats {
+                n,
+                sq_err: next(),
+                max: next(),
+            };
+        }
         fresh.header = header;
         Ok(fresh)
     }
@@ -172,6 +201,14 @@ pub(crate) fn update(
     }
     for (k, m2) in out.oracle.iter().enumerate() {
         acc.oracle[k].add(m2);
+    }
+    for ((s, e), (img, r)) in acc
+        .classes
+        .iter_mut()
+        .zip(out.classes.iter().zip(&reference.classes))
+    {
+        s.add(img);
+        e.add(img, &r.0);
     }
     let h = &mut acc.header;
     for (l, (_, img, t)) in out.snapshots.iter().enumerate() {

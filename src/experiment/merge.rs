@@ -270,7 +270,7 @@ fn reference_of(found: &Found, opts: &MergeOptions) -> Result<Reference> {
         }
     }
     let est = Estimator::parse(&p.spec.reference.estimator)?;
-    reference::store_rendered(p, &est, &entry, &stats, nonfinite)
+    reference::store_rendered(p, &est, &entry, &stats, &[], nonfinite)
 }
 
 /// Merges `<out>.shards/` into `<out>` and returns `<out>`.

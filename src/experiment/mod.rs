@@ -5,9 +5,11 @@
 //! validated) → `reference` (I*, cached) and `run` (the runs, folded into
 //! `checkpoint::Accum`) → `store` (the images and figures written) →
 //! `results` (the store's layout and its one typed reader); `outdir`
-//! (the output folder: normalised, locked, replaced only when mislab's).
+//! (the output folder: normalised, locked, replaced only when mislab's);
+//! `classes` (the path classes' images and figures).
 
 mod checkpoint;
+pub mod classes;
 pub mod merge;
 pub mod outdir;
 pub mod prepared;

@@ -33,6 +33,8 @@ pub struct Prepared {
     pub strategies: Vec<Strategy>,
     /// Pass counts of the convergence curve: 1, 2, 4, …, spp.
     pub levels: Vec<u32>,
+    /// The spec's path classes, compiled (`lpe`); None without.
+    pub classes: Option<std::sync::Arc<crate::lpe::PathClasses>>,
 }
 
 impl Prepared {
@@ -51,7 +53,9 @@ impl Prepared {
         } else {
             Vec::new()
         };
+        let classes = spec.compiled_classes()?.map(std::sync::Arc::new);
         Ok(Prepared {
+            classes,
             spec: spec.clone(),
             spec_dir: spec_dir.map(Path::to_path_buf),
             scene,
@@ -71,6 +75,11 @@ impl Prepared {
     /// (width, height) of the images.
     pub fn size(&self) -> (u32, u32) {
         (self.settings.width, self.settings.height)
+    }
+
+    /// K + 1 path classes ("other" included), 0 without path classes.
+    pub fn class_count(&self) -> usize {
+        self.classes.as_ref().map_or(0, |c| c.count())
     }
 
     pub fn pixels(&self) -> usize {

@@ -22,13 +22,25 @@ pub struct Reference {
     pub info: ReferenceInfo,
     pub mean: Vec<f64>,
     pub variance: Vec<f64>,
+    /// With path classes: per class ("other" last), the mean and the
+    /// variance of that mean, like `mean` and `variance`; else empty.
+    pub classes: Vec<(Vec<f64>, Vec<f64>)>,
 }
 
 /// Everything the reference depends on, as one line (hashed into the key).
 pub fn key_text(p: &Prepared) -> String {
     let c = &p.scene.camera;
     let r = &p.spec.reference;
-    format!(
+    // path classes extend the key only when there are any, so that the
+    // keys of the references without them stay what they were
+    let classes = match &p.spec.path_classes {
+        v if v.is_empty() => String::new(),
+        v => format!(
+            "|path_classes {}",
+            serde_json::to_string(v).unwrap_or_default()
+        ),
+    };
+    let key = format!(
         "transport {TRANSPORT_VERSION}|scene {}|{}x{}|max_vertices {}|lens {} focus {}|estimator {}|spp {}|batches {}|seed {}",
         p.scene_id,
         c.width,
@@ -40,7 +52,8 @@ pub fn key_text(p: &Prepared) -> String {
         r.spp,
         r.batches,
         p.spec.seed
-    )
+    );
+    key + &classes
 }
 
 fn style(what: &str) -> ProgressStyle {
@@ -56,6 +69,9 @@ pub fn obtain(p: &Prepared, cache: &Path, quiet: bool, force: bool) -> Result<Re
     let spec = &p.spec;
     let (w, h) = p.size();
     if let Some(file) = &spec.reference.path {
+        if p.classes.is_some() {
+            anyhow::bail!("'path_classes' need a rendered reference (its class images): a reference from a file ('reference.path') has none");
+        }
         let path = p.resolve(file);
         let img =
             read_exr(&path).with_context(|| format!("reading the reference {}", path.display()))?;
@@ -81,6 +97,7 @@ pub fn obtain(p: &Prepared, cache: &Path, quiet: bool, force: bool) -> Result<Re
             info,
             mean,
             variance,
+            classes: Vec::new(),
         });
     }
     let entry = cache_entry(p, cache);
@@ -91,7 +108,17 @@ pub fn obtain(p: &Prepared, cache: &Path, quiet: bool, force: bool) -> Result<Re
                 serde_json::from_str(&std::fs::read_to_string(dir.join("info.json"))?)?;
             let mean = flat(&read_exr(&dir.join("mean.exr"))?);
             let variance = flat(&read_exr(&dir.join("variance.exr"))?);
+            let classes = (0..p.class_count())
+                .map(|k| -> Result<(Vec<f64>, Vec<f64>)> {
+                    let d = dir.join(class_dir(k));
+                    Ok((
+                        flat(&read_exr(&d.join("mean.exr"))?),
+                        flat(&read_exr(&d.join("variance.exr"))?),
+                    ))
+                })
+                .collect::<Result<Vec<_>>>()?;
             Ok(Reference {
+                classes,
                 info: ReferenceInfo {
                     source: "cached".into(),
                     ..info
@@ -118,15 +145,21 @@ pub fn obtain(p: &Prepared, cache: &Path, quiet: bool, force: bool) -> Result<Re
     };
     bar.set_message(format!("batches of {per} spp ({})", est.name()));
     let mut stats = PixelStats::new((w * h) as usize);
+    let mut class_stats: Vec<PixelStats> = (0..p.class_count())
+        .map(|_| PixelStats::new((w * h) as usize))
+        .collect();
     let mut nonfinite = 0;
     for k in 0..b {
         let out = render_batch(p, &est, k);
         nonfinite += out.nonfinite;
         stats.add(&out.image);
+        for (s, img) in class_stats.iter_mut().zip(&out.classes) {
+            s.add(img);
+        }
         bar.inc(1);
     }
     bar.finish_and_clear();
-    store_rendered(p, &est, &entry, &stats, nonfinite)
+    store_rendered(p, &est, &entry, &stats, &class_stats, nonfinite)
 }
 
 /// Where the reference of `p` is cached: (key text, key, folder).
@@ -147,12 +180,17 @@ pub(crate) fn render_batch(
 ) -> crate::transport::RenderOutput {
     let per = p.spec.reference.spp / p.spec.reference.batches;
     let seed = hash_key(&[p.spec.seed, hash_str("reference"), k as u64]);
-    render(
-        &p.scene,
-        est,
-        &RenderSettings::new(per, p.max_vertices(), seed),
-        &|_| {},
-    )
+    let settings = RenderSettings {
+        classes: p.classes.clone(),
+        ..RenderSettings::new(per, p.max_vertices(), seed)
+    };
+    render(&p.scene, est, &settings, &|_| {})
+}
+
+/// The folder of path class `k` in a reference's cache entry and in the
+/// store: `classes/c<k>`.
+pub fn class_dir(k: usize) -> String {
+    format!("classes/c{k}")
 }
 
 /// Writes the folded batches into the cache `entry` and returns the
@@ -162,6 +200,7 @@ pub(crate) fn store_rendered(
     est: &Estimator,
     entry: &(String, String, PathBuf),
     stats: &PixelStats,
+    class_stats: &[PixelStats],
     nonfinite: u64,
 ) -> Result<Reference> {
     let (text, key, dir) = entry;
@@ -184,6 +223,25 @@ pub(crate) fn store_rendered(
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     write_exr(&dir.join("mean.exr"), &mean_img)?;
     write_exr(&dir.join("variance.exr"), &to_image(w, h, &variance))?;
+    let mut classes = Vec::new();
+    for (k, s) in class_stats.iter().enumerate() {
+        let d = dir.join(class_dir(k));
+        std::fs::create_dir_all(&d).with_context(|| format!("cannot create {}", d.display()))?;
+        let (m, v) = (
+            to_image(w, h, &s.mean),
+            to_image(
+                w,
+                h,
+                &s.variance()
+                    .iter()
+                    .map(|v| v / b as f64)
+                    .collect::<Vec<_>>(),
+            ),
+        );
+        write_exr(&d.join("mean.exr"), &m)?;
+        write_exr(&d.join("variance.exr"), &v)?;
+        classes.push((flat(&m), flat(&v)));
+    }
     write_bytes_atomically(&dir.join("key.txt"), text.as_bytes())?;
     // info.json last: its presence marks a complete cache entry
     write_bytes_atomically(
@@ -196,6 +254,7 @@ pub(crate) fn store_rendered(
         info,
         mean: flat(&mean_img),
         variance: flat(&to_image(w, h, &variance)),
+        classes,
     })
 }
 

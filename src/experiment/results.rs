@@ -8,6 +8,7 @@
 //! estimators/<slug>/run0.exr             the first run's image alone
 //! pyramid/<C[i,j]>/{unweighted,weighted}/{mean,variance}.exr, pyramid/<C[i,j]>/weight.exr
 //! pyramid/<C[i,j]>/unweighted/second_moment.exr
+//! classes/c<k>/reference/{mean,variance}.exr, classes/c<k>/estimators/<slug>/{mean,variance}.exr
 //! ```
 //! `variance` is the variance of ONE run's estimate, s²_p = Σ_r (I_{p,r} −
 //! m_p)² / (R − 1); the reference's `variance` is that of its mean.
@@ -215,6 +216,11 @@ pub struct Summary {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub pyramid: Option<PyramidSummary>,
     pub timings_note: String,
+    /// With the spec's `path_classes`: per class ("other" last) the
+    /// figures of the reference and of every estimator
+    /// (`experiment::classes`); absent without.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub path_classes: Vec<super::classes::ClassSummary>,
 }
 
 impl Summary {

@@ -90,6 +90,15 @@ pub fn memory_estimate(pixels: usize, estimators: usize, strategies: usize) -> u
     est + pyr + px * 2 * 24
 }
 
+/// Memory the path classes add, in bytes: per class and pixel, for every
+/// estimator the class image's mean, M2, squared error and largest sample
+/// (4 × 24 bytes), and once the reference's class mean and variance (2 ×
+/// 24; 2 × 24 more while it renders), the render's f64 class sum (24) and
+/// its f32 image (12).
+pub fn class_memory_estimate(pixels: usize, estimators: usize, classes: usize) -> u64 {
+    pixels as u64 * classes as u64 * (96 * estimators as u64 + 4 * 24 + 24 + 12)
+}
+
 /// The memory ceiling when `--max-memory` is not given: 80 % of the
 /// physical memory (`MemTotal` of `/proc/meminfo`), None where unknown.
 pub fn default_memory_limit_mib() -> Option<u64> {
@@ -115,7 +124,9 @@ pub fn run(spec: &Spec, spec_dir: Option<&Path>, opts: &RunOptions) -> Result<Pa
     let (w, h) = p.size();
     let pixels = p.pixels();
     let (ests, strategies) = (&p.estimators, &p.strategies);
-    let mem = memory_estimate(pixels, ests.len(), strategies.len());
+    let classes = p.class_count();
+    let class_mem = class_memory_estimate(pixels, ests.len(), classes);
+    let mem = memory_estimate(pixels, ests.len(), strategies.len()) + class_mem;
     let mib = mem.div_ceil(1 << 20);
     if !opts.quiet {
         eprintln!(
@@ -131,6 +142,19 @@ pub fn run(spec: &Spec, spec_dir: Option<&Path>, opts: &RunOptions) -> Result<Pa
             if spec.pyramid { format!(", pyramid of {} strategies", strategies.len()) } else { String::new() },
             mib
         );
+        if classes > 0 {
+            eprintln!(
+                "path classes: {classes} ({} and \"other\") x {} estimators, {} MiB of the accumulators",
+                spec.path_classes.join(", "),
+                ests.len(),
+                class_mem.div_ceil(1 << 20)
+            );
+        }
+        if let Some(c) = &p.classes {
+            for w in c.warnings(max_vertices) {
+                eprintln!("warning: {w}");
+            }
+        }
     }
     if !opts.quiet {
         for e in ests {
@@ -181,7 +205,7 @@ pub fn run(spec: &Spec, spec_dir: Option<&Path>, opts: &RunOptions) -> Result<Pa
             0
         };
         let ckpt = state_dir.join(format!("{}.ckpt", slug(&name)));
-        let mut acc = Accum::new(&spec_hash, pixels, lv.len(), nstrat);
+        let mut acc = Accum::new(&spec_hash, pixels, lv.len(), nstrat).with_classes(classes);
         if opts.resume && ckpt.is_file() {
             acc = Accum::load(&ckpt, acc)?;
             if acc.header.spec_hash != spec_hash {
@@ -245,6 +269,7 @@ pub(crate) fn render_run(
     let seed = hash_key(&[p.spec.seed, hash_str(&est.name()), r as u64]);
     let mut st = RenderSettings::new(p.spec.spp, p.max_vertices(), seed);
     st.snapshots = p.levels.clone();
+    st.classes = p.classes.clone();
     #[cfg(feature = "negative-controls")]
     {
         st.defect = opts.defect;

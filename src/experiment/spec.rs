@@ -101,6 +101,11 @@ pub struct Spec {
     /// ε of relMSE = MSE / (I*² + ε).
     #[serde(default = "default_epsilon")]
     pub epsilon: f64,
+    /// Light path expressions, light to eye (`lpe`, README "Path
+    /// classes"): every estimate is also split into these classes, first
+    /// match wins, plus the implicit class "other".
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub path_classes: Vec<String>,
 }
 
 impl Spec {
@@ -155,7 +160,19 @@ impl Spec {
         if !(self.epsilon > 0.0 && self.epsilon.is_finite()) {
             bail!("'epsilon' must be positive");
         }
+        self.compiled_classes()?;
         Ok(())
+    }
+
+    /// The compiled `path_classes`, None when there are none; a malformed
+    /// expression is an error with its column.
+    pub fn compiled_classes(&self) -> Result<Option<crate::lpe::PathClasses>> {
+        if self.path_classes.is_empty() {
+            return Ok(None);
+        }
+        crate::lpe::PathClasses::compile(&self.path_classes)
+            .context("in 'path_classes'")
+            .map(Some)
     }
 
     /// The estimators, parsed.
@@ -237,6 +254,18 @@ mod tests {
             "u.json"
         )
         .is_err());
+        let e = format!(
+            "{:#}",
+            Spec::parse(
+                r#"{"name":"t","scene":"furnace","estimators":["pt"],"spp":4,"path_classes":["L D+ E","L (S E"]}"#,
+                "u.json"
+            )
+            .unwrap_err()
+        );
+        assert!(
+            e.contains("path_classes[1]") && e.contains("column 3: '(' is never closed"),
+            "{e}"
+        );
         assert!(Spec::parse(
             r#"{"name":"t","scene":"furnace","estimators":["bdpt","balance"],"spp":4}"#,
             "u.json"

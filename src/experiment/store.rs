@@ -15,21 +15,21 @@ use super::results::{
     SCHEMA_VERSION,
 };
 use crate::image::Image;
-use crate::stats::accum::to_image;
+use crate::stats::accum::{to_image, ErrorStats};
 
 /// Writes an EXR, creating its folder.
-fn write_exr(path: &Path, img: &Image) -> Result<()> {
+pub(crate) fn write_exr(path: &Path, img: &Image) -> Result<()> {
     if let Some(d) = path.parent() {
         std::fs::create_dir_all(d).with_context(|| format!("cannot create {}", d.display()))?;
     }
     crate::image::write_exr(path, img)
 }
 
-fn mean_of(v: &[f64]) -> f64 {
+pub(crate) fn mean_of(v: &[f64]) -> f64 {
     v.iter().sum::<f64>() / v.len().max(1) as f64
 }
 
-fn channel_means(v: &[f64]) -> [f64; 3] {
+pub(crate) fn channel_means(v: &[f64]) -> [f64; 3] {
     let n = (v.len() / 3).max(1) as f64;
     let mut m = [0.0; 3];
     for c in v.chunks_exact(3) {
@@ -47,6 +47,52 @@ pub(crate) fn median(v: &[f64]) -> f64 {
         0 => 0.0,
         n if n % 2 == 1 => s[n / 2],
         n => 0.5 * (s[n / 2 - 1] + s[n / 2]),
+    }
+}
+
+/// The per-pixel error figures of one image's runs against a reference:
+/// MSE, relMSE = MSE / (I*² + ε), bias m − I*, and the standard error of
+/// the mean bias over pixels, taking pixels as independent:
+/// sqrt(Σ (s²_p/R + var I*_p)) / P.
+pub(crate) struct PixelFigures {
+    pub mse: Vec<f64>,
+    pub relmse: Vec<f64>,
+    pub bias: Vec<f64>,
+    pub bias_se: f64,
+}
+
+/// [`PixelFigures`] of the runs' `mean` and one-run `variance`, their
+/// squared errors `err` against `ref_mean` (variance of that mean
+/// `ref_var`), with ε = `eps`.
+pub(crate) fn pixel_figures(
+    mean: &[f64],
+    variance: &[f64],
+    err: &ErrorStats,
+    ref_mean: &[f64],
+    ref_var: &[f64],
+    eps: f64,
+) -> PixelFigures {
+    let r = err.n as f64;
+    let mse: Vec<f64> = err.sq_err.iter().map(|s| s / r).collect();
+    let relmse: Vec<f64> = mse
+        .iter()
+        .zip(ref_mean)
+        .map(|(m, i)| m / (i * i + eps))
+        .collect();
+    let bias: Vec<f64> = mean.iter().zip(ref_mean).map(|(m, i)| m - i).collect();
+    let p = bias.len() as f64;
+    let bias_se = (variance
+        .iter()
+        .zip(ref_var)
+        .map(|(s, v)| s / r + v)
+        .sum::<f64>())
+    .sqrt()
+        / p;
+    PixelFigures {
+        mse,
+        relmse,
+        bias,
+        bias_se,
     }
 }
 
@@ -73,35 +119,25 @@ pub(crate) fn write_store(
         let r = acc.header.runs_done as f64;
         let base = dir.join("estimators").join(slug(&name));
         let variance = acc.stats.variance();
-        let mse: Vec<f64> = acc.err.sq_err.iter().map(|s| s / r).collect();
-        let relmse: Vec<f64> = mse
-            .iter()
-            .zip(&reference.mean)
-            .map(|(m, i)| m / (i * i + eps))
-            .collect();
-        let bias: Vec<f64> = acc
-            .stats
-            .mean
-            .iter()
-            .zip(&reference.mean)
-            .map(|(m, i)| m - i)
-            .collect();
+        let PixelFigures {
+            mse,
+            relmse,
+            bias,
+            bias_se,
+        } = pixel_figures(
+            &acc.stats.mean,
+            &variance,
+            &acc.err,
+            &reference.mean,
+            &reference.variance,
+            eps,
+        );
         write_exr(&base.join("mean.exr"), &img(&acc.stats.mean))?;
         write_exr(&base.join("variance.exr"), &img(&variance))?;
         write_exr(&base.join("mse.exr"), &img(&mse))?;
         write_exr(&base.join("relmse.exr"), &img(&relmse))?;
         write_exr(&base.join("bias.exr"), &img(&bias))?;
         write_exr(&base.join("max_sample.exr"), &img(&acc.err.max))?;
-        // The standard error of the mean bias over pixels, taking pixels
-        // as independent: sqrt(Σ (s²_p/R + var I*_p)) / P.
-        let p = bias.len() as f64;
-        let bias_se = (variance
-            .iter()
-            .zip(&reference.variance)
-            .map(|(s, v)| s / r + v)
-            .sum::<f64>())
-        .sqrt()
-            / p;
         let image_scale = mean_of(&acc.stats.mean).abs().max(1e-12);
         let max_sample_ratio = acc
             .err
@@ -241,5 +277,6 @@ pub(crate) fn write_store(
         estimators: summaries,
         pyramid,
         timings_note,
+        path_classes: super::classes::write_classes(p, dir, accums, reference)?,
     })
 }

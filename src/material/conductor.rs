@@ -8,7 +8,7 @@
 //! wi = reflect(wo, h), pdf = D_wo(h) / (4 |wo·h|). The directional albedo
 //! ∫ f |cos θi| dωi is tabulated at construction over √|cos θo| and
 //! linearly interpolated.
-use super::{Bsdf, BsdfSample, Microfacet, MicrofacetKind, Mode};
+use super::{Bsdf, BsdfSample, Microfacet, MicrofacetKind, Mode, VertexClass};
 use crate::math::{Rgb, Vec2, Vec3};
 use glam::DVec3;
 
@@ -304,6 +304,9 @@ impl Bsdf for Conductor {
 
     fn is_delta(&self) -> bool {
         false
+    }
+    fn class_at(&self, _wo: Vec3, _wi: Vec3) -> VertexClass {
+        VertexClass::G
     }
 
     fn name(&self) -> &'static str {

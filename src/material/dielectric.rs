@@ -9,7 +9,7 @@
 //! and 1/η² in `Mode::Radiance` (radiance is compressed into the denser
 //! medium's smaller solid angle).
 use super::mirror::reflect_z;
-use super::{Bsdf, BsdfSample, Mode};
+use super::{Bsdf, BsdfSample, Mode, VertexClass};
 use crate::math::{Rgb, Vec2, Vec3};
 
 #[derive(Clone, Debug)]
@@ -112,6 +112,9 @@ impl Bsdf for Dielectric {
     }
     fn is_delta(&self) -> bool {
         true
+    }
+    fn class_at(&self, _wo: Vec3, _wi: Vec3) -> VertexClass {
+        VertexClass::S
     }
     fn name(&self) -> &'static str {
         "dielectric"

@@ -1,6 +1,6 @@
 //! Lambertian diffuse reflection D: f = ρ/π, cosine-weighted sampling.
 //! Two-sided: reflects on the side of `wo`.
-use super::{Bsdf, BsdfSample, Mode};
+use super::{Bsdf, BsdfSample, Mode, VertexClass};
 use crate::math::{Rgb, Vec2, Vec3, INV_PI};
 use crate::sampling::cosine_hemisphere;
 
@@ -58,6 +58,9 @@ impl Bsdf for Diffuse {
     }
     fn is_delta(&self) -> bool {
         false
+    }
+    fn class_at(&self, _wo: Vec3, _wi: Vec3) -> VertexClass {
+        VertexClass::D
     }
     fn name(&self) -> &'static str {
         "diffuse"

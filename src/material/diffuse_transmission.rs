@@ -7,7 +7,7 @@
 //! (P_R = ½ when both are zero), transmission otherwise, each a cosine
 //! lobe about the normal on its side: p(wi) = P_R |cos θi|/π on `wo`'s side,
 //! (1 − P_R) |cos θi|/π on the other. Directional albedo R + T.
-use super::{Bsdf, BsdfSample, Mode};
+use super::{Bsdf, BsdfSample, Mode, VertexClass};
 use crate::math::{channel_mean, Rgb, Vec2, Vec3, INV_PI};
 use crate::sampling::cosine_hemisphere;
 
@@ -95,6 +95,9 @@ impl Bsdf for DiffuseTransmission {
     }
     fn is_delta(&self) -> bool {
         false
+    }
+    fn class_at(&self, _wo: Vec3, _wi: Vec3) -> VertexClass {
+        VertexClass::D
     }
     fn name(&self) -> &'static str {
         "diffusetransmission"

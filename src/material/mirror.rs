@@ -1,6 +1,6 @@
 //! Ideal mirror S_M (delta BRDF) with RGB reflectance, no Fresnel.
 //! Two-sided: reflects on the side of `wo`.
-use super::{Bsdf, BsdfSample, Mode};
+use super::{Bsdf, BsdfSample, Mode, VertexClass};
 use crate::math::{Rgb, Vec2, Vec3};
 
 #[derive(Clone, Debug)]
@@ -45,6 +45,9 @@ impl Bsdf for Mirror {
     }
     fn is_delta(&self) -> bool {
         true
+    }
+    fn class_at(&self, _wo: Vec3, _wi: Vec3) -> VertexClass {
+        VertexClass::S
     }
     fn name(&self) -> &'static str {
         "mirror"

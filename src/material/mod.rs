@@ -37,6 +37,16 @@ pub use sum::Sum;
 
 use crate::math::{Rgb, Vec2, Vec3};
 
+/// Heckbert's vertex classes of a scattering event: diffuse, glossy,
+/// specular (delta). L and E, the path's end points, are not material
+/// classes (`lpe::Symbol`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum VertexClass {
+    D,
+    G,
+    S,
+}
+
 /// Which quantity a walk carries: radiance (eye subpath) or importance
 /// (light subpath). Only refraction treats them differently (the 1/η²
 /// radiance scaling, pbrt-v4's `TransportMode`).
@@ -74,6 +84,20 @@ pub trait Bsdf: Send + Sync + std::fmt::Debug {
     fn albedo(&self, wo: Vec3) -> Rgb;
     /// True when every lobe is a delta (mirror, smooth dielectric).
     fn is_delta(&self) -> bool;
+    /// Heckbert's class of the scattering event at a vertex of this
+    /// material (src/lpe, README "Path classes"), for the path through it
+    /// with `wo` towards the eye end and `wi` towards the light end (local
+    /// frame). Every material but [`Sum`] has one class and ignores the
+    /// directions: Lambert and diffuse transmission D; Phong, the rough
+    /// conductor and the rough dielectric G at every roughness (no
+    /// threshold: S means a delta lobe, the paths no connection can make);
+    /// the mirror and the smooth dielectric S.
+    fn class_at(&self, wo: Vec3, wi: Vec3) -> VertexClass;
+    /// True when [`Bsdf::class_at`] depends on the directions (a [`Sum`]):
+    /// only then does a classifier compute them.
+    fn class_depends_on_directions(&self) -> bool {
+        false
+    }
     /// Short name for listings ("diffuse", "phong", ...).
     fn name(&self) -> &'static str;
 }

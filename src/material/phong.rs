@@ -9,7 +9,7 @@
 //! directional albedo depends on θo: it is tabulated at construction over
 //! cos θo by deterministic quadrature ([`phong_albedo`]) and interpolated.
 use super::mirror::reflect_z;
-use super::{Bsdf, BsdfSample, Mode};
+use super::{Bsdf, BsdfSample, Mode, VertexClass};
 use crate::math::{Frame, Rgb, Vec2, Vec3};
 use crate::sampling::{power_cosine, power_cosine_pdf};
 
@@ -189,6 +189,9 @@ impl Bsdf for Phong {
     }
     fn is_delta(&self) -> bool {
         false
+    }
+    fn class_at(&self, _wo: Vec3, _wi: Vec3) -> VertexClass {
+        VertexClass::G
     }
     fn name(&self) -> &'static str {
         "phong"

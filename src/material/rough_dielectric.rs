@@ -22,7 +22,7 @@
 //! - `albedo` returns 1, an upper bound (single scattering loses energy
 //!   at high roughness): it only sets the continuation probability.
 use super::dielectric::fresnel_dielectric;
-use super::{Bsdf, BsdfSample, Microfacet, MicrofacetKind, Mode};
+use super::{Bsdf, BsdfSample, Microfacet, MicrofacetKind, Mode, VertexClass};
 use crate::math::{Rgb, Vec2, Vec3};
 
 #[derive(Clone, Debug)]
@@ -187,6 +187,9 @@ impl Bsdf for RoughDielectric {
     }
     fn is_delta(&self) -> bool {
         false
+    }
+    fn class_at(&self, _wo: Vec3, _wi: Vec3) -> VertexClass {
+        VertexClass::G
     }
     fn name(&self) -> &'static str {
         "roughdielectric"

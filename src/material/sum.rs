@@ -5,7 +5,10 @@
 //! Lobe k is chosen with probability q_k = max_channel(a_k(wo)) / Σ_j
 //! max_channel(a_j(wo)) (uniform when all albedos are zero); the returned
 //! density is the mixture Σ_k q_k p_k(wi) and the value the full Σ_k f_k.
-use super::{Bsdf, BsdfSample, Mode};
+//!
+//! Its vertex class (`Bsdf::class_at`) is that of the lobe with the
+//! largest value for the path's directions.
+use super::{Bsdf, BsdfSample, Mode, VertexClass};
 use crate::math::{max_channel, Rgb, Vec2, Vec3};
 
 #[derive(Debug)]
@@ -128,6 +131,26 @@ impl Bsdf for Sum {
     }
     fn is_delta(&self) -> bool {
         false
+    }
+    /// The class of the lobe with the largest value max_c f_k(wo, wi) for
+    /// the path's own directions (the first such lobe on a tie; the first
+    /// lobe when every value is zero). A function of the path alone, not of
+    /// how it was sampled: every strategy that produces the path gives it
+    /// the same class, so every estimator estimates the same class integral
+    /// and the classes stay a partition (README "Path classes").
+    fn class_at(&self, wo: Vec3, wi: Vec3) -> VertexClass {
+        let mut best = (f32::NEG_INFINITY, 0);
+        for (k, l) in self.lobes.iter().enumerate() {
+            let f = max_channel(l.eval(wo, wi, Mode::Radiance));
+            if f > best.0 {
+                best = (f, k);
+            }
+        }
+        let k = if best.0 > 0.0 { best.1 } else { 0 };
+        self.lobes[k].class_at(wo, wi)
+    }
+    fn class_depends_on_directions(&self) -> bool {
+        true
     }
     fn name(&self) -> &'static str {
         "sum"

@@ -22,6 +22,7 @@ use crate::math::{Frame, Rgb, Vec3};
 use crate::rng::Sampler;
 use crate::scene::NO_LIGHT;
 
+use super::classes::classify;
 #[cfg(feature = "negative-controls")]
 pub use super::defect::Defect;
 use super::mis::{can_produce, strategy_densities, weight, weight_ratio, PathDensities};
@@ -207,7 +208,7 @@ fn all_strategies(plan: &Plan, d: &mut Densities) {
 /// `plan.needs_densities()`, the recursive weight `rec` when the plan has a
 /// heuristic, the subpaths in `light` and `eye`, `lens`: the lens vertex of
 /// a light walk that crossed it) to the sink: weight, injected defects and
-/// audit (tests), oracle.
+/// audit (tests), oracle, path class (`Plan::classes`).
 #[allow(clippy::too_many_arguments)]
 fn emit(
     plan: &Plan,
@@ -240,7 +241,13 @@ fn emit(
     if plan.oracle {
         oracle_terms(plan, d, st.s(), splat, value, sink);
     }
-    sink.add(st, splat, value, w);
+    match plan.classes {
+        Some(c) => {
+            let class = classify(plan, c, _light, _eye, st, _lens.as_ref());
+            sink.add_in_class(class, st, splat, value, w)
+        }
+        None => sink.add(st, splat, value, w),
+    }
 }
 
 /// The variance oracle of `check` (src/check/mod.rs): the sample x_t of

@@ -7,6 +7,7 @@
 //! hooks below are the identity without it, so the shipped binary has no
 //! defect branches, and no spec or flag can set a defect.
 
+use crate::material::VertexClass;
 use crate::math::Rgb;
 
 use super::plan::Plan;
@@ -31,6 +32,9 @@ pub enum Defect {
     /// Recursive weights of C_{i,j}, i ≥ 1, with the walk's stale p←(x_{i−1})
     /// instead of the one the connection to y_j gives (`recursive`).
     StaleReverseDensity,
+    /// Path classes: a specular (S) vertex counted as diffuse (D)
+    /// (`classes::classify`).
+    ClassSpecularAsDiffuse,
 }
 
 impl Plan<'_> {
@@ -86,5 +90,16 @@ impl Plan<'_> {
             return false;
         }
         true
+    }
+
+    /// The class of a scattering vertex as the path classes see it
+    /// (`ClassSpecularAsDiffuse`).
+    #[inline(always)]
+    pub(super) fn injected_class(&self, class: VertexClass) -> VertexClass {
+        #[cfg(feature = "negative-controls")]
+        if self.defect == Defect::ClassSpecularAsDiffuse && class == VertexClass::S {
+            return VertexClass::D;
+        }
+        class
     }
 }

@@ -6,9 +6,11 @@
 //! strategy type C_{i,j} (`strategy`), the estimator names
 //! (`estimator`), what a render asks of the strategies (`plan`), the render
 //! loop with its film (`render`) and the fault injection of the negative
-//! controls (`defect`, feature `negative-controls`).
+//! controls (`defect`, feature `negative-controls`) and the path class of
+//! a contribution (`classes`, README "Path classes").
 
 pub mod bdpt;
+mod classes;
 pub mod defect;
 pub mod estimator;
 pub mod mis;

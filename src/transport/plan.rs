@@ -3,6 +3,7 @@
 //! and the [`Sink`] the contributions go to. The deliberate defects of the
 //! negative-control tests are in `defect` (feature `negative-controls`).
 
+use crate::lpe::PathClasses;
 use crate::math::Rgb;
 use crate::scene::Scene;
 
@@ -35,6 +36,19 @@ pub trait Sink {
     /// sample of another (or the same) strategy landing in pixel `splat`
     /// (None: the sample's own pixel). See `bdpt::oracle_terms`.
     fn second_moment(&mut self, _st: Strategy, _splat: Option<u32>, _m2: [f64; 3]) {}
+
+    /// Instead of `add` when `Plan::classes` is set: the same contribution,
+    /// of path class `class` (`classes::classify`).
+    fn add_in_class(
+        &mut self,
+        _class: usize,
+        st: Strategy,
+        splat: Option<u32>,
+        value: Rgb,
+        weight: f64,
+    ) {
+        self.add(st, splat, value, weight)
+    }
 }
 
 /// What one render needs to know about the estimator, precomputed.
@@ -62,6 +76,8 @@ pub struct Plan<'a> {
     /// A deliberate defect (negative-control tests only).
     #[cfg(feature = "negative-controls")]
     pub defect: Defect,
+    /// Split every contribution by path class (`Sink::add_in_class`).
+    pub classes: Option<&'a PathClasses>,
 }
 
 impl<'a> Plan<'a> {
@@ -86,6 +102,7 @@ impl<'a> Plan<'a> {
             oracle: false,
             #[cfg(feature = "negative-controls")]
             defect: Defect::None,
+            classes: None,
         };
         for st in Strategy::up_to(p.max_vertices) {
             if p.needs(st) {

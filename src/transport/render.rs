@@ -23,6 +23,7 @@
 use rayon::prelude::*;
 
 use crate::image::Image;
+use crate::lpe::PathClasses;
 use crate::math::Rgb;
 use crate::rng::Sampler;
 use crate::scene::Scene;
@@ -33,7 +34,9 @@ use super::bdpt::{sample_pixel, Plan, Scratch, Sink};
 use super::strategy::Strategy;
 use super::Estimator;
 
+mod classes;
 mod pyramid;
+use classes::{ClassFilm, ClassSplat};
 use pyramid::{add_term, add_value, scaled, written_zeros, PyrSum, PyramidFilm, NO_SLOT};
 
 /// Rows per tile.
@@ -59,6 +62,8 @@ pub struct RenderSettings {
     /// `negative-controls`); no spec or flag can set it.
     #[cfg(feature = "negative-controls")]
     pub defect: Defect,
+    /// Also accumulate the image of every path class (`lpe`); None: no split.
+    pub classes: Option<std::sync::Arc<PathClasses>>,
 }
 
 impl RenderSettings {
@@ -72,6 +77,7 @@ impl RenderSettings {
             snapshots: Vec::new(),
             #[cfg(feature = "negative-controls")]
             defect: Defect::None,
+            classes: None,
         }
     }
 }
@@ -92,6 +98,9 @@ pub struct RenderOutput {
     /// (passes, image after that many passes, seconds since the start),
     /// for each requested snapshot.
     pub snapshots: Vec<(u32, Image, f64)>,
+    /// With `RenderSettings::classes`: the image of each path class (K + 1,
+    /// "other" last), whose sum is `image` to the last rounding; else empty.
+    pub classes: Vec<Image>,
 }
 
 /// The strategies of the pyramid in a fixed order: n = 2..=max, s = 0..=n
@@ -135,6 +144,10 @@ struct TileAcc {
     pyramid_splats: Vec<Vec<PyrSplat>>,
     /// Second-moment splats by destination tile (with the oracle).
     oracle_splats: Vec<Vec<OracleSplat>>,
+    /// With path classes: eye-side sums per own pixel and class, and the
+    /// class splats by destination tile (`classes`).
+    class_own: Vec<[f64; 3]>,
+    class_splats: Vec<Vec<ClassSplat>>,
     nonfinite: u64,
     rays: u64,
 }
@@ -174,9 +187,34 @@ struct TileSink<'a> {
     slot_of: &'a [u16],
     slots: usize,
     stride: usize,
+    /// Path classes K (0: no split).
+    classes: usize,
 }
 
 impl Sink for TileSink<'_> {
+    /// `add`, and the film's value (the weighted contribution, when the
+    /// film gets it) to its class.
+    fn add_in_class(
+        &mut self,
+        class: usize,
+        st: Strategy,
+        splat: Option<u32>,
+        value: Rgb,
+        weight: f64,
+    ) {
+        self.add(st, splat, value, weight);
+        let weighted = value * weight as f32;
+        if !value.is_finite() || !weighted.is_finite() || weight == 0.0 || weighted == Rgb::ZERO {
+            return;
+        }
+        let dest = splat.map(|p| {
+            let p = p as usize;
+            (p / self.tile_pixels, (p % self.tile_pixels) as u32)
+        });
+        let (k, own) = (self.classes, self.own_index);
+        self.acc.add_class(k, class, own, dest, weighted);
+    }
+
     fn second_moment(&mut self, st: Strategy, splat: Option<u32>, m2: [f64; 3]) {
         if !m2.iter().all(|x| x.is_finite()) {
             self.acc.nonfinite += 1;
@@ -336,6 +374,7 @@ struct RenderContext<'a> {
     slot_of: &'a [u16],
     slots: usize,
     stride: usize,
+    classes: usize,
 }
 
 impl RenderContext<'_> {
@@ -349,6 +388,9 @@ impl RenderContext<'_> {
         let (y0, y1) = (t * TILE_ROWS, ((t + 1) * TILE_ROWS).min(h));
         let TileWork { acc, scratch } = work;
         acc.clear(((y1 - y0) * w) as usize, self.ntiles);
+        if self.classes > 0 {
+            acc.clear_classes(((y1 - y0) * w) as usize, self.ntiles, self.classes);
+        }
         let block = self.slots * self.stride;
         for py in y0..y1 {
             for px in 0..w {
@@ -366,6 +408,7 @@ impl RenderContext<'_> {
                     slot_of: self.slot_of,
                     slots: self.slots,
                     stride: self.stride,
+                    classes: self.classes,
                 };
                 acc.rays += sample_pixel(self.plan, &mut sampler, px, py, scratch, &mut sink);
             }
@@ -393,6 +436,7 @@ pub fn render(
         plan.defect = settings.defect;
     }
     plan.oracle = settings.pyramid && settings.oracle;
+    plan.classes = settings.classes.as_deref();
     let strategies = if settings.pyramid {
         pyramid_strategies(settings.max_vertices)
     } else {
@@ -406,6 +450,7 @@ pub fn render(
     let tile_pixels = (TILE_ROWS * w) as usize;
     let mut pyr = PyramidFilm::new(&plan, &strategies, w, h, plan.oracle);
     let (slots, stride) = (pyr.slots, pyr.stride);
+    let mut class_film = ClassFilm::new(npix, plan.classes.map_or(0, |c| c.count()));
     let ctx = RenderContext {
         plan: &plan,
         seed: settings.seed,
@@ -415,6 +460,7 @@ pub fn render(
         slot_of: &pyr.slot_of.clone(),
         slots,
         stride,
+        classes: class_film.classes,
     };
     let mut works: Vec<TileWork> = (0..ntiles).map(|_| TileWork::default()).collect();
 
@@ -435,6 +481,7 @@ pub fn render(
             .enumerate()
             .with_max_len(1)
             .for_each(|(d, (film, pyramid))| merge_into(d, film, pyramid, &works, slots, stride));
+        class_film.merge(&works, tile_pixels);
         for work in &works {
             nonfinite += work.acc.nonfinite;
             rays += work.acc.rays;
@@ -471,6 +518,7 @@ pub fn render(
         notes,
         rays,
         snapshots,
+        classes: class_film.images(w, h, scale),
     }
 }
 

@@ -311,6 +311,9 @@ fn build_12x12(b: SceneBuilder, eye: Vec3, target: Vec3, fov: f32) -> mislab::sc
 struct RadianceOnly(RoughDielectric);
 
 impl Bsdf for RadianceOnly {
+    fn class_at(&self, wo: Vec3, wi: Vec3) -> mislab::material::VertexClass {
+        self.0.class_at(wo, wi)
+    }
     fn eval(&self, wo: Vec3, wi: Vec3, _mode: Mode) -> Rgb {
         self.0.eval(wo, wi, Mode::Radiance)
     }

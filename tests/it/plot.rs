@@ -260,6 +260,7 @@ fn synthetic(dir: &Path, check: bool) -> Summary {
             pass_per_run_s: vec![0.5; RUNS as usize],
         }),
         timings_note: "synthetic".into(),
+        path_classes: Vec::new(),
     };
     fs::write(
         dir.join("summary.json"),
