@@ -65,6 +65,17 @@ pub struct CheckInput {
     pub furnace: Option<Furnace>,
     /// Things the reader should know (skipped parts).
     pub notes: Vec<String>,
+    /// The path classes of the store (test 5), empty without.
+    pub classes: Vec<ClassData>,
+}
+
+/// One path class of the store: its expression, the reference's class
+/// image and every estimator's (in the order of `CheckInput::estimators`).
+#[derive(Clone, Debug)]
+pub struct ClassData {
+    pub expression: String,
+    pub reference: Estimate,
+    pub estimators: Vec<(String, Estimate)>,
 }
 
 /// The lengths n ∈ 2..=max_vertices whose paths `estimator` can produce
@@ -169,7 +180,30 @@ impl CheckInput {
                 });
             }
         }
+        let mut classes = Vec::new();
+        for c in &s.path_classes {
+            let img = |rel: String| results.image(&format!("{}/{rel}", c.dir));
+            let reference = Estimate {
+                mean: img("reference/mean.exr".into())?,
+                var_mean: img("reference/variance.exr".into())?,
+                dof: s.reference.batches.saturating_sub(1) as f64,
+                oracle_var: None,
+            };
+            let mut ests = Vec::new();
+            for e in &c.estimators {
+                let d = format!("estimators/{}", crate::experiment::results::slug(&e.name));
+                let mean = img(format!("{d}/mean.exr"))?;
+                let var = img(format!("{d}/variance.exr"))?;
+                ests.push((e.name.clone(), Estimate::from_runs(mean, &var, s.runs)));
+            }
+            classes.push(ClassData {
+                expression: c.expression.clone(),
+                reference,
+                estimators: ests,
+            });
+        }
         let mut input = CheckInput {
+            classes,
             experiment: s.experiment.clone(),
             scene: s.scene.clone(),
             width: s.width,

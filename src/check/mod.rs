@@ -30,6 +30,13 @@
 //!    pixel's R-run sum held by one run (from `max_sample.exr`): a warning
 //!    figure for heavy tails that a finite-looking variance hides, not a
 //!    failure. A NaN/Inf contribution dropped by the renderer fails.
+//! 5. **Path classes against the reference's.** With path classes in the
+//!    store (README "Path classes"), every class image of every estimator
+//!    that test 1 tests, against the reference's image of that class,
+//!    exactly as test 1 (Welch per image and per block, the same CLT
+//!    guard, which leaves out more here: class images are sparse). Rows
+//!    are named "estimator · class"; the groups (5, image) and (5, block)
+//!    take their share of α like the others.
 //!
 //! **What a mislab reference cannot reveal.** The reference of test 1 is
 //! rendered by mislab itself, so a bias that every estimator shares (a
@@ -159,6 +166,8 @@ pub enum Test {
     Agreement,
     /// Test 3: furnace closed form.
     Furnace,
+    /// Test 5: each path class of an estimator vs the reference's class.
+    Class,
 }
 
 impl Test {
@@ -167,6 +176,7 @@ impl Test {
             Test::Reference => "1 reference",
             Test::Agreement => "2 strategies",
             Test::Furnace => "3 furnace",
+            Test::Class => "5 path classes",
         }
     }
 }
@@ -231,6 +241,7 @@ fn units_and_left_out(
         notes.push(format!("test 2 skipped: {w}"));
     }
     suite::furnace(&mut tally, input, &tiles, &whole);
+    suite::classes_against_reference(&mut tally, input, &tiles, &whole);
     if !untestable.is_empty() {
         let mut groups: std::collections::BTreeMap<(Test, Scope), (usize, usize)> =
             Default::default();

@@ -133,6 +133,36 @@ pub fn against_reference(
     skipped
 }
 
+/// Test 5: every class image of every estimator that test 1 tests,
+/// against the reference's class image, as in test 1.
+pub fn classes_against_reference(
+    tally: &mut Tally,
+    input: &CheckInput,
+    tiles: &[Block],
+    whole: &Block,
+) {
+    let has_delta = input.has_delta.unwrap_or(true);
+    for c in &input.classes {
+        for (name, e) in &c.estimators {
+            if !covers_everything(name, input.pinhole, has_delta, input.max_vertices) {
+                continue;
+            }
+            let subject = format!("{name} · {}", c.expression);
+            compare(
+                tally,
+                Test::Class,
+                &subject,
+                "",
+                e,
+                &c.reference,
+                tiles,
+                whole,
+                &[],
+            );
+        }
+    }
+}
+
 /// The members of test 2 for path length n: every strategy with a
 /// non-zero unweighted image, and the sum of the weighted images of that
 /// length (variance by the Cauchy–Schwarz bound), which equals the same

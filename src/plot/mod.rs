@@ -25,6 +25,7 @@
 
 mod charts;
 mod check;
+mod classes;
 mod colour;
 mod estimators;
 mod pyramid;
@@ -162,6 +163,7 @@ pub fn plot_all(results_dir: &Path) -> Result<Vec<PathBuf>> {
     if let Some(c) = &check {
         files.extend(check::charts(&res, c, &plots)?);
     }
+    files.extend(classes::strips(&res, &plots)?);
     for name in KNOWN_PLOTS {
         let p = plots.join(name);
         if p.exists() && !files.contains(&p) {

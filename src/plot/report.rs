@@ -140,7 +140,7 @@ fn charts(plots: &[PathBuf]) -> Vec<(String, bool)> {
             continue;
         };
         let stem = stem.to_string_lossy().into_owned();
-        if stem == "reference" {
+        if stem == "reference" || stem.starts_with("classes-") {
             continue;
         }
         match ext.to_str() {
@@ -336,6 +336,23 @@ pub fn write(
             .collect();
         context! { estimator => p.estimator, strategies => strategies }
     });
+    let classes = (!s.path_classes.is_empty()).then(|| {
+        let (header, rows) = super::classes::table(s);
+        let strips: Vec<Value> = (0..s.path_classes.len())
+            .map(|k| {
+                let stem = super::classes::strip_stem(k);
+                let svg = plots.iter().any(|p| p.file_stem().is_some_and(|f| f == stem.as_str()) && p.extension().is_some_and(|e| e == "svg"));
+                context! { stem => stem, expression => s.path_classes[k].expression, svg => svg }
+            })
+            .collect();
+        context! {
+            header => header,
+            rows => rows,
+            sentences => super::classes::sentences(s),
+            strips => strips,
+            note => "Relative efficiency 1/(relMSE·T) within each class, to the best estimator of that class (★). relMSE against the reference's class image; T the median time of the estimator's WHOLE run (a class is not rendered apart). Classes: first match wins, \"other\" takes the rest (README \"Path classes\").",
+        }
+    });
     let viewer_json = script_json(viewer)?;
     let viewer_bytes: usize = viewer.images.iter().map(|i| i.data.len()).sum();
     // Canvas: the image scaled by an integer to about 512 px wide.
@@ -362,6 +379,7 @@ pub fn write(
         ),
         charts => charts,
         pyramid => pyramid,
+        classes => classes,
         spec => spec,
     };
     let env = env()?;

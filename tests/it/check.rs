@@ -270,6 +270,7 @@ fn memory_input(scene_name: &str, size: Size, estimators: &[&str], seed: u64) ->
         has_delta: Some(facts.has_delta),
         furnace: facts.analytic,
         notes: Vec::new(),
+        classes: Vec::new(),
     };
     input.apply_oracle();
     input

@@ -14,6 +14,7 @@ mod browser;
 mod builtin;
 mod bvh;
 mod check;
+mod classes;
 mod cli;
 mod conductor;
 mod experiment;
