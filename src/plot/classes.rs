@@ -75,7 +75,7 @@ pub fn strips(res: &Results, plots: &Path) -> Result<Vec<PathBuf>> {
             cells,
             bar: None,
             legend: vec![],
-            note: "Tone mapping of the whole image (exposure to the reference mean), so the classes compare; relMSE against the reference's class image.".into(),
+            note: "Tone mapped as the whole image, so classes compare; relMSE against the reference's class.".into(),
         };
         files.extend(save(plots, &strip_stem(k), &grid)?);
     }
