@@ -3,6 +3,7 @@
 use anyhow::Result;
 use clap::Args;
 use mislab::scene::builtin::BUILTIN_SCENES;
+use mislab::transport::estimator::ESTIMATOR_FORMS;
 use serde::Serialize;
 
 /// Arguments of `mislab list`.
@@ -49,53 +50,6 @@ pub fn listing() -> Listing {
             .collect(),
     }
 }
-
-/// The estimator name forms `--estimator` accepts (docs/notation.md#estimators
-/// and #combining-strategies), with one line each.
-pub const ESTIMATOR_FORMS: &[(&str, &str)] = &[
-    (
-        "C[i,j]",
-        "one strategy alone: light vertices x_0..x_i joined to eye vertices y_0..y_j (i, j >= -1)",
-    ),
-    (
-        "family:i=K",
-        "for each path length, the strategy with i = K (nearest valid one if impossible)",
-    ),
-    (
-        "family:j=K",
-        "for each path length, the strategy with j = K (nearest valid one if impossible)",
-    ),
-    ("pt", "path tracing, BSDF sampling only (= family:i=-1)"),
-    (
-        "nee",
-        "path tracing with next-event estimation (C[-1,1] for n = 2, C[0,n-2] for n >= 3)",
-    ),
-    (
-        "lt",
-        "light tracing, the light walk hits the lens (= family:j=-1)",
-    ),
-    (
-        "lt-nee",
-        "light tracing connecting to a lens sample (= family:j=0)",
-    ),
-    (
-        "uniform",
-        "all strategies, weight 1/(number that can produce the path)",
-    ),
-    ("balance | bdpt", "all strategies, balance heuristic"),
-    (
-        "power | power:β",
-        "all strategies, power heuristic (β = 2 by default)",
-    ),
-    (
-        "max",
-        "all strategies, the one with the largest density takes the path",
-    ),
-    (
-        "cutoff:α",
-        "all strategies, balance among those with p >= α·max p",
-    ),
-];
 
 /// The listing, one line per entry.
 pub fn lines() -> Vec<String> {

@@ -12,11 +12,12 @@ use mislab::scene::builtin::BUILTIN_SCENES;
 use mislab::scene::{resolve, SceneSource};
 use mislab::transport::{RenderOutput, RenderSettings};
 
-use super::list::{lines, ESTIMATOR_FORMS};
+use super::list::lines;
 use super::render::{
     output_lines, parse_resolution, write_outputs, OutputPaths, RenderArgs, Resolution,
 };
 use crate::{Cli, Command};
+use mislab::transport::estimator::ESTIMATOR_FORMS;
 
 fn render_args(argv: &[&str]) -> Result<RenderArgs, clap::Error> {
     let full: Vec<&str> = ["mislab", "render"].iter().chain(argv).copied().collect();

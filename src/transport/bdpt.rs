@@ -203,40 +203,52 @@ fn all_strategies(plan: &Plan, d: &mut Densities) {
     can_produce(&d.p, &d.path, plan.lens_hittable, &mut d.ok);
 }
 
-/// Hands one contribution of C_{i,j} (densities in `d` when
-/// `plan.needs_densities()`, the recursive weight `rec` when the plan has a
-/// heuristic, the subpaths in `light` and `eye`, `lens`: the lens vertex of
-/// a light walk that crossed it) to the sink: weight, injected defects and
-/// audit (tests), oracle.
-#[allow(clippy::too_many_arguments)]
-fn emit(
-    plan: &Plan,
-    d: &mut Densities,
-    rec: Option<f64>,
-    _light: &[Vertex],
-    _eye: &[Vertex],
+/// One contribution of strategy C_{i,j}: its unweighted value F = f/p
+/// (an RGB throughput), the pixel it splats to (`None`: the eye subpath's
+/// own pixel) and the recursive MIS weight when the plan has a heuristic.
+struct Contribution {
     st: Strategy,
     splat: Option<u32>,
     value: Rgb,
-    _lens: Option<Vertex>,
+    rec: Option<f64>,
+}
+
+/// Hands one contribution to the sink: its weight (from the densities in
+/// `sc.mis` when `plan.needs_densities()`, else `c.rec`), the injected
+/// defects and the path audit (tests only), the oracle terms. `lens` is
+/// the lens vertex of a light walk that crossed it (C_{i,−1}).
+fn emit(
+    plan: &Plan,
+    sc: &mut Scratch,
+    c: Contribution,
+    lens: Option<Vertex>,
     sink: &mut impl Sink,
 ) {
+    let Contribution {
+        st,
+        splat,
+        value,
+        rec,
+    } = c;
+    let d = &mut sc.mis;
     let w = weigh(plan, d, st, rec);
     let (value, w) = plan.injected(st, value, w);
     #[cfg(feature = "negative-controls")]
     if plan.audit {
         let mut z: Vec<Vertex> = Vec::with_capacity(st.n());
         // a lens hit is x_i itself: the light vertices are x_0..x_{i-1}
-        let light_count = if _lens.is_some() {
+        let light_count = if lens.is_some() {
             st.i()
         } else {
             st.s() as i32
         };
-        z.extend_from_slice(&_light[..light_count.max(0) as usize]);
-        z.extend(_lens);
-        z.extend(_eye[..st.t()].iter().rev());
+        z.extend_from_slice(&sc.light[..light_count.max(0) as usize]);
+        z.extend(lens);
+        z.extend(sc.eye[..st.t()].iter().rev());
         sink.audit(&z, &d.path, st, w);
     }
+    #[cfg(not(feature = "negative-controls"))]
+    let _ = lens;
     if plan.oracle {
         oracle_terms(plan, d, st.s(), splat, value, sink);
     }
@@ -363,9 +375,13 @@ fn eye_hits_light(plan: &Plan, sc: &mut Scratch, j: usize, sink: &mut impl Sink)
         (z[0].fwd, z[0].delta, z[1].fwd) = (p_point, false, p_emit);
     }
     let st = Strategy::new(-1, j as i32);
-    emit(
-        plan, d, rec, &sc.light, &sc.eye, st, None, value, None, sink,
-    );
+    let c = Contribution {
+        st,
+        splat: None,
+        value,
+        rec,
+    };
+    emit(plan, sc, c, None, sink);
 }
 
 /// C_{i,−1}: the light walk crossed the lens at x_i = `hit.p`, n = i + 1.
@@ -421,18 +437,13 @@ fn light_hits_lens(plan: &Plan, sc: &mut Scratch, hit: LensHit, sink: &mut impl 
     }
     let px = Some(camera.pixel_index(raster) as u32);
     let st = Strategy::new(i as i32, -1);
-    emit(
-        plan,
-        d,
-        rec,
-        &sc.light,
-        &sc.eye,
+    let c = Contribution {
         st,
-        px,
+        splat: px,
         value,
-        Some(lens),
-        sink,
-    );
+        rec,
+    };
+    emit(plan, sc, c, Some(lens), sink);
 }
 
 /// C_{i,j}, i, j ≥ 0: connect x_i and y_j with one deterministic edge.
@@ -550,8 +561,12 @@ fn connect(plan: &Plan, sc: &mut Scratch, i: usize, j: usize, sink: &mut impl Si
             z[i + 2].fwd = f;
         }
     }
-    emit(
-        plan, d, rec, &sc.light, &sc.eye, st, splat, value, None, sink,
-    );
+    let c = Contribution {
+        st,
+        splat,
+        value,
+        rec,
+    };
+    emit(plan, sc, c, None, sink);
     1
 }

@@ -12,46 +12,51 @@ use anyhow::{anyhow, bail, Result};
 use super::mis::Combination;
 use super::strategy::Strategy;
 
-/// The valid name forms, for error messages and `mislab list`.
+/// The valid name forms with one line each: the one list that error
+/// messages, `mislab list` and its JSON read
+/// (docs/notation.md#estimators and #combining-strategies).
 pub const ESTIMATOR_FORMS: &[(&str, &str)] = &[
     (
         "C[i,j]",
-        "one strategy alone, unweighted (i, j >= -1); only paths of i+j+2 vertices",
+        "one strategy alone, unweighted: light vertices x_0..x_i joined to eye vertices y_0..y_j (i, j >= -1); only paths of i+j+2 vertices",
     ),
     (
         "family:i=K",
-        "single technique: C[min(K,n-1), n-2-i] for paths of n vertices",
+        "single technique: for each path length n, the strategy with i = min(K, n-1)",
     ),
     (
         "family:j=K",
-        "single technique: C[n-2-j, min(K,n-1)] for paths of n vertices",
+        "single technique: for each path length n, the strategy with j = min(K, n-1)",
     ),
-    ("pt", "path tracing, BRDF sampling only: family:i=-1"),
+    ("pt", "path tracing, BSDF sampling only (= family:i=-1)"),
     (
         "nee",
-        "path tracing with next-event estimation: C[-1,1] for n=2, C[0,n-2] for n>=3",
+        "path tracing with next-event estimation (C[-1,1] for n = 2, C[0,n-2] for n >= 3)",
     ),
     (
         "lt",
-        "light tracing, the light walk hits the lens: family:j=-1 (needs --aperture > 0)",
+        "light tracing, the light walk hits the lens (= family:j=-1; needs --aperture > 0)",
     ),
     (
         "lt-nee",
-        "light tracing with connections to the lens: family:j=0",
+        "light tracing connecting to a lens sample (= family:j=0)",
     ),
     (
         "uniform",
-        "all strategies, weight 1/(number able to produce the path)",
+        "all strategies, weight 1/(number that can produce the path)",
     ),
-    ("balance", "all strategies, balance heuristic (alias: bdpt)"),
+    ("balance | bdpt", "all strategies, balance heuristic"),
     (
-        "power[:beta]",
-        "all strategies, power heuristic, beta = 2 by default",
+        "power | power:beta",
+        "all strategies, power heuristic (beta = 2 by default)",
     ),
-    ("max", "all strategies, maximum heuristic"),
+    (
+        "max",
+        "all strategies, the one with the largest density takes the path",
+    ),
     (
         "cutoff:alpha",
-        "all strategies, cutoff heuristic with threshold alpha in [0,1]",
+        "all strategies, balance among those with p >= alpha * max p (alpha in [0, 1])",
     ),
 ];
 
