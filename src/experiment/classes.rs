@@ -19,6 +19,27 @@ use super::results::{nullable, slug};
 use super::store::{channel_means, mean_of, median, pixel_figures, write_exr};
 use crate::stats::accum::to_image;
 
+/// |bias| / s.e. above which an estimator's class image counts as biased:
+/// it misses paths of the class (nee and lt-nee where a connection would
+/// touch a delta vertex), and a small relMSE then only says the class is
+/// dim (relMSE's ε dominates), not that the estimator is good there.
+pub const BIASED_Z: f64 = 5.0;
+
+/// Is a class estimate with mean bias `bias` ± `se` biased ([`BIASED_Z`])?
+pub fn is_biased(bias: f64, se: f64) -> bool {
+    bias.abs() > BIASED_Z * se
+}
+
+/// The best efficiency of a class among the estimators that are not
+/// biased there (0 when there is none).
+pub fn best_unbiased(ests: &[ClassEstimator]) -> f64 {
+    ests.iter()
+        .filter(|s| !is_biased(s.bias, s.bias_se))
+        .map(|s| s.efficiency)
+        .filter(|e| e.is_finite())
+        .fold(0.0, f64::max)
+}
+
 /// One estimator's figures in one class.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 pub struct ClassEstimator {
@@ -41,7 +62,8 @@ pub struct ClassEstimator {
     /// 1 / (rel_mse · time_s).
     #[serde(deserialize_with = "nullable::f64")]
     pub efficiency: f64,
-    /// efficiency / the best efficiency in this class.
+    /// efficiency / the best efficiency in this class among the
+    /// estimators that are not biased there ([`is_biased`]).
     #[serde(deserialize_with = "nullable::f64")]
     pub relative_efficiency: f64,
 }
@@ -106,11 +128,7 @@ pub(crate) fn write_classes(
                 relative_efficiency: 0.0,
             });
         }
-        let best = ests
-            .iter()
-            .map(|s| s.efficiency)
-            .filter(|e| e.is_finite())
-            .fold(0.0, f64::max);
+        let best = best_unbiased(&ests);
         for s in ests.iter_mut() {
             s.relative_efficiency = if best > 0.0 {
                 s.efficiency / best

@@ -13,7 +13,7 @@ use super::colour::{self, thumbnail};
 use super::fmt_num;
 use super::save;
 use super::sheet::{Cell, Grid};
-use crate::experiment::classes::ClassSummary;
+use crate::experiment::classes::{best_unbiased, is_biased, ClassSummary};
 use crate::experiment::results::{slug, Summary};
 use crate::experiment::Results;
 
@@ -87,7 +87,9 @@ fn lum(c: [f64; 3]) -> f64 {
 }
 
 /// The table: a header (estimator, then one column per class) and one row
-/// per estimator of relative efficiencies, the best of a class marked ★.
+/// per estimator of relative efficiencies (to the best estimator of the
+/// class that is not biased there), the best marked ★, a biased one
+/// (|bias| > 5 s.e.: it misses paths of the class) marked "biased".
 pub fn table(s: &Summary) -> (Vec<String>, Vec<Vec<String>>) {
     let mut header = vec!["estimator".to_string()];
     header.extend(s.path_classes.iter().map(|c| c.expression.clone()));
@@ -98,12 +100,15 @@ pub fn table(s: &Summary) -> (Vec<String>, Vec<Vec<String>>) {
         .map(|(e, est)| {
             let mut row = vec![est.name.clone()];
             for c in &s.path_classes {
-                let r = c
-                    .estimators
-                    .get(e)
-                    .map_or(f64::NAN, |x| x.relative_efficiency);
-                let mark = if best(c).is_some_and(|b| b == e) {
+                let Some(x) = c.estimators.get(e) else {
+                    row.push("–".into());
+                    continue;
+                };
+                let r = x.efficiency / best_unbiased(&c.estimators);
+                let mark = if best(c) == Some(e) {
                     " ★"
+                } else if is_biased(x.bias, x.bias_se) {
+                    " (biased)"
                 } else {
                     ""
                 };
@@ -115,42 +120,82 @@ pub fn table(s: &Summary) -> (Vec<String>, Vec<Vec<String>>) {
     (header, rows)
 }
 
-/// The index of the most efficient estimator of a class, if any is finite.
-fn best(c: &ClassSummary) -> Option<usize> {
-    (0..c.estimators.len())
-        .filter(|&e| c.estimators[e].efficiency.is_finite())
-        .max_by(|&a, &b| {
-            c.estimators[a]
-                .efficiency
-                .total_cmp(&c.estimators[b].efficiency)
-        })
+/// Is estimator `e` a candidate for the best of class `c`: not biased
+/// there, with a finite efficiency?
+fn eligible(c: &ClassSummary, e: usize) -> bool {
+    let x = &c.estimators[e];
+    x.efficiency.is_finite() && !is_biased(x.bias, x.bias_se)
 }
 
-/// One sentence per class: the winner and its margin over the runner-up.
+/// The eligible estimators of class `c`, most efficient first.
+fn ranking(c: &ClassSummary) -> Vec<usize> {
+    let mut r: Vec<usize> = (0..c.estimators.len())
+        .filter(|&e| eligible(c, e))
+        .collect();
+    r.sort_by(|&a, &b| {
+        c.estimators[b]
+            .efficiency
+            .total_cmp(&c.estimators[a].efficiency)
+    });
+    r
+}
+
+/// The index of the most efficient estimator of a class that is not
+/// biased there, if any has a finite efficiency.
+fn best(c: &ClassSummary) -> Option<usize> {
+    ranking(c).first().copied()
+}
+
+/// " Biased here (…): a, b." naming the estimators that miss paths of `c`.
+fn biased_note(c: &ClassSummary) -> String {
+    let names: Vec<String> = c
+        .estimators
+        .iter()
+        .filter(|x| is_biased(x.bias, x.bias_se))
+        .map(|x| format!("{} (z = {:.0})", x.name, x.bias / x.bias_se))
+        .collect();
+    if names.is_empty() {
+        String::new()
+    } else {
+        format!(
+            " Biased here, not ranked (they miss paths of the class): {}.",
+            names.join(", ")
+        )
+    }
+}
+
+/// One sentence per class: the winner among the unbiased estimators, its
+/// margin over the runner-up and over the last, and the biased ones.
 pub fn sentences(s: &Summary) -> Vec<String> {
     s.path_classes
         .iter()
         .map(|c| {
-            let Some(b) = best(c) else {
-                return format!("{}: no estimator has a finite efficiency (the class is empty or exact).", c.expression);
-            };
-            let win = &c.estimators[b];
-            let second = (0..c.estimators.len())
-                .filter(|&e| e != b && c.estimators[e].efficiency.is_finite())
-                .max_by(|&x, &y| c.estimators[x].efficiency.total_cmp(&c.estimators[y].efficiency));
+            let r = ranking(c);
             let share = lum(c.reference_mean) / lum(s.reference.mean).max(1e-30);
-            match second {
-                Some(k) => format!(
-                    "{} ({:.1} % of the image): {} is the most efficient, {}× the next best ({}) and {}× the least efficient.",
+            let eff = |k: usize| c.estimators[k].efficiency;
+            let text = match r.as_slice() {
+                [] => format!(
+                    "{}: no unbiased estimator has a finite efficiency (the class is empty or exact here).",
+                    c.expression
+                ),
+                [only] => format!(
+                    "{} ({:.1} % of the image): only {} is unbiased with a finite efficiency.",
                     c.expression,
                     100.0 * share,
-                    win.name,
-                    fmt_num(win.efficiency / c.estimators[k].efficiency),
-                    c.estimators[k].name,
-                    fmt_num(win.efficiency / c.estimators.iter().map(|x| x.efficiency).filter(|x| x.is_finite()).fold(f64::INFINITY, f64::min)),
+                    c.estimators[*only].name
                 ),
-                None => format!("{} ({:.1} % of the image): only {} has a finite efficiency.", c.expression, 100.0 * share, win.name),
-            }
+                [b, k, rest @ ..] => format!(
+                    "{} ({:.1} % of the image): {} is the most efficient, {}× the next best ({}) and {}× the least efficient ({}).",
+                    c.expression,
+                    100.0 * share,
+                    c.estimators[*b].name,
+                    fmt_num(eff(*b) / eff(*k)),
+                    c.estimators[*k].name,
+                    fmt_num(eff(*b) / eff(*rest.last().unwrap_or(k))),
+                    c.estimators[*rest.last().unwrap_or(k)].name,
+                ),
+            };
+            text + &biased_note(c)
         })
         .collect()
 }
