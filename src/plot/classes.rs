@@ -112,7 +112,11 @@ pub fn table(s: &Summary) -> (Vec<String>, Vec<Vec<String>>) {
                 } else {
                     ""
                 };
-                row.push(format!("{}×{mark}", fmt_num(r)));
+                if r.is_finite() {
+                    row.push(format!("{}×{mark}", fmt_num(r)));
+                } else {
+                    row.push(format!("n/a{mark}"));
+                }
             }
             row
         })

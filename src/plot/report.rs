@@ -350,7 +350,7 @@ pub fn write(
             rows => rows,
             sentences => super::classes::sentences(s),
             strips => strips,
-            note => "Relative efficiency 1/(relMSE·T) within each class, to the best estimator of that class (★). relMSE against the reference's class image; T the median time of the estimator's WHOLE run (a class is not rendered apart). Classes: first match wins, \"other\" takes the rest (README \"Path classes\").",
+            note => "Relative efficiency 1/(relMSE·T) within each class, to the best estimator of that class (★) among those not biased there (|bias| > 5 s.e.: \"biased\", they miss paths of the class). relMSE against the reference's class image; T the median time of the estimator's WHOLE run (a class is not rendered apart). Classes: first match wins, \"other\" takes the rest (README \"Path classes\").",
         }
     });
     let viewer_json = script_json(viewer)?;
