@@ -1,11 +1,11 @@
 # mislab: the commands a newcomer needs (see README.md).
-# Targets: run, experiments, plots, check, test, bench, build, fmt, clippy.
+# Targets: run, experiments, plots, check, test, golden, bench, build, fmt, clippy.
 
 CARGO ?= cargo
 MISLAB := target/release/mislab
 MISLAB_DIST := target/dist/mislab
 
-.PHONY: run experiments plots check test bench build fmt clippy
+.PHONY: run experiments plots check test golden bench build fmt clippy
 
 ## Build in release and run the main job: the built-in default experiment
 ## (experiments/quick.json) into results/quick/.
@@ -32,6 +32,21 @@ test:
 	$(CARGO) test --release
 	bash tests/browser/run.sh
 	bash tests/slurm/run.sh
+
+## Regenerate the golden references tests/golden/<name>/ (the check's
+## regression against a trusted build, README "Golden references") from
+## this build: `mislab golden save` on every tests/golden/*.json, its
+## GOLDEN_RUNS runs rendered afresh (with the golden seed) into
+## target/golden-runs/. Only
+## when a change of the expected images is intentional; the commit says why.
+GOLDEN_SPECS := $(wildcard tests/golden/*.json)
+GOLDEN_RUNS ?= 64
+golden: build
+	rm -rf target/golden-runs
+	for s in $(GOLDEN_SPECS); do \
+	  n=$$(basename $$s .json); \
+	  $(MISLAB) golden save $$s --out tests/golden/$$n --store target/golden-runs/$$n --runs $(GOLDEN_RUNS) --quiet || exit 1; \
+	done
 
 ## Whole-render benchmark (`mislab bench`: paths/s, rays/s, peak RSS per
 ## estimator and thread count, see README "Benchmarks") of the fat-LTO

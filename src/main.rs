@@ -32,6 +32,8 @@ enum Command {
     Reference(cli::experiment::ReferenceArgs),
     /// Statistical unbiasedness checks of a results folder or an experiment spec (run if missing).
     Check(cli::check::CheckArgs),
+    /// Golden references: `golden save SPEC` stores the runs of this (trusted) build for `check --golden`.
+    Golden(cli::golden::GoldenArgs),
     /// Print the summary table of a results folder.
     Show {
         /// A results folder (results/<name>).
@@ -62,6 +64,7 @@ fn main() -> std::process::ExitCode {
         Command::Slurm(args) => cli::slurm::run(&args),
         Command::Reference(args) => cli::experiment::reference_cmd(&args),
         Command::Check(args) => cli::check::run(&args),
+        Command::Golden(args) => cli::golden::run(&args),
         Command::Show { dir, json: false } => cli::experiment::show_cmd(&dir),
         Command::Show { dir, json: true } => cli::output::show_json(&dir),
         Command::Compare(args) => cli::output::as_usage(cli::compare::validate(&args))

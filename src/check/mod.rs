@@ -91,6 +91,7 @@
 //! fails iff that is below α.
 
 pub mod data;
+pub mod golden;
 pub mod report;
 pub mod suite;
 pub mod welch;
@@ -159,6 +160,8 @@ pub enum Test {
     Agreement,
     /// Test 3: furnace closed form.
     Furnace,
+    /// Current runs against a trusted build's runs (`golden`).
+    Golden,
 }
 
 impl Test {
@@ -167,6 +170,7 @@ impl Test {
             Test::Reference => "1 reference",
             Test::Agreement => "2 strategies",
             Test::Furnace => "3 furnace",
+            Test::Golden => "golden",
         }
     }
 }
@@ -197,7 +201,7 @@ pub struct Unit {
 /// The p-values of tests 1–3 (for calibration studies), the block side,
 /// and notes on what was skipped.
 pub fn units(input: &CheckInput, config: &CheckConfig) -> (Vec<Unit>, u32, Vec<String>) {
-    let (units, k, notes, _) = units_and_left_out(input, config);
+    let (units, k, notes, _) = units_and_left_out(input, config, None);
     (units, k, notes)
 }
 
@@ -205,10 +209,12 @@ pub fn units(input: &CheckInput, config: &CheckConfig) -> (Vec<Unit>, u32, Vec<S
 /// subject and block.
 pub(crate) type LeftOutUnit = (Test, Scope, String, welch::Block);
 
-/// [`units`] and the comparisons the CLT guard left out.
+/// [`units`] (with the golden test when `golden` is given) and the
+/// comparisons the CLT guard left out.
 fn units_and_left_out(
     input: &CheckInput,
     config: &CheckConfig,
+    golden: Option<&golden::Golden>,
 ) -> (Vec<Unit>, u32, Vec<String>, Vec<LeftOutUnit>) {
     let k = config.block_side(input.runs, input.spp, input.width, input.height);
     let (tiles, whole) = suite::layout(input, k);
@@ -231,6 +237,9 @@ fn units_and_left_out(
         notes.push(format!("test 2 skipped: {w}"));
     }
     suite::furnace(&mut tally, input, &tiles, &whole);
+    if let Some(g) = golden {
+        notes.extend(golden::against_golden(&mut tally, input, g, &tiles, &whole));
+    }
     if !untestable.is_empty() {
         let mut groups: std::collections::BTreeMap<(Test, Scope), (usize, usize)> =
             Default::default();
@@ -262,7 +271,12 @@ fn units_and_left_out(
 
 /// Runs the four tests on `input`.
 pub fn check(input: &CheckInput, config: &CheckConfig) -> Report {
-    let (units, k, notes, left_out) = units_and_left_out(input, config);
+    check_with(input, config, None)
+}
+
+/// [`check`], with the golden test when `golden` is given.
+fn check_with(input: &CheckInput, config: &CheckConfig, golden: Option<&golden::Golden>) -> Report {
+    let (units, k, notes, left_out) = units_and_left_out(input, config, golden);
     let tails = suite::tails(input);
     report::build(input, config, k, units, tails, notes, &left_out)
 }

@@ -37,7 +37,7 @@ pub struct Tally<'a> {
 /// over every block; pushes one unit per (scope, block, channel) that has
 /// something to test.
 #[allow(clippy::too_many_arguments)]
-fn compare(
+pub(super) fn compare(
     tally: &mut Tally,
     test: Test,
     subject: &str,

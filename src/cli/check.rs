@@ -36,6 +36,10 @@ pub struct CheckArgs {
     /// Worker threads (default: all cores).
     #[arg(long)]
     pub threads: Option<usize>,
+    /// Also compare the runs with a golden folder (`mislab golden save`):
+    /// test "golden", Welch per image, block and pyramid strategy.
+    #[arg(long)]
+    pub golden: Option<PathBuf>,
 }
 
 /// The results folder of `path`: a folder as it is; for a spec, its
@@ -44,25 +48,13 @@ pub struct CheckArgs {
 fn results_dir(args: &CheckArgs) -> Result<PathBuf> {
     if path_is_spec(&args.path) {
         let spec = Spec::load(&args.path)?;
-        let opts = RunOptions {
-            out: args.out.clone(),
-            quiet: args.quiet,
-            ..Default::default()
-        };
-        let out = opts.out_dir(&spec);
-        if Results::is_current(&out, &spec) {
-            if !args.quiet {
-                eprintln!("reusing {}", out.display());
-            }
-            return Ok(out);
-        }
-        let dir = args.path.parent().map(Path::to_path_buf);
-        let pool = thread_pool(args.threads, Source::Cli)?;
-        let out = pool.install(|| mislab::experiment::run(&spec, dir.as_deref(), &opts))?;
-        if !args.quiet {
-            eprintln!("ran {}", out.display());
-        }
-        return Ok(out);
+        return run_or_reuse(
+            &args.path,
+            &spec,
+            args.out.clone(),
+            args.quiet,
+            args.threads,
+        );
     }
     if args.out.is_some() {
         return Err(usage(
@@ -72,7 +64,38 @@ fn results_dir(args: &CheckArgs) -> Result<PathBuf> {
     Ok(args.path.clone())
 }
 
-fn path_is_spec(p: &Path) -> bool {
+/// The results folder of `spec` (read from `spec_path`; default
+/// `results/<name>`), run first unless it holds a current store of
+/// exactly this spec. Shared with `golden save`.
+pub fn run_or_reuse(
+    spec_path: &Path,
+    spec: &Spec,
+    out: Option<PathBuf>,
+    quiet: bool,
+    threads: Option<usize>,
+) -> Result<PathBuf> {
+    let opts = RunOptions {
+        out,
+        quiet,
+        ..Default::default()
+    };
+    let out = opts.out_dir(spec);
+    if Results::is_current(&out, spec) {
+        if !quiet {
+            eprintln!("reusing {}", out.display());
+        }
+        return Ok(out);
+    }
+    let dir = spec_path.parent().map(Path::to_path_buf);
+    let pool = thread_pool(threads, Source::Cli)?;
+    let out = pool.install(|| mislab::experiment::run(spec, dir.as_deref(), &opts))?;
+    if !quiet {
+        eprintln!("ran {}", out.display());
+    }
+    Ok(out)
+}
+
+pub fn path_is_spec(p: &Path) -> bool {
     p.is_file() && p.extension().is_some_and(|e| e == "json")
 }
 
@@ -94,7 +117,10 @@ pub fn run(args: &CheckArgs) -> Result<()> {
         block: args.block,
         ..Default::default()
     };
-    let report = check_dir(&dir, &config)?;
+    let report = match &args.golden {
+        Some(g) => mislab::check::golden::check_dir(&dir, &config, g)?,
+        None => check_dir(&dir, &config)?,
+    };
     if args.json {
         super::output::print_json(&report)?;
         eprintln!("wrote {}", dir.join("check.json").display());

@@ -8,6 +8,7 @@
 //! - `compare`: two EXRs → image and block means, ratios.
 //! - `plot`: charts and report of a results folder.
 //! - `check`: statistical unbiasedness checks of a results folder.
+//! - `golden`: `golden save`, the runs of a trusted build for `check --golden`.
 //! - `completions`: shell completion scripts (clap_complete).
 //! - `output`: exit codes, JSON output, the broken-pipe behaviour.
 //! - `merge`: the shards of a sharded experiment into its results store.
@@ -18,6 +19,7 @@ pub mod check;
 pub mod compare;
 pub mod completions;
 pub mod experiment;
+pub mod golden;
 pub mod list;
 pub mod merge;
 pub mod output;

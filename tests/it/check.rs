@@ -53,12 +53,12 @@ fn tmp(tag: &str) -> PathBuf {
 
 /// The size of an experiment.
 #[derive(Clone, Copy)]
-struct Size {
-    res: u32,
-    max_vertices: u32,
-    spp: u32,
-    runs: u32,
-    ref_spp: u32,
+pub(crate) struct Size {
+    pub(crate) res: u32,
+    pub(crate) max_vertices: u32,
+    pub(crate) spp: u32,
+    pub(crate) runs: u32,
+    pub(crate) ref_spp: u32,
 }
 
 /// The "default size" of the power tests: that of experiments/quick.json
@@ -122,14 +122,14 @@ fn run_store(spec: &Spec, defect: Defect, root: &Path) -> (PathBuf, CheckInput) 
 
 /// (lower, upper): the central interval of Binomial(n, p) holding at
 /// least 1 − 2·tail of its mass.
-fn binomial_interval(n: u64, p: f64, tail: f64) -> (u64, u64) {
+pub(crate) fn binomial_interval(n: u64, p: f64, tail: f64) -> (u64, u64) {
     let b = Binomial::new(p, n).unwrap();
     let lo = (0..=n).find(|&k| b.cdf(k) > tail).unwrap();
     let hi = (0..=n).find(|&k| 1.0 - b.cdf(k) < tail).unwrap();
     (lo, hi)
 }
 
-fn describe_failures(r: &Report) -> String {
+pub(crate) fn describe_failures(r: &Report) -> String {
     r.failures()
         .iter()
         .map(|f| {
@@ -197,7 +197,12 @@ impl Acc {
 /// An experiment of `size` on `scene` rendered in memory: every
 /// estimator R runs, the pyramid from the runs of balance, the balance
 /// reference in 16 batches.
-fn memory_input(scene_name: &str, size: Size, estimators: &[&str], seed: u64) -> CheckInput {
+pub(crate) fn memory_input(
+    scene_name: &str,
+    size: Size,
+    estimators: &[&str],
+    seed: u64,
+) -> CheckInput {
     let mut scene = mislab::scene::load_scene(scene_name).unwrap();
     scene.camera = scene.camera.with_resolution(size.res, size.res);
     if scene_name == "furnace" {

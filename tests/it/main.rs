@@ -18,6 +18,7 @@ mod cli;
 mod conductor;
 mod experiment;
 mod furnace;
+mod golden;
 mod lights_camera;
 mod materials;
 mod mis_weights;
