@@ -9,7 +9,7 @@
 //! the goldens were rendered with `golden_seed(1)` (independent streams).
 //! Negative control: C[0,1] (next-event estimation of direct light)
 //! scaled by 1.01 through the test-only `Defect::ScaleStrategy` must fail
-//! the golden test on both scenes. When tests/golden/ is regenerated on
+//! the golden test on both scenes, and C[1,1] (interior) on the furnace. When tests/golden/ is regenerated on
 //! purpose (`make golden`), the commit says why.
 
 use std::path::{Path, PathBuf};
@@ -81,7 +81,7 @@ fn scale_nee(factor: f32) -> Defect {
 
 /// The current build against tests/golden passes (every test of check,
 /// the golden one included, which tests something); C[0,1] × 1.01 fails
-/// the golden test on both scenes.
+/// the golden test on both scenes, and C[1,1] × 1.01 on the furnace.
 #[test]
 fn current_build_matches_the_goldens_and_a_one_percent_scale_fails() {
     let root = tmp("ci");
@@ -112,6 +112,25 @@ fn current_build_matches_the_goldens_and_a_one_percent_scale_fails() {
             "{}: C[0,1] x 1.01 passed the golden test",
             spec.name
         );
+        if spec.scene == "furnace" {
+            // an interior strategy (one light and one eye vertex)
+            let st = Strategy::new(1, 1);
+            let bad = check_against(
+                &spec,
+                Defect::ScaleStrategy { st, factor: 1.01 },
+                &dir,
+                &root,
+            );
+            println!(
+                "{} with C[1,1] x 1.01: golden image p = {:.1e}",
+                spec.name,
+                golden_p(&bad, true)
+            );
+            assert!(
+                golden_failed(&bad),
+                "furnace: C[1,1] x 1.01 passed the golden test"
+            );
+        }
     }
     std::fs::remove_dir_all(&root).ok();
 }
