@@ -55,7 +55,8 @@
 //! - [`check`]: statistical unbiasedness tests of a results store:
 //!   [`check::data`] what it reads (the store only), [`check::welch`]
 //!   estimates, blocks and Welch's t,
-//!   [`check::suite`] the four tests, [`check::report`] the outcome.
+//!   [`check::suite`] the four tests, [`check::report`] the outcome,
+//!   [`check::golden`] the regression against a trusted build's runs.
 //! - [`plot`]: charts, image sheets and the HTML/Markdown report of a
 //!   results store (private `charts`, `check`, `colour`, `report`, `sheet`).
 //! - [`metrics`]: image difference metrics of a test image against a
@@ -64,7 +65,7 @@
 //!
 //! The binary (`src/main.rs`) parses arguments and dispatches to the
 //! binary-private `cli` modules, one per command (`render`, `list`, `run` /
-//! `reference` / `show` in `experiment`, `compare`, `plot`, `check`,
+//! `reference` / `show` in `experiment`, `compare`, `plot`, `check`, `golden`,
 //! `bench` with `rays`, `completions`; `output` the exit codes and JSON
 //! output).
 
