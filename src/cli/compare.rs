@@ -2,9 +2,10 @@
 //! EXR images by their means, for validation against other renderers.
 //!
 //! The larger image is box-downsampled to the smaller one's resolution
-//! (each output pixel is the plain average of the fx × fy input pixels it
-//! covers); this needs both sides to be integer multiples, with the same
-//! image larger or equal on both axes, and is an error otherwise. Then the
+//! (each output pixel is the plain average of the f × f input pixels it
+//! covers); this needs both sides to be integer multiples by the same
+//! factor f (the same aspect ratio), with the same image larger or equal
+//! on both axes, and is an error otherwise. Then the
 //! command reports, per channel (R, G, B): the image mean of both, the
 //! ratio A/B, and the means of a K × K grid of blocks of both with their
 //! ratios. Block (bx, by) covers columns ⌊bx·w/K⌋ .. ⌊(bx+1)·w/K⌋ and rows
@@ -161,9 +162,23 @@ fn factors(w: u32, h: u32, tw: u32, th: u32) -> Option<(u32, u32)> {
 }
 
 /// Brings two images to a common resolution: the larger one (on both
-/// axes) is box-downsampled to the smaller one's size. Returns the two
-/// images and their factors.
+/// axes) is box-downsampled to the smaller one's size, by the same
+/// integer factor on both axes (unequal factors, 32x32 against 32x16,
+/// would compare pictures of different aspect ratios: refused). Returns
+/// the two images and their factors.
 pub fn common_resolution(a: &Image, b: &Image) -> Result<(Image, Image, [u32; 2], [u32; 2])> {
+    let found = factors(a.width, a.height, b.width, b.height)
+        .or_else(|| factors(b.width, b.height, a.width, a.height));
+    if let Some((fx, fy)) = found.filter(|(fx, fy)| fx != fy) {
+        bail!(
+            "resolutions {}x{} and {}x{} differ by {fx} horizontally and {fy} vertically: \
+             not the same picture (compare needs the same integer ratio on both axes)",
+            a.width,
+            a.height,
+            b.width,
+            b.height
+        );
+    }
     if let Some((fx, fy)) = factors(a.width, a.height, b.width, b.height) {
         return Ok((downsample(a, fx, fy)?, b.clone(), [fx, fy], [1, 1]));
     }
@@ -481,8 +496,13 @@ mod tests {
         let (a, b, fa, fb) = common_resolution(&small, &big).unwrap();
         assert_eq!((b.width, b.height, fa, fb), (4, 3, [1, 1], [2, 2]));
         assert_eq!(a, small);
-        // Unequal factors per axis are fine; non-multiples are not.
-        assert!(common_resolution(&ramp(8, 3, 0.0), &small).is_ok());
+        // Unequal factors per axis (another aspect ratio) are refused, as
+        // are non-multiples.
+        let e = format!(
+            "{}",
+            common_resolution(&ramp(8, 3, 0.0), &small).unwrap_err()
+        );
+        assert!(e.contains("2 horizontally and 1 vertically"), "{e}");
         let e = format!(
             "{}",
             common_resolution(&ramp(6, 6, 0.0), &small).unwrap_err()

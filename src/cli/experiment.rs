@@ -88,8 +88,10 @@ pub fn run_cmd(args: &RunArgs) -> Result<()> {
         }
         return Ok(());
     }
-    let out =
-        thread_pool(args.threads, Source::Cli)?.install(|| run(&spec, dir.as_deref(), &opts))?;
+    mislab::experiment::interrupt::install();
+    let out = thread_pool(args.threads, Source::Cli)?
+        .install(|| run(&spec, dir.as_deref(), &opts))
+        .map_err(|e| resume_hint(e, args, &opts.out_dir(&spec)))?;
     let results = mislab::experiment::Results::load(&out)?;
     if !args.quiet {
         print!("{}", summary_table(&results.summary));
@@ -99,6 +101,26 @@ pub fn run_cmd(args: &RunArgs) -> Result<()> {
         plots(&out, args.quiet)?;
     }
     Ok(())
+}
+
+/// A run stopped by Ctrl-C: its message ends with the command that
+/// continues it; other errors are returned as they are.
+fn resume_hint(e: anyhow::Error, args: &RunArgs, out: &Path) -> anyhow::Error {
+    use mislab::experiment::interrupt::Interrupted;
+    match e.downcast_ref::<Interrupted>() {
+        Some(i) if i.0.contains("checkpoints") => {
+            let spec = args
+                .spec
+                .as_ref()
+                .map_or(String::new(), |p| format!(" {}", p.display()));
+            anyhow::Error::new(Interrupted(format!(
+                "{}; continue with: mislab run{spec} --out {} --resume",
+                i.0,
+                out.display()
+            )))
+        }
+        _ => e,
+    }
 }
 
 /// Charts and report of the results folder (`mislab::plot`).

@@ -7,7 +7,8 @@
 //! - 2 ([`EXIT_USAGE`]): a usage error: bad arguments (clap's own parse
 //!   errors also exit with 2), an unknown scene or estimator name;
 //! - 3 ([`EXIT_INPUT`]): an input or I/O error (a missing or malformed
-//!   file, an unwritable folder) and any other error.
+//!   file, an unwritable folder) and any other error;
+//! - 130: `mislab run` stopped by Ctrl-C (`experiment::interrupt`).
 //!
 //! A command reports the first two kinds by returning an error that
 //! carries [`Failed`] or [`Usage`] (anywhere in its chain of causes);
@@ -53,7 +54,11 @@ pub fn usage(msg: impl Into<String>) -> anyhow::Error {
 /// The exit code of an error: 1 if it carries [`Failed`], 2 if it
 /// carries [`Usage`] (the outermost of the two wins), else 3.
 pub fn exit_code(e: &anyhow::Error) -> u8 {
+    use mislab::experiment::interrupt::{Interrupted, EXIT_INTERRUPTED};
     for cause in e.chain() {
+        if cause.is::<Interrupted>() {
+            return EXIT_INTERRUPTED;
+        }
         if cause.is::<Failed>() {
             return EXIT_FAILED;
         }

@@ -4,6 +4,15 @@
 //! figures in [`Header`]) and their checkpoint file: the header as one
 //! JSON line, then every array as little-endian f64, so that `--resume`
 //! continues bit-identically.
+//!
+//! A checkpoint is validated before it is used ([`Accum::load`]): the
+//! header's `checksum` (`unit_file::checksum`, 16 hex digits) must be that
+//! of the arrays that follow, their length that of the experiment, every
+//! per-run list as long as `runs_done` (at most the spec's runs) and every
+//! per-level list as long as the experiment has levels, times and errors
+//! finite and non-negative, M2 and squared errors non-negative (M2 up to
+//! rounding). Otherwise `--resume` refuses it with the reason, the file
+//! and what to do, instead of panicking or folding garbage into the result.
 
 use std::path::Path;
 
@@ -11,12 +20,13 @@ use anyhow::{bail, Context, Result};
 use serde::{Deserialize, Serialize};
 
 use super::reference::Reference;
+use super::unit_file::checksum;
 use crate::image::write_bytes_atomically;
 use crate::stats::accum::{from_bytes, to_bytes, ErrorStats, PixelStats};
 use crate::transport::RenderOutput;
 
-/// The accumulators of one estimator and their checkpoint.
-#[derive(Serialize, Deserialize)]
+/// The per-run figures of one estimator, the checkpoint's header line.
+#[derive(Clone, Serialize, Deserialize)]
 pub(crate) struct Header {
     pub spec_hash: String,
     pub runs_done: u32,
@@ -38,6 +48,10 @@ pub(crate) struct Header {
     pub rays: u64,
     pub nonfinite: u64,
     pub notes: Vec<String>,
+    /// `unit_file::checksum` of the arrays after the header line, as 16
+    /// hex digits (set by [`Accum::save`]; empty in memory).
+    #[serde(default)]
+    pub checksum: String,
 }
 
 pub(crate) struct Accum {
@@ -67,6 +81,7 @@ impl Accum {
                 rays: 0,
                 nonfinite: 0,
                 notes: Vec::new(),
+                checksum: String::new(),
             },
             stats: PixelStats::new(pixels),
             err: ErrorStats::new(pixels),
@@ -94,31 +109,76 @@ impl Accum {
     }
 
     pub(crate) fn save(&self, path: &Path) -> Result<()> {
-        let mut bytes = serde_json::to_vec(&self.header)?;
-        bytes.push(b'\n');
+        let mut payload = Vec::new();
         for a in self.arrays() {
-            bytes.extend(to_bytes(a));
+            payload.extend(to_bytes(a));
         }
+        let mut header = self.header.clone();
+        header.checksum = format!("{:016x}", checksum(&payload));
+        let mut bytes = serde_json::to_vec(&header)?;
+        bytes.push(b'\n');
+        bytes.extend(payload);
         write_bytes_atomically(path, &bytes)
     }
 
-    pub(crate) fn load(path: &Path, mut fresh: Accum) -> Result<Accum> {
+    /// Reads the checkpoint `path` into `fresh` (the accumulators of the
+    /// experiment as [`Accum::new`] makes them, which give the sizes) after
+    /// validating it against them and against the spec's `runs`.
+    pub(crate) fn load(path: &Path, fresh: Accum, runs: u32) -> Result<Accum> {
         let bytes = std::fs::read(path)
             .with_context(|| format!("cannot read checkpoint {}", path.display()))?;
+        #[derive(Deserialize)]
+        struct Identity {
+            spec_hash: String,
+        }
+        let line = bytes.split(|&b| b == b'\n').next().unwrap_or_default();
+        if let Ok(id) = serde_json::from_slice::<Identity>(line) {
+            if id.spec_hash != fresh.header.spec_hash {
+                bail!(
+                    "{} belongs to another version of the spec; run without --resume to start over",
+                    path.display()
+                );
+            }
+        }
+        Accum::parse(&bytes, fresh, runs).map_err(|e| {
+            anyhow::anyhow!(
+                "checkpoint {} is corrupt: {e:#}; delete it (that estimator's runs are then redone) or run without --resume to start over",
+                path.display()
+            )
+        })
+    }
+
+    fn parse(bytes: &[u8], mut fresh: Accum, runs: u32) -> Result<Accum> {
         let nl = bytes
             .iter()
             .position(|&b| b == b'\n')
-            .context("corrupt checkpoint")?;
-        let header: Header = serde_json::from_slice(&bytes[..nl])
-            .with_context(|| format!("corrupt checkpoint {}", path.display()))?;
-        let values = from_bytes(&bytes[nl + 1..]);
-        let len = fresh.stats.mean.len();
-        if values.len() != len * (4 + 4 * fresh.pyramid.len() + 2 * fresh.oracle.len()) {
+            .context("no header line")?;
+        let header: Header = serde_json::from_slice(&bytes[..nl]).context("header")?;
+        let payload = &bytes[nl + 1..];
+        let sum = format!("{:016x}", checksum(payload));
+        if header.checksum != sum {
             bail!(
-                "checkpoint {} does not match the experiment's size",
-                path.display()
+                "checksum {:?} in the header, {sum} of the {} bytes that follow (truncated or altered?)",
+                header.checksum,
+                payload.len()
             );
         }
+        let len = fresh.stats.mean.len();
+        let arrays = 4 + 4 * fresh.pyramid.len() + 2 * fresh.oracle.len();
+        if payload.len() != 8 * len * arrays {
+            bail!(
+                "{} bytes of accumulators, the experiment's size needs {}",
+                payload.len(),
+                8 * len * arrays
+            );
+        }
+        validate_header(
+            &header,
+            fresh.header.level_mse.len(),
+            runs,
+            !fresh.pyramid.is_empty(),
+        )?;
+        let values = from_bytes(payload);
         let mut chunks = values.chunks_exact(len).map(|c| c.to_vec());
         let mut next = || chunks.next().expect("sized above");
         let n = header.runs_done as u64;
@@ -151,9 +211,93 @@ impl Accum {
                 m2: next(),
             };
         }
+        check_stats("the image", &fresh.stats)?;
+        if let Some(x) = fresh
+            .err
+            .sq_err
+            .iter()
+            .find(|x| !(x.is_finite() && **x >= 0.0))
+        {
+            bail!("a squared error of {x}");
+        }
+        if fresh
+            .err
+            .max
+            .iter()
+            .any(|x| x.is_nan() || *x == f64::INFINITY)
+        {
+            bail!("a largest sample that is NaN or infinite");
+        }
+        for (k, (u, w)) in fresh.pyramid.iter().enumerate() {
+            check_stats(&format!("pyramid strategy {k}"), u)?;
+            check_stats(&format!("pyramid strategy {k} (weighted)"), w)?;
+        }
+        for (k, o) in fresh.oracle.iter().enumerate() {
+            check_stats(&format!("the oracle of pyramid strategy {k}"), o)?;
+        }
         fresh.header = header;
         Ok(fresh)
     }
+}
+
+/// Lengths and ranges of a checkpoint header for `levels` convergence
+/// levels and a spec of `runs` runs (`pyramid`: the estimator carries the
+/// pyramid, one pass time per run).
+fn validate_header(h: &Header, levels: usize, runs: u32, pyramid: bool) -> Result<()> {
+    let r = h.runs_done as usize;
+    if h.runs_done > runs {
+        bail!("runs_done {} but the spec has {runs} runs", h.runs_done);
+    }
+    let per_run = |what: &str, v: &[f64]| -> Result<()> {
+        if v.len() != r {
+            bail!("{what} has {} entries for runs_done {r}", v.len());
+        }
+        if let Some(x) = v.iter().find(|x| !(x.is_finite() && **x >= 0.0)) {
+            bail!("{what} holds {x}, not a finite non-negative number");
+        }
+        Ok(())
+    };
+    per_run("times", &h.times)?;
+    if pyramid {
+        per_run("pyramid_times", &h.pyramid_times)?;
+    } else if !h.pyramid_times.is_empty() {
+        bail!("pyramid_times for an estimator without the pyramid");
+    }
+    let lists: [(&str, &[Vec<f64>]); 3] = [
+        ("level_times", &h.level_times),
+        ("level_mse_runs", &h.level_mse_runs),
+        ("level_rel_mse_runs", &h.level_rel_mse_runs),
+    ];
+    for (what, v) in lists {
+        if v.len() != levels {
+            bail!("{what} has {} levels, the experiment {levels}", v.len());
+        }
+        for (l, x) in v.iter().enumerate() {
+            per_run(&format!("{what}[{l}]"), x)?;
+        }
+    }
+    for (what, v) in [
+        ("level_mse", &h.level_mse),
+        ("level_rel_mse", &h.level_rel_mse),
+    ] {
+        if v.len() != levels {
+            bail!("{what} has {} levels, the experiment {levels}", v.len());
+        }
+        if let Some(x) = v.iter().find(|x| !(x.is_finite() && **x >= 0.0)) {
+            bail!("{what} holds {x}, not a finite non-negative number");
+        }
+    }
+    Ok(())
+}
+
+/// Finite means and non-negative M2 (up to rounding of Welford's update).
+fn check_stats(what: &str, s: &PixelStats) -> Result<()> {
+    for (m, m2) in s.mean.iter().zip(&s.m2) {
+        if !(m.is_finite() && m2.is_finite() && *m2 >= -1e-9 * (1.0 + m * m)) {
+            bail!("{what} has a pixel of mean {m} and M2 {m2}");
+        }
+    }
+    Ok(())
 }
 
 /// Folds one run into the accumulators.

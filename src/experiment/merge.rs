@@ -35,7 +35,7 @@ use crate::transport::Estimator;
 #[derive(Clone, Debug, Default)]
 pub struct MergeOptions {
     pub quiet: bool,
-    /// Where references are cached; default `results/references`.
+    /// Where references are cached; default `reference::cache_for(out)`.
     pub references: Option<PathBuf>,
     /// Replace `<out>` even when it is not a mislab store (`outdir::OutDir`).
     pub force: bool,
@@ -243,12 +243,12 @@ fn load(found: &Found, unit: &Unit) -> Result<Option<Decoded>> {
 
 /// The reference: the spec's file, the cache, or the shards' batches
 /// folded in order b = 0, 1, … and cached.
-fn reference_of(found: &Found, opts: &MergeOptions) -> Result<Reference> {
+fn reference_of(out: &Path, found: &Found, opts: &MergeOptions) -> Result<Reference> {
     let p = &found.plan.prepared;
     let cache = opts
         .references
         .clone()
-        .unwrap_or_else(reference::default_cache);
+        .unwrap_or_else(|| reference::cache_for(out));
     let entry = reference::cache_entry(p, &cache);
     if p.spec.reference.path.is_some() || entry.2.join("info.json").is_file() {
         return reference::obtain(p, &cache, true, false);
@@ -293,7 +293,7 @@ pub fn merge(out: &Path, opts: &MergeOptions) -> Result<PathBuf> {
     // Locked, and refused when `<out>` is not mislab's, before anything is
     // written.
     let dir = OutDir::open(out, opts.force)?;
-    let reference = reference_of(&found, opts)?;
+    let reference = reference_of(out, &found, opts)?;
     dir.start(false)?;
     let mut accums = Vec::new();
     for (e, est) in p.estimators.iter().enumerate() {

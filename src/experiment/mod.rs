@@ -8,6 +8,7 @@
 //! (the output folder: normalised, locked, replaced only when mislab's).
 
 mod checkpoint;
+pub mod interrupt;
 pub mod merge;
 pub mod outdir;
 pub mod prepared;

@@ -17,6 +17,18 @@
 //!   otherwise the run is refused, naming the path, unless `force`. The
 //!   previous store is moved aside under a name of this run's own,
 //!   `<out>.old.<pid>`, so that no sibling is ever deleted.
+//! - **No temporary file is ever installed.** Files are written through a
+//!   temporary `.<name>.<random>.tmp.<ext>` renamed into place
+//!   (`image::write_atomically`); a run killed mid-write leaves one behind.
+//!   They are removed from `<out>.partial/` when a run (or `--resume`)
+//!   starts and again right before the folder is installed.
+//! - **The install is two renames, and recovers.** `<out>` → `<out>.old.<pid>`,
+//!   then `<out>.partial` → `<out>`. A crash between them leaves no
+//!   `<out>`: the next run on the folder (with or without `--resume`),
+//!   holding the lock, installs the finished `<out>.partial` when it reads
+//!   back as a complete store, or else renames the newest `<out>.old.*`
+//!   back; a `<out>.old.*` left beside an existing `<out>` (a crash before
+//!   its removal) is removed when it is a mislab store ([`OutDir::open`]).
 
 use std::fs::{File, TryLockError};
 use std::io::{Read, Seek, Write};
@@ -131,8 +143,71 @@ impl OutDir {
             force,
             _lock: lock,
         };
+        dir.recover()?;
         dir.check_replaceable()?;
         Ok(dir)
+    }
+
+    /// Finishes or undoes the install of a run that died between its two
+    /// renames (module doc). Needs the lock: every `<out>.old.*` then
+    /// belongs to a run that is gone.
+    fn recover(&self) -> Result<()> {
+        let name = match self.out.file_name() {
+            Some(n) => format!("{}.old.", n.to_string_lossy()),
+            None => return Ok(()),
+        };
+        let parent = match self.out.parent() {
+            Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+            _ => PathBuf::from("."),
+        };
+        let mut olds: Vec<(std::time::SystemTime, PathBuf)> = std::fs::read_dir(&parent)
+            .map(|rd| {
+                rd.filter_map(|e| e.ok())
+                    .filter(|e| {
+                        // `<out>.old.<pid>` or `<out>.old.<pid>.<k>`, as install names them
+                        let f = e.file_name().to_string_lossy().into_owned();
+                        f.strip_prefix(&name).is_some_and(|rest| {
+                            rest.split('.')
+                                .all(|w| !w.is_empty() && w.bytes().all(|b| b.is_ascii_digit()))
+                        })
+                    })
+                    .map(|e| {
+                        let t = e.metadata().and_then(|m| m.modified());
+                        (t.unwrap_or(std::time::UNIX_EPOCH), e.path())
+                    })
+                    .filter(|(_, p)| p.is_dir() && is_store_or_empty(p))
+                    .collect()
+            })
+            .unwrap_or_default();
+        olds.sort();
+        if !self.out.exists() {
+            let finished = self.partial.is_dir()
+                && !self.partial.join("state").exists()
+                && super::Results::load(&self.partial).is_ok();
+            if finished {
+                remove_temp_files(&self.partial);
+                std::fs::rename(&self.partial, &self.out).with_context(|| {
+                    format!("cannot install the finished {}", self.partial.display())
+                })?;
+                eprintln!(
+                    "note: {} was finished but not installed (an interrupted install): installed it as {}",
+                    self.partial.display(),
+                    self.out.display()
+                );
+            } else if let Some((_, newest)) = olds.pop() {
+                std::fs::rename(&newest, &self.out)
+                    .with_context(|| format!("cannot move {} back", newest.display()))?;
+                eprintln!(
+                    "note: {} was missing after an interrupted install: moved the previous store {} back",
+                    self.out.display(),
+                    newest.display()
+                );
+            }
+        }
+        for (_, old) in olds {
+            std::fs::remove_dir_all(&old).ok();
+        }
+        Ok(())
     }
 
     /// Refuses (unless `force`) when `out` or `out.partial` exists and is
@@ -171,6 +246,7 @@ impl OutDir {
         }
         std::fs::create_dir_all(&self.partial)
             .with_context(|| format!("cannot create {}", self.partial.display()))?;
+        remove_temp_files(&self.partial);
         std::fs::write(
             self.partial.join(PARTIAL_MARKER),
             std::process::id().to_string(),
@@ -183,6 +259,7 @@ impl OutDir {
     /// new one renamed in, the previous one removed.
     pub fn install(&self) -> Result<()> {
         let _ = std::fs::remove_file(self.partial.join(PARTIAL_MARKER));
+        remove_temp_files(&self.partial);
         let mut old = sibling(&self.out, &format!(".old.{}", std::process::id()));
         let mut k = 0;
         while old.exists() {
@@ -210,6 +287,30 @@ impl OutDir {
             }
         }
         Ok(())
+    }
+}
+
+/// Is `name` that of a temporary file of `image::write_atomically`
+/// (`.<file name>.<random>.tmp.<ext>`, or a `.tmp` end)?
+pub fn is_temp_name(name: &str) -> bool {
+    name.starts_with('.') && (name.contains(".tmp.") || name.ends_with(".tmp"))
+}
+
+/// Removes every temporary file (a write cut short: [`is_temp_name`])
+/// under `dir`, at any depth.
+pub fn remove_temp_files(dir: &Path) {
+    let Ok(rd) = std::fs::read_dir(dir) else {
+        return;
+    };
+    for e in rd.filter_map(|e| e.ok()) {
+        let path = e.path();
+        match e.file_type() {
+            Ok(t) if t.is_dir() => remove_temp_files(&path),
+            Ok(_) if is_temp_name(&e.file_name().to_string_lossy()) => {
+                std::fs::remove_file(&path).ok();
+            }
+            _ => {}
+        }
     }
 }
 
@@ -255,6 +356,8 @@ mod tests {
             sibling(Path::new("r/x"), ".partial"),
             PathBuf::from("r/x.partial")
         );
+        assert!(is_temp_name(".variance.exr.12345.7.tmp.exr") && is_temp_name(".x.abc123.tmp."));
+        assert!(!is_temp_name(".mislab-partial") && !is_temp_name("mean.exr"));
         assert_eq!(
             describe_holder("pid 42 started 0").split(',').next(),
             Some("process 42")

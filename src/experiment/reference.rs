@@ -1,7 +1,8 @@
 //! References: the image I* every estimator is measured against, rendered
 //! once at high spp in B independent batches (so that it carries its own
 //! per-pixel variance of the mean, s²_batch / B) and cached under
-//! `results/references/<key>/`, keyed by a hash of everything it depends
+//! `<cache>/<key>/` ([`cache_for`]: `references/` beside the results
+//! folder, or `$MISLAB_CACHE`), keyed by a hash of everything it depends
 //! on: scene (name, or file path and contents), resolution, max vertices,
 //! camera, estimator, spp, batches, seed and `TRANSPORT_VERSION`.
 
@@ -120,6 +121,13 @@ pub fn obtain(p: &Prepared, cache: &Path, quiet: bool, force: bool) -> Result<Re
     let mut stats = PixelStats::new((w * h) as usize);
     let mut nonfinite = 0;
     for k in 0..b {
+        if super::interrupt::requested() {
+            bar.abandon();
+            return Err(super::interrupt::Interrupted(format!(
+                "interrupted while rendering the reference ({k} of {b} batches; nothing of it is kept)"
+            ))
+            .into());
+        }
         let out = render_batch(p, &est, k);
         nonfinite += out.nonfinite;
         stats.add(&out.image);
@@ -199,7 +207,50 @@ pub(crate) fn store_rendered(
     })
 }
 
-/// Default cache folder: `results/references`.
-pub fn default_cache() -> PathBuf {
-    PathBuf::from("results").join("references")
+/// Environment variable naming the reference cache folder.
+pub const CACHE_ENV: &str = "MISLAB_CACHE";
+
+/// The reference cache of the results folder `out`: `$MISLAB_CACHE` when
+/// set and not empty, else `references/` beside `out` (`results/x` →
+/// `results/references`, `/data/exp/x` → `/data/exp/references`), never a
+/// folder of the working directory that `out` is not in.
+pub fn cache_for(out: &Path) -> PathBuf {
+    if let Some(c) = std::env::var_os(CACHE_ENV).filter(|c| !c.is_empty()) {
+        return PathBuf::from(c);
+    }
+    match out.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d.join("references"),
+        _ => PathBuf::from("references"),
+    }
+}
+
+/// Checks, before anything is rendered, that the reference of `p` can be
+/// stored in `cache` when it has to be rendered: the folder can be
+/// created and a file written in it. Nothing to check when the reference
+/// is the spec's EXR or already cached.
+pub fn check_cache(p: &Prepared, cache: &Path) -> Result<()> {
+    let dir = cache_entry(p, cache).2;
+    if p.spec.reference.path.is_some() || dir.join("info.json").is_file() {
+        return Ok(());
+    }
+    let hint = format!(
+        "the reference is rendered once and cached there; set {CACHE_ENV} to a writable folder"
+    );
+    std::fs::create_dir_all(cache).with_context(|| {
+        format!(
+            "the reference cache {} cannot be created ({hint})",
+            cache.display()
+        )
+    })?;
+    tempfile::Builder::new()
+        .prefix(".mislab-write-test.")
+        .suffix(".tmp")
+        .tempfile_in(cache)
+        .map(drop)
+        .with_context(|| {
+            format!(
+                "the reference cache {} is not writable ({hint})",
+                cache.display()
+            )
+        })
 }

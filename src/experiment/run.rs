@@ -46,7 +46,8 @@ pub struct RunOptions {
     pub quiet: bool,
     /// Refuse to start when the accumulators would need more (MiB).
     pub max_memory_mib: Option<u64>,
-    /// Where references are cached; default `results/references`.
+    /// Where references are cached; default `reference::cache_for` the
+    /// results folder (`references/` beside it, or `$MISLAB_CACHE`).
     pub references: Option<PathBuf>,
     /// Stop after this many runs in total (tests of `--resume`).
     #[doc(hidden)]
@@ -66,11 +67,14 @@ impl RunOptions {
         "None".into()
     }
 
-    /// The reference cache folder (default `results/references`).
-    pub fn reference_cache(&self) -> PathBuf {
-        self.references
-            .clone()
-            .unwrap_or_else(reference::default_cache)
+    /// The reference cache folder of `spec`'s run (default
+    /// `reference::cache_for` its results folder).
+    pub fn reference_cache(&self, spec: &Spec) -> PathBuf {
+        self.references.clone().unwrap_or_else(|| {
+            reference::cache_for(
+                &super::outdir::normalise(&self.out_dir(spec)).unwrap_or(self.out_dir(spec)),
+            )
+        })
     }
 
     /// The results folder of `spec`: `out`, or `results/<name>`.
@@ -154,12 +158,14 @@ pub fn run(spec: &Spec, spec_dir: Option<&Path>, opts: &RunOptions) -> Result<Pa
     }
     let spec_json = serde_json::to_string_pretty(spec)?;
     let spec_hash = spec_hash(&spec_json, &p.scene_id, &opts.defect_name());
+    let cache = opts.reference_cache(spec);
+    reference::check_cache(&p, &cache)?;
     dir.start(opts.resume)?;
     let state_dir = partial.join("state");
     std::fs::create_dir_all(&state_dir)
         .with_context(|| format!("cannot create {}", state_dir.display()))?;
 
-    let reference = reference::obtain(&p, &opts.reference_cache(), opts.quiet, false)?;
+    let reference = reference::obtain(&p, &cache, opts.quiet, false)?;
     let lv = &p.levels;
     let total = ests.len() as u64 * spec.runs as u64;
     let bar = if opts.quiet {
@@ -180,10 +186,10 @@ pub fn run(spec: &Spec, spec_dir: Option<&Path>, opts: &RunOptions) -> Result<Pa
         } else {
             0
         };
-        let ckpt = state_dir.join(format!("{}.ckpt", slug(&name)));
+        let ckpt = state_dir.join(checkpoint_name(k, &name));
         let mut acc = Accum::new(&spec_hash, pixels, lv.len(), nstrat);
         if opts.resume && ckpt.is_file() {
-            acc = Accum::load(&ckpt, acc)?;
+            acc = Accum::load(&ckpt, acc, spec.runs)?;
             if acc.header.spec_hash != spec_hash {
                 bail!(
                     "{} belongs to another version of the spec; run without --resume to start over",
@@ -194,6 +200,19 @@ pub fn run(spec: &Spec, spec_dir: Option<&Path>, opts: &RunOptions) -> Result<Pa
         bar.set_message(name.clone());
         bar.inc(acc.header.runs_done as u64);
         while acc.header.runs_done < spec.runs {
+            if super::interrupt::requested() {
+                bar.abandon();
+                let done: u32 = accums
+                    .iter()
+                    .map(|a: &Accum| a.header.runs_done)
+                    .sum::<u32>()
+                    + acc.header.runs_done;
+                return Err(super::interrupt::Interrupted(format!(
+                    "interrupted after {done} of {total} runs; the checkpoints are in {}",
+                    partial.display()
+                ))
+                .into());
+            }
             if opts.stop_after_runs.is_some_and(|s| runs_this_call >= s) {
                 bar.abandon();
                 bail!("stopped after {runs_this_call} runs as asked (resume with --resume)");
@@ -217,6 +236,12 @@ pub fn run(spec: &Spec, spec_dir: Option<&Path>, opts: &RunOptions) -> Result<Pa
     std::fs::remove_dir_all(&state_dir).ok();
     publish(&p, &dir, &spec_json, &accums, &reference)?;
     Ok(out.clone())
+}
+
+/// The checkpoint file of estimator `k` named `name`: `e<k>-<hash of the
+/// name>.ckpt`, a short file name whatever the name (`power:β` written out).
+pub(crate) fn checkpoint_name(k: usize, name: &str) -> String {
+    format!("e{k:02}-{:016x}.ckpt", hash_str(name))
 }
 
 /// The checkpoints' and shards' identity of an experiment: a hash of the
@@ -323,7 +348,7 @@ pub fn reference_only(
     force: bool,
 ) -> Result<(PathBuf, super::results::ReferenceInfo)> {
     let p = Prepared::new(spec, spec_dir)?;
-    let cache = opts.reference_cache();
+    let cache = opts.reference_cache(spec);
     let r = reference::obtain(&p, &cache, opts.quiet, force)?;
     let path = if r.info.key.is_empty() {
         PathBuf::from(r.info.source.trim_start_matches("file:"))

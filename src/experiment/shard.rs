@@ -306,7 +306,7 @@ pub fn run_shard(
         complete: false,
     };
     manifest.write(&manifest_path)?;
-    let cache = opts.reference_cache();
+    let cache = opts.reference_cache(spec);
     let p = &plan.prepared;
     let ref_entry = reference::cache_entry(p, &cache);
     let (mut rendered, mut kept) = (0u32, 0u32);

@@ -69,6 +69,15 @@ pub enum Estimator {
     Combined(Combination),
 }
 
+/// Largest β of `power:β`: r^β of the density ratios r overflows or
+/// underflows long before, so that the weights are those of `max`.
+pub const MAX_POWER_BETA: f64 = 100.0;
+
+/// Longest canonical estimator name: names become file and folder names
+/// of the results store (`estimators/<name>/`), and `power:1e308` written
+/// out has 315 characters, more than a file name may have.
+pub const MAX_NAME_LEN: usize = 40;
+
 /// The estimators named by a plain word (for "did you mean").
 const NAMES: &[&str] = &[
     "pt", "nee", "lt", "lt-nee", "uniform", "balance", "bdpt", "power", "max",
@@ -114,10 +123,12 @@ impl Estimator {
                     Estimator::FamilyJ(parse_index(k, n)?)
                 } else if let Some(b) = n.strip_prefix("power:") {
                     match b.parse::<f64>() {
-                        Ok(beta) if beta.is_finite() && beta > 0.0 => {
+                        Ok(beta) if beta > 0.0 && beta <= MAX_POWER_BETA => {
                             Estimator::Combined(Combination::Power(beta))
                         }
-                        _ => bail!("estimator '{n}': beta must be a positive number"),
+                        _ => bail!(
+                            "estimator '{n}': beta must be a number in (0, {MAX_POWER_BETA}] (beyond that the power heuristic is the maximum heuristic, `max`)"
+                        ),
                     }
                 } else if let Some(a) = n.strip_prefix("cutoff:") {
                     match a.parse::<f64>() {
@@ -135,6 +146,12 @@ impl Estimator {
                 }
             }
         };
+        let canonical = est.name();
+        if canonical.len() > MAX_NAME_LEN {
+            bail!(
+                "estimator '{n}': its parameter written out is '{canonical}', longer than {MAX_NAME_LEN} characters (it names files of the results store); give it with fewer digits"
+            );
+        }
         Ok(est)
     }
 
@@ -269,6 +286,18 @@ mod tests {
             "{err}"
         );
         assert!(Estimator::parse("cutoff:2").is_err());
+        // parameters whose canonical name cannot be a file name, or out of range
+        for bad in [
+            "power:1e308",
+            "power:0",
+            "power:inf",
+            "power:NaN",
+            "cutoff:1e-300",
+            "cutoff:NaN",
+        ] {
+            assert!(Estimator::parse(bad).is_err(), "{bad}");
+        }
+        assert!(Estimator::parse("power:100").is_ok() && Estimator::parse("cutoff:1e-6").is_ok());
     }
 
     #[test]

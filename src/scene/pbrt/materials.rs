@@ -1,6 +1,7 @@
 //! pbrt-v4 materials → mislab BSDFs.
 //!
-//! - `diffuse`: `rgb reflectance` (default 0.5) → [`Diffuse`].
+//! - `diffuse`: `rgb reflectance` (default 0.5, clamped to [0, 1] with a
+//!   warning as pbrt-v4 clamps it) → [`Diffuse`].
 //! - `conductor`: pbrt-v4's conductor uses the Trowbridge–Reitz (GGX)
 //!   distribution, so it maps to [`MicrofacetKind::Ggx`] with α = roughness
 //!   (`remaproughness false`) or α = √roughness (`remaproughness true`, the
@@ -97,6 +98,24 @@ pub fn conductor_f0(eta: Rgb, k: Rgb) -> Rgb {
     num / den.max(Rgb::splat(1e-6))
 }
 
+/// An RGB albedo clamped to [0, 1] per channel as pbrt-v4 does (its
+/// diffuse material clamps the reflectance it evaluates), with a warning
+/// naming the parameter's file and line when it changes anything; an
+/// error when a value is not finite.
+fn clamp_unit(v: Rgb, at: &Loc, what: &str, warnings: &mut Vec<String>) -> Result<Rgb> {
+    if !v.is_finite() {
+        bail!("{at}: {what} {v:?} is not finite");
+    }
+    let c = v.clamp(Rgb::ZERO, Rgb::ONE);
+    if c != v {
+        warnings.push(format!(
+            "{at}: {what} [{} {} {}] clamped to [{} {} {}] (pbrt-v4 clamps reflectance to [0, 1])",
+            v.x, v.y, v.z, c.x, c.y, c.z
+        ));
+    }
+    Ok(c)
+}
+
 /// pbrt-v4's α below which a microfacet surface is treated as smooth.
 const SMOOTH_ALPHA: f32 = 1e-3;
 
@@ -147,7 +166,11 @@ pub fn describe(
         )));
     }
     let desc = match ty {
-        "diffuse" => MatDesc::Diffuse(p.rgb("reflectance")?.unwrap_or(Rgb::splat(0.5))),
+        "diffuse" => {
+            let r = p.rgb("reflectance")?.unwrap_or(Rgb::splat(0.5));
+            let at = p.loc("reflectance").unwrap_or(loc);
+            MatDesc::Diffuse(clamp_unit(r, at, "diffuse reflectance", warnings)?)
+        }
         "conductor" => {
             if p.has("reflectance") {
                 bail!("{loc}: conductor with 'reflectance' is not supported (give rgb eta and k)");
