@@ -173,7 +173,10 @@ impl OutDir {
                     })
                     .map(|e| {
                         let t = e.metadata().and_then(|m| m.modified());
-                        (t.unwrap_or(std::time::UNIX_EPOCH), e.path())
+                        (
+                            t.unwrap_or(std::time::UNIX_EPOCH),
+                            self.out.with_file_name(e.file_name()),
+                        )
                     })
                     .filter(|(_, p)| p.is_dir() && is_store_or_empty(p))
                     .collect()

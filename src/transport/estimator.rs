@@ -46,7 +46,7 @@ pub const ESTIMATOR_FORMS: &[(&str, &str)] = &[
     ("balance", "all strategies, balance heuristic (alias: bdpt)"),
     (
         "power[:beta]",
-        "all strategies, power heuristic, beta = 2 by default",
+        "all strategies, power heuristic, beta in (0, 100], 2 by default",
     ),
     ("max", "all strategies, maximum heuristic"),
     (

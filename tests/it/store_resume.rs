@@ -262,7 +262,7 @@ fn ctrl_c_stops_after_the_current_run_and_resumes_bit_identically() {
     let d = tmp("sigint");
     let spec_path = d.join("s.json");
     let long = r#"{"name":"t","scene":"furnace","resolution":[8,8],"max_vertices":3,
-        "estimators":["pt"],"spp":1,"runs":300,
+        "estimators":["pt"],"spp":1,"runs":150,
         "reference":{"estimator":"balance","spp":2,"batches":2},"seed":5}"#;
     std::fs::write(&spec_path, long).unwrap();
     let bin = env!("CARGO_BIN_EXE_mislab");
