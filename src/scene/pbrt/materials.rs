@@ -134,8 +134,8 @@ fn roughness(p: &Params, loc: &Loc) -> Result<f32> {
     if (u - v).abs() > 1e-6 * u.abs().max(v.abs()).max(1.0) {
         bail!("{loc}: anisotropic roughness (uroughness {u} ≠ vroughness {v}) is not supported");
     }
-    if !(u >= 0.0 && u.is_finite()) {
-        bail!("{loc}: roughness must be non-negative, got {u}");
+    if !(u >= 0.0 && (u as f32).is_finite()) {
+        bail!("{loc}: roughness must be a non-negative number within f32 range, got {u}");
     }
     Ok(u as f32)
 }
@@ -198,8 +198,11 @@ pub fn describe(
                 },
                 Some(_) => p.float("eta")?.unwrap_or(1.5),
             };
-            if !(eta > 0.0 && eta.is_finite()) {
-                bail!("{loc}: dielectric eta must be positive, got {eta}");
+            // checked as the f32 the material keeps (3.4e39 is infinite there)
+            if !(eta as f32 > 0.0 && (eta as f32).is_finite()) {
+                bail!(
+                    "{loc}: dielectric eta must be a positive number within f32 range, got {eta}"
+                );
             }
             let alpha = alpha(p, loc)?;
             if alpha < SMOOTH_ALPHA {
