@@ -184,6 +184,18 @@ fn the_pbrt_loader_never_panics_on_mutated_scenes() {
         p
     })
     .is_ok());
+    // found by this loop: an eta beyond f32 range panicked in Dielectric::new
+    let big_eta = SMALL_PBRT.replace("\"float eta\" [ 1.5 ]", "\"float eta\" [ 3.4e39 ]");
+    assert_ne!(big_eta, SMALL_PBRT);
+    std::fs::write(d.join("eta.pbrt"), &big_eta).unwrap();
+    let e = format!(
+        "{:#}",
+        mislab::scene::pbrt::load(&d.join("eta.pbrt")).unwrap_err()
+    );
+    assert!(
+        e.contains("eta must be a positive number within f32 range"),
+        "{e}"
+    );
     let n = fuzz(
         "small pbrt",
         SMALL_PBRT.as_bytes(),
