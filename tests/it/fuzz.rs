@@ -190,7 +190,9 @@ fn the_pbrt_loader_never_panics_on_mutated_scenes() {
     std::fs::write(d.join("eta.pbrt"), &big_eta).unwrap();
     let e = format!(
         "{:#}",
-        mislab::scene::pbrt::load(&d.join("eta.pbrt")).unwrap_err()
+        mislab::scene::pbrt::load(&d.join("eta.pbrt"))
+            .err()
+            .expect("an eta beyond f32 range is an error")
     );
     assert!(
         e.contains("eta must be a positive number within f32 range"),
