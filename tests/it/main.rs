@@ -19,6 +19,7 @@ mod conductor;
 mod experiment;
 mod furnace;
 mod fuzz;
+mod golden;
 mod lights_camera;
 mod materials;
 mod mis_weights;
