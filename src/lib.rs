@@ -18,7 +18,8 @@
 //!   [`geometry::bvh`] the SAH bounding volume hierarchy.
 //! - [`material`]: the [`material::Bsdf`] trait and one file per BSDF
 //!   (`diffuse`, `diffuse_transmission`, `phong`, `mirror`, `dielectric`,
-//!   `rough_dielectric`, `microfacet`, `conductor`, `sum`).
+//!   `rough_dielectric`, `microfacet`, `conductor`, `sum`); `texture`, image
+//!   textures for a diffuse reflectance.
 //! - [`light`]: diffuse area emitters, light sampling p(y) = L(y)/L.
 //! - [`camera`]: the thin-lens camera, the lens vertex y_0, the importance W_e.
 //! - [`scene`]: shapes, materials, emitters, camera and BVH together;

@@ -24,6 +24,7 @@ pub mod mirror;
 pub mod phong;
 pub mod rough_dielectric;
 pub mod sum;
+pub mod texture;
 
 pub use conductor::Conductor;
 pub use dielectric::Dielectric;

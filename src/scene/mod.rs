@@ -14,8 +14,9 @@ use serde::{Deserialize, Serialize};
 use crate::camera::Camera;
 use crate::geometry::{shadow_ray, Bvh, Hit, Ray, Shape, SurfacePoint};
 use crate::light::{AreaLight, Lights};
-use crate::material::Bsdf;
-use crate::math::{Rgb, Vec3};
+use crate::material::texture::ImageTexture;
+use crate::material::{Bsdf, Diffuse};
+use crate::math::{Rgb, Vec2, Vec3};
 use crate::rng::{hash_key, hash_str};
 
 /// What a scene name refers to (`resolve`).
@@ -175,9 +176,54 @@ pub struct Scene {
     pub warnings: Vec<String>,
     /// The analytic answer, when the scene has one (the furnace).
     pub analytic: Option<Furnace>,
+    /// Per material: the image texture of its diffuse reflectance, if any
+    /// (`materials[m]` is then a stand-in of the texture's mean; the BSDF
+    /// at a point is [`Scene::bsdf`]).
+    pub textures: Vec<Option<std::sync::Arc<ImageTexture>>>,
+    /// Per primitive: the (u, v) of its three vertices; empty when no
+    /// material is textured (nothing looks them up).
+    pub uvs: Vec<[Vec2; 3]>,
+}
+
+/// The BSDF at a surface point: the material's own, or a diffuse one with
+/// the texture's reflectance there.
+pub enum BsdfAt<'a> {
+    Shared(&'a (dyn Bsdf + 'static)),
+    Textured(Diffuse),
+}
+
+impl std::ops::Deref for BsdfAt<'_> {
+    type Target = dyn Bsdf;
+    #[inline]
+    fn deref(&self) -> &(dyn Bsdf + 'static) {
+        match self {
+            BsdfAt::Shared(b) => *b,
+            BsdfAt::Textured(d) => d,
+        }
+    }
 }
 
 impl Scene {
+    /// The BSDF of `material` at surface coordinates `uv` (only textured
+    /// materials depend on `uv`).
+    #[inline]
+    pub fn bsdf(&self, material: u32, uv: Vec2) -> BsdfAt<'_> {
+        match self.textures.get(material as usize) {
+            Some(Some(t)) => BsdfAt::Textured(Diffuse::new(t.lookup(uv))),
+            _ => BsdfAt::Shared(self.materials[material as usize].as_ref()),
+        }
+    }
+
+    /// The (u, v) at a hit: its primitive's vertex uvs blended with the
+    /// hit's barycentrics (zero when the scene has no textures).
+    #[inline]
+    pub fn uv_at(&self, hit: &Hit) -> Vec2 {
+        match self.uvs.get(hit.prim as usize) {
+            Some(t) => t[0] * (1.0 - hit.b1 - hit.b2) + t[1] * hit.b1 + t[2] * hit.b2,
+            None => Vec2::ZERO,
+        }
+    }
+
     /// Closest hit and its surface point.
     pub fn intersect(&self, ray: &Ray) -> Option<(Hit, SurfacePoint)> {
         let hit = self.bvh.intersect(&self.shapes, ray)?;
@@ -239,7 +285,13 @@ pub struct SceneBuilder {
     lights: Vec<AreaLight>,
     degenerate: usize,
     warnings: Vec<String>,
+    textures: Vec<Option<std::sync::Arc<ImageTexture>>>,
+    uvs: Vec<[Vec2; 3]>,
 }
+
+/// pbrt-v4's (u, v) of a triangle without per-vertex uv: (0, 0), (1, 0),
+/// (1, 1).
+pub const DEFAULT_TRIANGLE_UV: [Vec2; 3] = [Vec2::ZERO, Vec2::new(1.0, 0.0), Vec2::ONE];
 
 impl SceneBuilder {
     pub fn new(name: &str) -> SceneBuilder {
@@ -252,7 +304,17 @@ impl SceneBuilder {
             lights: Vec::new(),
             degenerate: 0,
             warnings: Vec::new(),
+            textures: Vec::new(),
+            uvs: Vec::new(),
         }
+    }
+
+    /// Adds a diffuse material whose reflectance is the image texture `t`.
+    pub fn textured_material(&mut self, name: &str, t: std::sync::Arc<ImageTexture>) -> u32 {
+        let m = self.material(name, Box::new(Diffuse::new(t.mean())));
+        self.textures.resize(m as usize + 1, None);
+        self.textures[m as usize] = Some(t);
+        m
     }
 
     /// Adds a material and returns its index.
@@ -267,6 +329,10 @@ impl SceneBuilder {
     }
 
     fn push(&mut self, shape: Shape, material: u32, emission: Option<Emission>) {
+        self.push_uv(shape, material, emission, DEFAULT_TRIANGLE_UV);
+    }
+
+    fn push_uv(&mut self, shape: Shape, material: u32, emission: Option<Emission>, uv: [Vec2; 3]) {
         if shape.is_degenerate() {
             self.degenerate += 1;
             return;
@@ -286,6 +352,7 @@ impl SceneBuilder {
         }
         self.shapes.push(shape);
         self.prims.push(Prim { material, light });
+        self.uvs.push(uv);
     }
 
     /// Adds an indexed triangle mesh (indices in triples), optional
@@ -299,6 +366,29 @@ impl SceneBuilder {
         material: u32,
         emission: Option<Emission>,
     ) -> Result<()> {
+        self.mesh_uv(positions, indices, normals, None, material, emission)
+    }
+
+    /// [`SceneBuilder::mesh`] with optional per-vertex (u, v) (pbrt's
+    /// default [`DEFAULT_TRIANGLE_UV`] per triangle without them).
+    pub fn mesh_uv(
+        &mut self,
+        positions: &[Vec3],
+        indices: &[u32],
+        normals: Option<&[Vec3]>,
+        uvs: Option<&[Vec2]>,
+        material: u32,
+        emission: Option<Emission>,
+    ) -> Result<()> {
+        if let Some(uv) = uvs {
+            if uv.len() != positions.len() {
+                anyhow::bail!(
+                    "triangle mesh has {} uv pairs for {} positions",
+                    uv.len(),
+                    positions.len()
+                );
+            }
+        }
         if indices.len() % 3 != 0 {
             anyhow::bail!(
                 "triangle mesh has {} indices, not a multiple of 3",
@@ -334,7 +424,10 @@ impl SceneBuilder {
             let n = normals
                 .map(|_| n)
                 .filter(|n| n.iter().all(|v| v.length_squared() > 0.0));
-            self.push(Shape::Triangle { p, n }, material, emission);
+            let uv = uvs.map_or(DEFAULT_TRIANGLE_UV, |uv| {
+                [0, 1, 2].map(|k| uv[tri[k] as usize])
+            });
+            self.push_uv(Shape::Triangle { p, n }, material, emission, uv);
         }
         Ok(())
     }
@@ -379,6 +472,14 @@ impl SceneBuilder {
             Lights::new(self.lights).map_err(|e| anyhow::anyhow!("scene '{}': {e}", self.name))?;
         let bvh = Bvh::build(&self.shapes);
         let mut warnings = self.warnings;
+        let mut textures = self.textures;
+        textures.resize(self.materials.len(), None);
+        // Only textured materials look up uvs.
+        let uvs = if textures.iter().any(Option::is_some) {
+            self.uvs
+        } else {
+            Vec::new()
+        };
         if self.degenerate > 0 {
             warnings.push(format!("skipped {} degenerate triangles", self.degenerate));
         }
@@ -395,6 +496,8 @@ impl SceneBuilder {
             degenerate_triangles: self.degenerate,
             warnings,
             analytic: None,
+            textures,
+            uvs,
         })
     }
 }

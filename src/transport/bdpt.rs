@@ -18,7 +18,7 @@
 //! the same scene.
 
 use crate::material::Mode;
-use crate::math::{Frame, Rgb, Vec3};
+use crate::math::{Frame, Rgb, Vec2, Vec3};
 use crate::rng::Sampler;
 use crate::scene::NO_LIGHT;
 
@@ -86,6 +86,7 @@ pub fn sample_pixel(
             pdf_rev: 0.0,
             cont: 0.0,
             ratio_sum: 0.0,
+            uv: Vec2::ZERO,
         });
         if plan.light_len > 1 {
             let (dir, pdf_dir) = scene
@@ -134,6 +135,7 @@ pub fn sample_pixel(
             pdf_rev: 0.0,
             cont: 0.0,
             ratio_sum: 0.0,
+            uv: Vec2::ZERO,
         });
         if plan.eye_len > 1 {
             let spec = WalkSpec {
@@ -458,7 +460,7 @@ fn connect(plan: &Plan, sc: &mut Scratch, i: usize, j: usize, sink: &mut impl Si
     let (fy, cos_y, splat, ly) = if let Kind::Surface { material } = y.kind {
         let frame = Frame::from_normal(y.ns);
         let (wo, wi) = (frame.to_local(y.wo), frame.to_local(-w));
-        let f = scene.materials[material as usize].eval(wo, wi, Mode::Radiance);
+        let f = scene.bsdf(material, y.uv).eval(wo, wi, Mode::Radiance);
         (f, wi.z.abs(), None, Some((frame, wo, wi)))
     } else {
         let Some(r) = camera.raster_of(y.p, -w) else {
@@ -477,7 +479,7 @@ fn connect(plan: &Plan, sc: &mut Scratch, i: usize, j: usize, sink: &mut impl Si
     let (fx, cos_x, lx) = if let Kind::Surface { material } = x.kind {
         let frame = Frame::from_normal(x.ns);
         let (wo, wi) = (frame.to_local(x.wo), frame.to_local(w));
-        let f = scene.materials[material as usize].eval(wo, wi, Mode::Importance);
+        let f = scene.bsdf(material, x.uv).eval(wo, wi, Mode::Importance);
         (
             f * shading_correction(x.ng, x.ns, x.wo, w),
             wi.z.abs(),

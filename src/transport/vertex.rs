@@ -11,7 +11,7 @@
 
 use crate::camera::Camera;
 use crate::material::Bsdf;
-use crate::math::{max_channel, Frame, Rgb, Vec3};
+use crate::math::{max_channel, Frame, Rgb, Vec2, Vec3};
 use crate::scene::Scene;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -56,6 +56,9 @@ pub struct Vertex {
     /// valid_c Π_{l=c}^{k−2} (pdf_rev/pdf_fwd of v_l)^β over its own subpath; 0
     /// for k < 2 and when the estimator has no recursive form.
     pub ratio_sum: f64,
+    /// Surface coordinates (u, v) of a Surface vertex, for textured
+    /// materials (`Scene::bsdf`); zero elsewhere.
+    pub uv: Vec2,
 }
 
 /// The lecture's continuation probability P_j = min(1, max_c albedo_c(wo)).
@@ -153,7 +156,7 @@ fn pdf_area_with(
         Kind::Lens => lens_pdf_dir(&scene.camera, v.ng, w),
         Kind::Light => scene.lights.pdf_direction(v.light, v.ng, w) as f64,
         Kind::Surface { material } => {
-            let bsdf = scene.materials[material as usize].as_ref();
+            let bsdf = &*scene.bsdf(material, v.uv);
             let (frame, a) = local();
             let pd = if v.delta {
                 v.delta_prob

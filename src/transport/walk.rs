@@ -78,7 +78,9 @@ pub(super) fn walk(
         }
         let Some((h, sp)) = hit else { break };
         let prim = scene.prims[h.prim as usize];
-        let bsdf = scene.materials[prim.material as usize].as_ref();
+        let uv = scene.uv_at(&h);
+        let bsdf_at = scene.bsdf(prim.material, uv);
+        let bsdf = &*bsdf_at;
         let wo = (prev.p - sp.p).try_normalize().unwrap_or(-dir);
         let frame = Frame::from_normal(sp.ns);
         let wo_local = frame.to_local(wo);
@@ -103,6 +105,7 @@ pub(super) fn walk(
             pdf_rev: 0.0,
             cont: p_cont,
             ratio_sum: 0.0,
+            uv,
         });
         let k = path.len() - 1;
         if k >= 2 {

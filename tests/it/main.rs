@@ -24,6 +24,7 @@ mod mis_weights;
 mod oracle;
 mod pbrt;
 mod pbrt_materials;
+mod pbrt_textures;
 mod plot;
 mod sampling;
 mod shard;

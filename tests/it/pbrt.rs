@@ -258,11 +258,9 @@ fn materials_lights_and_orientation() {
         s.lights.radiance(1, ng(1), Vec3::Z).max_element() == 0.0,
         "one-sided"
     );
-    // The uv parameter is reported, with its line.
+    // The uv parameter is read (texture coordinates), not reported.
     assert!(
-        s.warnings
-            .iter()
-            .any(|w| w.contains("scene.pbrt:8:") && w.contains("point2 uv")),
+        !s.warnings.iter().any(|w| w.contains("point2 uv")),
         "{:?}",
         s.warnings
     );
@@ -652,14 +650,13 @@ fn materials_and_refusals_for_pbrt_v4_scenes() {
             && e.contains("exact densities"),
         "{e}"
     );
+    // A texture whose file is missing: the shape's line, the texture's line.
     let e = err_of(
         "v4mat-texture",
         &format!("{HEADER}Texture \"t\" \"spectrum\" \"imagemap\" \"string filename\" \"x.png\"\nMaterial \"diffuse\" \"texture reflectance\" \"t\"\nShape \"sphere\"\n"),
     );
     assert!(
-        e.contains("scene.pbrt:6:1")
-            && e.contains("scene.pbrt:5:20")
-            && e.contains("texture lookup"),
+        e.contains("scene.pbrt:6:1") && e.contains("scene.pbrt:4:1") && e.contains("x.png"),
         "{e}"
     );
     for (kind, why) in [

@@ -157,6 +157,41 @@ fn scale_light(mut s: Scene, ks: &[usize], scale: f32) -> Scene {
     s
 }
 
+/// Case `c`'s scene with the `rgb eta` of the named material `material`
+/// × `scale` (the file's text edited in a temporary copy; the shared
+/// scenes have no includes).
+fn with_eta(c: &Case, refs: &Path, material: &str, scale: f64) -> Scene {
+    let path = refs.join("..").join(c.scene).join("scene-v4.pbrt");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let start = text
+        .find(&format!("MakeNamedMaterial \"{material}\""))
+        .unwrap_or_else(|| panic!("{}: no material {material}", path.display()));
+    let at = start + text[start..].find("\"rgb eta\"").expect("rgb eta");
+    let open = at + text[at..].find('[').unwrap();
+    let close = open + text[open..].find(']').unwrap();
+    let eta: Vec<String> = text[open + 1..close]
+        .split_whitespace()
+        .map(|v| format!("{}", v.parse::<f64>().unwrap() * scale))
+        .collect();
+    let edited = format!(
+        "{}[ {} ]{}",
+        &text[..open],
+        eta.join(" "),
+        &text[close + 1..]
+    );
+    let dir = std::env::temp_dir().join(format!(
+        "mislab-eta-{}-{material}-{scale}",
+        std::process::id()
+    ));
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("scene-v4.pbrt");
+    std::fs::write(&file, edited).unwrap();
+    let mut s = load(&file).unwrap();
+    s.camera = s.camera.with_resolution(c.size.0, c.size.1);
+    std::fs::remove_dir_all(&dir).unwrap();
+    s
+}
+
 /// Runs case `c`: must pass, and fail with the emitters `control` (one
 /// light source) 3 % brighter.
 fn validate(c: &Case, control: &[usize]) {
@@ -193,6 +228,17 @@ fn validate(c: &Case, control: &[usize]) {
         case_failures(&tag, c, &bright, &r) > 0,
         "{tag}: a 3 % brighter light was not detected"
     );
+    if let Ok(sweep) = std::env::var("MISLAB_ETA_SWEEP") {
+        let ms = std::env::var("MISLAB_ETA_MATERIALS")
+            .unwrap_or_else(|_| "Smooth,Glossy,Rough,SuperRough".into());
+        for m in ms.split(',') {
+            for scale in sweep.split(',').map(|v| v.parse::<f64>().unwrap()) {
+                let s = with_eta(c, &refs, m, scale);
+                let tag = format!("{}, {m} eta x{scale}", c.scene);
+                println!("SWEEP {tag}: {} failures", case_failures(&tag, c, &s, &r));
+            }
+        }
+    }
 }
 
 #[test]

@@ -84,6 +84,7 @@ pub struct Loader {
     warnings: Vec<String>,
     ignored: BTreeMap<String, (Loc, usize)>,
     depth: usize,
+    pub(super) textures: HashMap<String, super::textures::TextureEntry>,
 }
 
 pub(super) fn v3(v: DVec3) -> Vec3 {
@@ -158,6 +159,7 @@ impl Loader {
             warnings: Vec::new(),
             ignored: BTreeMap::new(),
             depth: 0,
+            textures: HashMap::new(),
         }
     }
 
@@ -409,13 +411,7 @@ impl Loader {
                     );
                 }
             }
-            "Texture" => {
-                p.mark_all_used();
-                self.warn(
-                    &d.loc,
-                    format!("Texture \"{kind}\" ignored (materials that use a texture are errors)"),
-                );
-            }
+            "Texture" => self.texture(d, dir)?,
             "MediumInterface" => {
                 if d.strings.iter().any(|s| !s.is_empty()) {
                     bail!("{}: participating media are not supported", d.loc);
@@ -488,7 +484,10 @@ impl Loader {
                     })?;
                     (kind.to_string(), ty.to_string())
                 };
-                let desc = describe(&ty, p, &d.loc, &mut self.warnings)?;
+                let desc = match self.textured_material(&ty, p) {
+                    Some(desc) => desc,
+                    None => describe(&ty, p, &d.loc, &mut self.warnings)?,
+                };
                 self.materials.push(MatEntry {
                     name: name.clone(),
                     desc,

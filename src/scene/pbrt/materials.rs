@@ -21,9 +21,9 @@
 //!   is evaluated stochastically and its pdf has no closed form; every
 //!   MIS weight in mislab needs exact densities of every strategy, so an
 //!   approximation would bias the weights silently.
-//! - Any parameter given as a texture (`"texture reflectance" "name"`):
-//!   refused. mislab's BSDFs are constant per primitive (no texture lookup
-//!   at hit points).
+//! - A parameter given as a texture (`"texture reflectance" "name"`):
+//!   refused here; the loader's `textures` module handles the one
+//!   supported case first (a diffuse reflectance from an image texture).
 //!
 //! Refused and unknown types are an error naming the shape's and the
 //! material's file:line when a shape uses them (a scene may define
@@ -33,6 +33,7 @@ use anyhow::{bail, Result};
 
 use super::lexer::Loc;
 use super::parser::Params;
+use crate::material::texture::ImageTexture;
 use crate::material::{
     Bsdf, Conductor, Dielectric, Diffuse, DiffuseTransmission, Microfacet, MicrofacetKind, Mirror,
     RoughDielectric,
@@ -60,6 +61,9 @@ pub enum MatDesc {
         reflectance: Rgb,
         transmittance: Rgb,
     },
+    /// `diffuse` with an image-texture reflectance (`textures`); built by
+    /// `SceneBuilder::textured_material`.
+    TexturedDiffuse(std::sync::Arc<ImageTexture>),
 }
 
 impl MatDesc {
@@ -78,6 +82,7 @@ impl MatDesc {
                 reflectance,
                 transmittance,
             } => Box::new(DiffuseTransmission::new(reflectance, transmittance)),
+            MatDesc::TexturedDiffuse(ref t) => Box::new(Diffuse::new(t.mean())),
         }
     }
     /// Oriented materials (inside ≠ outside): the dielectrics.

@@ -13,7 +13,8 @@
 //! (pixelsamples), `MakeNamedMaterial` / `NamedMaterial` / `Material`
 //! (`diffuse`, `conductor`, `dielectric` smooth or rough,
 //! `diffusetransmission`; refused with the reason: `coateddiffuse`,
-//! `coatedconductor`, textures), `AreaLightSource "diffuse"` (every
+//! `coatedconductor`), `Texture "spectrum" "imagemap"` (PNG, EXR) as a
+//! diffuse reflectance (other textures are refused when used), `AreaLightSource "diffuse"` (every
 //! `LightSource` is refused with the reason),
 //! `Shape` `"trianglemesh"`, `"plymesh"`, `"sphere"`, `Include`, `Import`,
 //! comments. Directives and parameters that do not change the image are
@@ -29,6 +30,7 @@ pub mod materials;
 pub mod parser;
 pub mod ply;
 mod shapes;
+mod textures;
 
 use std::path::{Path, PathBuf};
 

@@ -437,6 +437,17 @@ impl Params {
         }
     }
 
+    /// The texture name of a `texture`-typed parameter, if present.
+    pub fn texture(&self, name: &str) -> Result<Option<&str>> {
+        let Some(p) = self.find(name) else {
+            return Ok(None);
+        };
+        match &p.values {
+            Values::Str(v) if v.len() == 1 && p.ty == "texture" => Ok(Some(&v[0])),
+            _ => bail!("{}: \"{}\": expected one texture name", p.loc, p.decl()),
+        }
+    }
+
     /// The location of a parameter (for messages), if present.
     pub fn loc(&self, name: &str) -> Option<&Loc> {
         self.0.iter().find(|p| p.name == name).map(|p| &p.loc)

@@ -1,5 +1,7 @@
 //! Reader of PLY meshes (`Shape "plymesh"`): ASCII, binary little- and
-//! big-endian; vertex positions `x y z`, optional normals `nx ny nz`, faces
+//! big-endian; vertex positions `x y z`, optional normals `nx ny nz` and
+//! texture coordinates (`u v`, `s t`, `texture_u texture_v`,
+//! `texture_s texture_t`), faces
 //! as a list property `vertex_indices` (or `vertex_index`) of triangles,
 //! quads (split along the 0–2 diagonal) or larger polygons (fanned).
 //! Every other element and property is skipped. A malformed file is an
@@ -11,13 +13,16 @@
 
 use anyhow::{bail, Context, Result};
 
-use crate::math::Vec3;
+use crate::math::{Vec2, Vec3};
 
 /// A triangulated PLY mesh.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct PlyMesh {
     pub positions: Vec<Vec3>,
     pub normals: Option<Vec<Vec3>>,
+    /// Per-vertex texture coordinates (`u v`, `s t`, `texture_u
+    /// texture_v` or `texture_s texture_t`), when present.
+    pub uvs: Option<Vec<Vec2>>,
     /// Triangle indices, in triples.
     pub indices: Vec<u32>,
     /// Faces with more than four vertices (fan-triangulated).
@@ -240,6 +245,15 @@ pub fn parse_ply(bytes: &[u8]) -> Result<PlyMesh> {
                     (Some(a), Some(b), Some(c)) => Some([a, b, c]),
                     _ => None,
                 };
+                let uv = [
+                    ("u", "v"),
+                    ("s", "t"),
+                    ("texture_u", "texture_v"),
+                    ("texture_s", "texture_t"),
+                ]
+                .iter()
+                .find_map(|(a, b)| Some([idx(a)?, idx(b)?]));
+                let mut uvs = Vec::new();
                 let mut vals = vec![0f64; e.props.len()];
                 for _ in 0..e.count {
                     for (k, p) in e.props.iter().enumerate() {
@@ -250,6 +264,12 @@ pub fn parse_ply(bytes: &[u8]) -> Result<PlyMesh> {
                     if let Some([a, b, c]) = n {
                         normals.push(Vec3::new(vals[a] as f32, vals[b] as f32, vals[c] as f32));
                     }
+                    if let Some([a, b]) = uv {
+                        uvs.push(Vec2::new(vals[a] as f32, vals[b] as f32));
+                    }
+                }
+                if uv.is_some() {
+                    mesh.uvs = Some(uvs);
                 }
                 if n.is_some() {
                     mesh.normals = Some(std::mem::take(&mut normals));

@@ -10,10 +10,11 @@ use glam::DVec3;
 
 use super::build::{swaps_handedness, v3, Loader};
 use super::lexer::Loc;
+use super::materials::MatDesc;
 use super::parser::Directive;
 use super::ply::read_ply;
 use super::resolve_scene_path;
-use crate::math::Vec3;
+use crate::math::{Vec2, Vec3};
 
 impl Loader {
     /// The builder index of the current material (built on first use).
@@ -29,7 +30,10 @@ impl Loader {
         };
         if e.index.is_none() {
             let name = e.name.clone();
-            e.index = Some(self.b.material(&name, desc.build()));
+            e.index = Some(match &desc {
+                MatDesc::TexturedDiffuse(t) => self.b.textured_material(&name, t.clone()),
+                d => self.b.material(&name, d.build()),
+            });
         }
         let e = &self.materials[self.state.material];
         Ok((e.index.unwrap(), desc.is_dielectric()))
@@ -48,7 +52,7 @@ impl Loader {
         if p.has("displacement") {
             bail!("{}: displacement is not supported", d.loc);
         }
-        let (positions, normals, mut indices) = match kind {
+        let (positions, normals, uvs, mut indices) = match kind {
             "sphere" => {
                 let r = p.float("radius")?.unwrap_or(1.0);
                 let zmin = p.float("zmin")?.unwrap_or(-r);
@@ -74,6 +78,12 @@ impl Loader {
                     bail!("{}: sphere under a non-uniform scale, shear or projection is not supported", d.loc);
                 }
                 let (mat, dielectric) = self.current_material(&d.loc)?;
+                if matches!(
+                    self.materials[self.state.material].desc,
+                    Ok(MatDesc::TexturedDiffuse(_))
+                ) {
+                    bail!("{}: a textured material on a sphere is not supported (mislab keeps no sphere object frame for pbrt's (phi, theta) texture coordinates); use a triangle mesh with uv", d.loc);
+                }
                 if flip && (dielectric || emission.is_some_and(|e| !e.two_sided)) {
                     bail!("{}: inward-facing sphere (ReverseOrientation or mirroring transform) with a one-sided emitter or a dielectric is not supported", d.loc);
                 }
@@ -94,7 +104,16 @@ impl Loader {
                     None => bail!("{}: trianglemesh without \"integer indices\"", d.loc),
                 };
                 let n = p.vec3s("N", &["normal", "normal3"])?;
-                (pos, n, idx)
+                let uv = match p.has("uv") {
+                    true => p.floats("uv", &["point2", "float"])?,
+                    false => p.floats("st", &["point2", "float"])?,
+                };
+                let uv = uv.map(|v| {
+                    v.chunks_exact(2)
+                        .map(|c| Vec2::new(c[0] as f32, c[1] as f32))
+                        .collect::<Vec<_>>()
+                });
+                (pos, n, uv, idx)
             }
             "plymesh" => {
                 let f = p
@@ -112,7 +131,7 @@ impl Loader {
                         ),
                     );
                 }
-                (mesh.positions, mesh.normals, mesh.indices)
+                (mesh.positions, mesh.normals, mesh.uvs, mesh.indices)
             }
             other => bail!("{}: shape \"{other}\" is not supported", d.loc),
         };
@@ -134,7 +153,14 @@ impl Loader {
             }
         }
         self.b
-            .mesh(&positions, &indices, normals.as_deref(), mat, emission)
+            .mesh_uv(
+                &positions,
+                &indices,
+                normals.as_deref(),
+                uvs.as_deref(),
+                mat,
+                emission,
+            )
             .map_err(|e| anyhow!("{}: Shape \"{kind}\": {e}", d.loc))
     }
 }

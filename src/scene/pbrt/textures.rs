@@ -1,0 +1,161 @@
+//! `Texture` directives of the pbrt-v4 loader and the one material that
+//! may use a texture: `diffuse` with `"texture reflectance" "name"`.
+//!
+//! - `Texture "name" "spectrum" "imagemap"`: `string filename` (.png or
+//!   .exr, resolved like every scene path), `string encoding` (pbrt-v4's
+//!   default: "sRGB" for PNG, "linear" for EXR; "gamma g" too),
+//!   `string wrap` (repeat, clamp, black), `float scale`, `bool invert`,
+//!   `string mapping` "uv" with `uscale`, `vscale`, `udelta`, `vdelta`
+//!   (`material::texture` has the lookup conventions). `filter` and
+//!   `maxanisotropy` are ignored with a warning: mislab looks up the
+//!   finest level bilinearly (pbrt-v4's `bilinear` filter; its default
+//!   `bilinear` is the same).
+//! - Every other texture class or type (float textures, `checkerboard`,
+//!   `scale`, `mix`, other mappings, ...) is recorded as unsupported: an
+//!   error naming the texture's line when a material uses it.
+//! - A texture file that cannot be read is an error when a material uses
+//!   it (a scene may define textures it never uses).
+//!
+//! Texture coordinates come from the shape: `trianglemesh` `point2 uv` (or
+//! `st`), a `plymesh`'s per-vertex u, v (or s, t); a triangle without them
+//! gets pbrt-v4's default (0, 0), (1, 0), (1, 1). A textured sphere is an
+//! error (mislab keeps no sphere object frame to derive pbrt's (φ, θ)
+//! parameterisation from).
+
+use std::path::Path;
+use std::sync::Arc;
+
+use anyhow::{bail, Result};
+
+use super::build::Loader;
+use super::lexer::Loc;
+use super::materials::MatDesc;
+use super::parser::{Directive, Params};
+use super::resolve_scene_path;
+use crate::material::texture::{Encoding, ImageTexture, UvMapping, Wrap};
+
+/// A named texture: loaded, or why it cannot be used.
+pub(super) type TextureEntry = std::result::Result<Arc<ImageTexture>, String>;
+
+/// Reads an `imagemap` texture's parameters and file.
+fn imagemap(p: &Params, loc: &Loc, dir: &Path, warnings: &mut Vec<String>) -> Result<TextureEntry> {
+    let Some(file) = p.string("filename")? else {
+        bail!("{loc}: imagemap texture without \"string filename\"");
+    };
+    let path = resolve_scene_path(file, Some(dir));
+    let is_png = path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("png"));
+    let encoding = match p.string("encoding")? {
+        None if is_png => Encoding::Srgb,
+        None => Encoding::Linear,
+        Some(s) => Encoding::parse(s)
+            .ok_or_else(|| anyhow::anyhow!("{loc}: unknown texture encoding \"{s}\""))?,
+    };
+    let wrap = match p.string("wrap")?.unwrap_or("repeat") {
+        "repeat" => Wrap::Repeat,
+        "clamp" => Wrap::Clamp,
+        "black" => Wrap::Black,
+        other => bail!("{loc}: texture wrap mode \"{other}\" is not supported"),
+    };
+    let mapping = p.string("mapping")?.unwrap_or("uv");
+    if mapping != "uv" {
+        return Ok(Err(format!(
+            "{loc}: texture mapping \"{mapping}\" is not supported (only \"uv\")"
+        )));
+    }
+    let f = |k: &str, d: f64| p.float(k).map(|v| v.unwrap_or(d) as f32);
+    let map = UvMapping {
+        su: f("uscale", 1.0)?,
+        sv: f("vscale", 1.0)?,
+        du: f("udelta", 0.0)?,
+        dv: f("vdelta", 0.0)?,
+    };
+    let scale = f("scale", 1.0)?;
+    let invert = p.bool("invert")?.unwrap_or(false);
+    for key in ["filter", "maxanisotropy"] {
+        if p.has(key) {
+            p.mark_all_used();
+            warnings.push(format!(
+                "{loc}: texture parameter '{key}' ignored (bilinear lookup of the full-resolution image)"
+            ));
+        }
+    }
+    Ok(match ImageTexture::read(&path, encoding) {
+        Ok(mut t) => {
+            t.wrap = wrap;
+            t.mapping = map;
+            t.scale = scale;
+            t.invert = invert;
+            Ok(Arc::new(t))
+        }
+        Err(e) => Err(format!("{loc}: texture \"{file}\": {e:#}")),
+    })
+}
+
+impl Loader {
+    /// `Texture "name" "type" "class" ...`.
+    pub(super) fn texture(&mut self, d: &Directive, dir: &Path) -> Result<()> {
+        let [name, ty, class] = d.strings.as_slice() else {
+            bail!("{}: Texture needs a name, a type and a class", d.loc);
+        };
+        let entry = if ty == "spectrum" && class == "imagemap" {
+            let mut w = Vec::new();
+            let e = imagemap(&d.params, &d.loc, dir, &mut w)?;
+            for w in w {
+                self.warn(&d.loc, w);
+            }
+            e
+        } else {
+            d.params.mark_all_used();
+            Err(format!(
+                "{}: {ty} texture \"{class}\" is not supported (only spectrum imagemap textures, for a diffuse reflectance)",
+                d.loc
+            ))
+        };
+        if let Err(msg) = &entry {
+            self.warn(
+                &d.loc,
+                format!(
+                    "Texture \"{name}\" cannot be used (an error if a material uses it): {msg}"
+                ),
+            );
+        }
+        self.textures.insert(name.clone(), entry);
+        Ok(())
+    }
+
+    /// The description of a material whose `reflectance` is a texture:
+    /// None when it has none (the ordinary path, `describe`), else the
+    /// textured diffuse material or why it cannot be used.
+    pub(super) fn textured_material(
+        &self,
+        ty: &str,
+        p: &Params,
+    ) -> Option<std::result::Result<MatDesc, String>> {
+        let t = p.0.iter().find(|q| q.ty == "texture")?;
+        let textured_reflectance = ty == "diffuse"
+            && t.name == "reflectance"
+            && !p.has("displacement")
+            && !p.has("normalmap")
+            && p.0.iter().filter(|q| q.ty == "texture").count() == 1;
+        if !textured_reflectance {
+            p.mark_all_used();
+            return Some(Err(format!(
+                "{}: texture-valued \"{}\" is not supported (only the reflectance of a diffuse material may be a texture, without displacement or normal map)",
+                t.loc,
+                t.decl()
+            )));
+        }
+        let name = match p.texture("reflectance") {
+            Ok(Some(n)) => n,
+            Ok(None) => unreachable!("found above"),
+            Err(e) => return Some(Err(format!("{e}"))),
+        };
+        Some(match self.textures.get(name) {
+            None => Err(format!("{}: unknown texture \"{name}\"", t.loc)),
+            Some(Err(msg)) => Err(msg.clone()),
+            Some(Ok(tex)) => Ok(MatDesc::TexturedDiffuse(tex.clone())),
+        })
+    }
+}
