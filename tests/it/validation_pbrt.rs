@@ -23,7 +23,23 @@
 //! from a spectral model.
 //!
 //! Negative controls: the same test fails with the Cornell box's light
-//! 3 % brighter, and with veach-mis's largest sphere light 3 % brighter.
+//! 3 % brighter, with veach-mis's largest sphere light 3 % brighter, and
+//! with the `rgb eta` of veach-mis's "Glossy" plate × 0.5.
+//!
+//! A 3 % change of one conductor's η is *not* detectable by this
+//! comparison, and no budget makes it so. The plates are copper-like (η
+//! 0.20, 0.92, 1.10; k 3.91, 2.45, 2.14): η × 1.03 changes their
+//! normal-incidence reflectance ((η−1)² + k²)/((η+1)² + k²) by −0.1 %,
+//! −1.1 %, −1.4 % (R, G, B), less at the plates' oblique view, and a plate
+//! fills only part of a block; the spectral-versus-RGB difference on those
+//! blocks is itself 1.5–2.2 % (measured ratios 0.978–1.015) and its
+//! allowance 5–11 %. More spp or a finer grid shrink only the noise term,
+//! not the spectral one. Measured with `MISLAB_ETA_SWEEP` ([`eta_sweep`];
+//! 32 runs, the test's own tolerance, fixed seeds), failing quantities per
+//! plate and η scale: every plate at × 1.03, × 1.1, × 1.3: 0; "Smooth"
+//! (α 0.01) × 0.5: 2, × 1.5: 1, × 2: 2, × 3: 3; "Glossy" (α 0.05) × 0.5:
+//! 4, × 1.5: 0, × 2: 1, × 3: 3. The control uses "Glossy" × 0.5, the
+//! strongest; a 3 % change of the largest light is detected (3 failures).
 //!
 //! Skipped with a message when the references (`MISLAB_SCENES`, else
 //! `../shared/scenes`) are absent. Seeds fixed. veach-bidir (pbrt-v4
@@ -50,6 +66,9 @@ const ALPHA: f64 = 0.01;
 /// The spectral-versus-RGB allowance as a fraction of the block's
 /// chromatic spread (module doc).
 const SPECTRAL_ALLOWANCE: f64 = 0.15;
+/// The scale of the veach-mis "Glossy" plate's η in the conductor negative
+/// control (module doc: the smallest change measured to fail robustly).
+const GLOSSY_ETA_CONTROL: f64 = 0.5;
 /// Samples per pixel of each of the two renders at the reference's
 /// resolution that measure its noise.
 const RESIDUAL_SPP: u32 = 8;
@@ -193,9 +212,10 @@ fn with_eta(c: &Case, refs: &Path, material: &str, scale: f64) -> Scene {
 }
 
 /// Runs case `c`: must pass, and fail with the emitters `control` (one
-/// light source) 3 % brighter.
-fn validate(c: &Case, control: &[usize]) {
-    let Some(refs) = refs() else { return };
+/// light source) 3 % brighter. Returns the references folder and the
+/// reference's quantities for further controls (None when skipped).
+fn validate(c: &Case, control: &[usize]) -> Option<(PathBuf, Reference)> {
+    let refs = refs()?;
     let img = read_exr(&refs.join(c.reference)).unwrap();
     let scene = load_case(c, &refs);
     // The reference's noise from two independent renders of ours at its
@@ -228,15 +248,24 @@ fn validate(c: &Case, control: &[usize]) {
         case_failures(&tag, c, &bright, &r) > 0,
         "{tag}: a 3 % brighter light was not detected"
     );
-    if let Ok(sweep) = std::env::var("MISLAB_ETA_SWEEP") {
-        let ms = std::env::var("MISLAB_ETA_MATERIALS")
-            .unwrap_or_else(|_| "Smooth,Glossy,Rough,SuperRough".into());
-        for m in ms.split(',') {
-            for scale in sweep.split(',').map(|v| v.parse::<f64>().unwrap()) {
-                let s = with_eta(c, &refs, m, scale);
-                let tag = format!("{}, {m} eta x{scale}", c.scene);
-                println!("SWEEP {tag}: {} failures", case_failures(&tag, c, &s, &r));
-            }
+    Some((refs, r))
+}
+
+/// The measurement behind the conductor-η control (module doc): with
+/// `MISLAB_ETA_SWEEP=0.5,1.03,...` (scales) and optionally
+/// `MISLAB_ETA_MATERIALS=Smooth,Glossy` (default: all four plates), prints
+/// the number of failing quantities for each plate's η × each scale.
+fn eta_sweep(c: &Case, refs: &Path, r: &Reference) {
+    let Ok(sweep) = std::env::var("MISLAB_ETA_SWEEP") else {
+        return;
+    };
+    let ms = std::env::var("MISLAB_ETA_MATERIALS")
+        .unwrap_or_else(|_| "Smooth,Glossy,Rough,SuperRough".into());
+    for m in ms.split(',') {
+        for scale in sweep.split(',').map(|v| v.parse::<f64>().unwrap()) {
+            let s = with_eta(c, refs, m, scale);
+            let tag = format!("{}, {m} eta x{scale}", c.scene);
+            println!("SWEEP {tag}: {} failures", case_failures(&tag, c, &s, r));
         }
     }
 }
@@ -244,7 +273,7 @@ fn validate(c: &Case, control: &[usize]) {
 #[test]
 fn cornell_box_agrees_with_pbrt_v4_direct_lighting() {
     // pbrt-v4 `path` maxdepth 1 = direct lighting = 3 vertices.
-    validate(
+    let _ = validate(
         &Case {
             scene: "cornell-box",
             reference: "cornell-box-path-maxdepth1-128x128-256spp.exr",
@@ -274,7 +303,18 @@ fn veach_mis_agrees_with_pbrt_v4() {
     // The file's own maxdepth 3 is what the reference was rendered with.
     assert_eq!(load_case(&c, &refs).defaults.max_vertices, c.max_vertices);
     // The largest sphere light (radius 1).
-    validate(&c, &[0]);
+    let Some((refs, r)) = validate(&c, &[0]) else {
+        return;
+    };
+    // Conductor control: the "Glossy" plate's η halved (module doc: a 3 %
+    // change is below what a comparison with a spectral renderer can see).
+    let tag = format!("{}, Glossy eta x{GLOSSY_ETA_CONTROL}", c.scene);
+    let s = with_eta(&c, &refs, "Glossy", GLOSSY_ETA_CONTROL);
+    assert!(
+        case_failures(&tag, &c, &s, &r) > 0,
+        "{tag}: the changed conductor was not detected"
+    );
+    eta_sweep(&c, &refs, &r);
 }
 
 /// `mislab compare` reads pbrt-v4's EXRs directly: a render of
