@@ -12,9 +12,12 @@
 //! `invert`.
 //!
 //! Decoding: EXR through `image::read_exr` (linear), PNG through the `png`
-//! crate (8 or 16 bits, grey, grey + alpha, RGB, RGBA or palette; alpha is
-//! dropped) with `encoding` "sRGB" (pbrt-v4's default for PNG: the sRGB
-//! transfer curve is inverted) or "linear"; `gamma g` (value^g) too.
+//! crate (8 or 16 bits, grey, grey + alpha, RGB, RGBA or palette), TGA by
+//! [`decode_tga`] here (uncompressed or RLE, true-colour 24/32-bit or grey
+//! 8-bit: the Bitterli scenes' textures; a few lines, so no crate); alpha
+//! is dropped. 8/16-bit values are decoded with `encoding`: "sRGB" (the
+//! sRGB transfer curve inverted), "linear" or "gamma g" (value^g);
+//! pbrt-v4's default is sRGB for PNG and linear for every other format.
 
 use std::path::Path;
 
@@ -151,7 +154,14 @@ impl ImageTexture {
                     .with_context(|| format!("cannot read PNG texture {name}"))?;
                 ImageTexture::new(&name, w, h, texels)
             }
-            _ => bail!("texture {name}: only .png and .exr image textures are supported"),
+            "tga" => {
+                let bytes = std::fs::read(path)
+                    .with_context(|| format!("cannot read TGA texture {name}"))?;
+                let (w, h, texels) = decode_tga(&bytes, encoding)
+                    .with_context(|| format!("malformed TGA texture {name}"))?;
+                ImageTexture::new(&name, w, h, texels)
+            }
+            _ => bail!("texture {name}: only .png, .tga and .exr image textures are supported"),
         }
     }
 
@@ -252,4 +262,70 @@ fn read_png(path: &Path, encoding: Encoding) -> Result<(u32, u32, Vec<Rgb>)> {
         });
     }
     Ok((w, h, texels))
+}
+
+/// Decodes a TGA image (types 2 and 10: true-colour, 24 or 32 bits, BGR(A);
+/// types 3 and 11: grey, 8 bits; 10 and 11 run-length encoded; either
+/// vertical origin) to texels with row 0 at the top.
+pub fn decode_tga(b: &[u8], encoding: Encoding) -> Result<(u32, u32, Vec<Rgb>)> {
+    if b.len() < 18 {
+        bail!("shorter than a TGA header");
+    }
+    let u16_at = |i: usize| u16::from_le_bytes([b[i], b[i + 1]]) as usize;
+    let (id_len, cmap_type, ty) = (b[0] as usize, b[1], b[2]);
+    let (w, h, depth, desc) = (u16_at(12), u16_at(14), b[16] as usize, b[17]);
+    let grey = matches!(ty, 3 | 11);
+    let rle = matches!(ty, 10 | 11);
+    if !matches!(ty, 2 | 3 | 10 | 11) || cmap_type != 0 {
+        bail!("TGA image type {ty} (colour map {cmap_type}) is not supported (true-colour or grey only)");
+    }
+    let bpp = depth / 8;
+    if !(grey && depth == 8 || !grey && (depth == 24 || depth == 32)) {
+        bail!("TGA depth {depth} bits for image type {ty} is not supported");
+    }
+    if w == 0 || h == 0 {
+        bail!("TGA of {w}x{h} pixels");
+    }
+    let n = w * h;
+    let mut pixels = Vec::with_capacity(n * bpp);
+    let mut pos = 18 + id_len;
+    let data = |pos: usize, len: usize| {
+        b.get(pos..pos + len)
+            .ok_or_else(|| anyhow::anyhow!("TGA data ends early at byte {pos}"))
+    };
+    if rle {
+        while pixels.len() < n * bpp {
+            let head = *data(pos, 1)?.first().unwrap() as usize;
+            pos += 1;
+            let count = (head & 0x7f) + 1;
+            if head & 0x80 != 0 {
+                let px = data(pos, bpp)?;
+                for _ in 0..count {
+                    pixels.extend_from_slice(px);
+                }
+                pos += bpp;
+            } else {
+                pixels.extend_from_slice(data(pos, count * bpp)?);
+                pos += count * bpp;
+            }
+        }
+        pixels.truncate(n * bpp);
+    } else {
+        pixels.extend_from_slice(data(pos, n * bpp)?);
+    }
+    let top_origin = desc & 0x20 != 0;
+    let right_to_left = desc & 0x10 != 0;
+    let v = |x: u8| encoding.to_linear(x as f32 / 255.0);
+    let mut texels = vec![Rgb::ZERO; n];
+    for (k, px) in pixels.chunks_exact(bpp).enumerate() {
+        let (x, y) = (k % w, k / w);
+        let x = if right_to_left { w - 1 - x } else { x };
+        let y = if top_origin { y } else { h - 1 - y };
+        texels[y * w + x] = if grey {
+            Rgb::splat(v(px[0]))
+        } else {
+            Rgb::new(v(px[2]), v(px[1]), v(px[0]))
+        };
+    }
+    Ok((w as u32, h as u32, texels))
 }

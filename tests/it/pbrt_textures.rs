@@ -1,6 +1,7 @@
 //! Image textures for a diffuse reflectance (`Texture "spectrum"
 //! "imagemap"`, `src/scene/pbrt/textures.rs`): decoding of a PNG (sRGB
-//! 8-bit, decoded to linear) and an EXR written here, pbrt-v4's lookup
+//! 8-bit, decoded to linear), an EXR and TGAs (uncompressed and RLE, both
+//! origins; linear by default, as pbrt-v4) written here, pbrt-v4's lookup
 //! conventions (t flipped, texel centres at (i + ½)/W, bilinear, wrap,
 //! uscale/udelta, scale, invert), uv from `trianglemesh` and `plymesh`,
 //! the refusals, and a furnace-like render check: a texture of constant
@@ -14,7 +15,7 @@ use std::path::{Path, PathBuf};
 
 use mislab::geometry::Ray;
 use mislab::image::{write_exr, Image};
-use mislab::material::texture::Encoding;
+use mislab::material::texture::{decode_tga, Encoding};
 use mislab::math::Vec3;
 use mislab::scene::pbrt::load;
 use mislab::scene::Scene;
@@ -242,4 +243,73 @@ fn constant_texture_renders_identically_to_constant_reflectance() {
         "a changed texel did not change the image"
     );
     assert!(other.mean()[0] > want.mean()[0]);
+}
+
+/// A TGA header for a `w × h` image of type `ty`, `depth` bits, with the
+/// descriptor byte `desc` (0x20: top-left origin).
+fn tga_header(ty: u8, w: u16, h: u16, depth: u8, desc: u8) -> Vec<u8> {
+    let mut v = vec![0u8, 0, ty, 0, 0, 0, 0, 0, 0, 0, 0, 0];
+    v.extend_from_slice(&w.to_le_bytes());
+    v.extend_from_slice(&h.to_le_bytes());
+    v.extend_from_slice(&[depth, desc]);
+    v
+}
+
+#[test]
+fn tga_textures_decode_uncompressed_and_rle() {
+    // 2 × 2, bottom-left origin, uncompressed BGR: the file's first row
+    // (red, green) is the image's bottom row; the top row is blue, grey.
+    let mut raw = tga_header(2, 2, 2, 24, 0);
+    raw.extend_from_slice(&[0, 0, 255, 0, 255, 0, /* top: */ 255, 0, 0, 51, 51, 51]);
+    let (w, h, t) = decode_tga(&raw, Encoding::Linear).unwrap();
+    assert_eq!((w, h), (2, 2));
+    let c = |r: f32, g: f32, b: f32| Vec3::new(r, g, b);
+    assert_eq!(
+        t,
+        vec![
+            c(0.0, 0.0, 1.0),
+            c(0.2, 0.2, 0.2),
+            c(1.0, 0.0, 0.0),
+            c(0.0, 1.0, 0.0)
+        ]
+    );
+    // The same image, top-left origin, RLE BGRA: a run of 2 then 2 raw.
+    let mut rle = tga_header(10, 2, 2, 32, 0x20 | 8);
+    rle.extend_from_slice(&[0x81, 255, 0, 0, 9, 0x01, 0, 0, 255, 9, 51, 51, 51, 9]);
+    let (_, _, t) = decode_tga(&rle, Encoding::Linear).unwrap();
+    assert_eq!(
+        t,
+        vec![
+            c(0.0, 0.0, 1.0),
+            c(0.0, 0.0, 1.0),
+            c(1.0, 0.0, 0.0),
+            c(0.2, 0.2, 0.2)
+        ]
+    );
+    // Grey RLE, sRGB-decoded when asked.
+    let mut g = tga_header(11, 1, 2, 8, 0x20);
+    g.extend_from_slice(&[0x81, 188]);
+    let (_, _, t) = decode_tga(&g, Encoding::Srgb).unwrap();
+    assert!((t[1].x - srgb(188)).abs() < 1e-7 && t[0] == t[1]);
+    // Malformed: truncated data, colour-mapped, 16-bit.
+    assert!(decode_tga(&raw[..raw.len() - 1], Encoding::Linear).is_err());
+    assert!(decode_tga(&tga_header(1, 2, 2, 8, 0), Encoding::Linear).is_err());
+    assert!(decode_tga(&tga_header(2, 2, 2, 16, 0), Encoding::Linear).is_err());
+    // Through the loader: linear by default (pbrt-v4: sRGB only for PNG).
+    let d = tmp("tga");
+    std::fs::write(d.join("t.tga"), &raw).unwrap();
+    let s = scene(
+        &d,
+        &format!("Texture \"t\" \"spectrum\" \"imagemap\" \"string filename\" \"t.tga\" \"string filter\" \"trilinear\"\n\
+                  Material \"diffuse\" \"texture reflectance\" \"t\"\n{QUAD}"),
+    )
+    .unwrap();
+    // u = 0.75, v = 0.75: the top-right texel, 51/255 = 0.2 linear.
+    let got = reflectance_at(&s, 1.0, 1.0);
+    assert!(close(got, Vec3::splat(0.2)), "{got:?}");
+    assert!(
+        s.warnings.iter().any(|w| w.contains("trilinear")),
+        "{:?}",
+        s.warnings
+    );
 }

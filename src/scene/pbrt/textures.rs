@@ -1,15 +1,20 @@
 //! `Texture` directives of the pbrt-v4 loader and the one material that
 //! may use a texture: `diffuse` with `"texture reflectance" "name"`.
 //!
-//! - `Texture "name" "spectrum" "imagemap"`: `string filename` (.png or
-//!   .exr, resolved like every scene path), `string encoding` (pbrt-v4's
-//!   default: "sRGB" for PNG, "linear" for EXR; "gamma g" too),
+//! - `Texture "name" "spectrum" "imagemap"`: `string filename` (.png,
+//!   .tga or .exr, resolved like every scene path), `string encoding`
+//!   (pbrt-v4's default: "sRGB" for PNG, "linear" for every other format;
+//!   "gamma g" too),
 //!   `string wrap` (repeat, clamp, black), `float scale`, `bool invert`,
 //!   `string mapping` "uv" with `uscale`, `vscale`, `udelta`, `vdelta`
 //!   (`material::texture` has the lookup conventions). `filter` and
 //!   `maxanisotropy` are ignored with a warning: mislab looks up the
-//!   finest level bilinearly (pbrt-v4's `bilinear` filter; its default
-//!   `bilinear` is the same).
+//!   full-resolution image bilinearly, while pbrt-v4 picks a MIP level
+//!   from the ray differentials (`bilinear`, its default, and
+//!   `trilinear`) or filters anisotropically (`ewa`). The two agree where
+//!   a texel covers at least a pixel; a minified texture is noisier here
+//!   per sample but has the same mean over a region (filtering averages
+//!   linear texels), so block means agree.
 //! - Every other texture class or type (float textures, `checkerboard`,
 //!   `scale`, `mix`, other mappings, ...) is recorded as unsupported: an
 //!   error naming the texture's line when a material uses it.
@@ -73,13 +78,12 @@ fn imagemap(p: &Params, loc: &Loc, dir: &Path, warnings: &mut Vec<String>) -> Re
     };
     let scale = f("scale", 1.0)?;
     let invert = p.bool("invert")?.unwrap_or(false);
-    for key in ["filter", "maxanisotropy"] {
-        if p.has(key) {
-            p.mark_all_used();
-            warnings.push(format!(
-                "{loc}: texture parameter '{key}' ignored (bilinear lookup of the full-resolution image)"
-            ));
-        }
+    let filter = p.string("filter")?;
+    let aniso = p.float("maxanisotropy")?;
+    if filter.is_some() || aniso.is_some() {
+        warnings.push(format!(
+            "{loc}: texture filter {filter:?} / maxanisotropy {aniso:?} ignored (bilinear lookup of the full-resolution image; no MIP map)"
+        ));
     }
     Ok(match ImageTexture::read(&path, encoding) {
         Ok(mut t) => {
