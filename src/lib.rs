@@ -24,7 +24,7 @@
 //! - [`camera`]: the thin-lens camera, the lens vertex y_0, the importance W_e.
 //! - [`scene`]: shapes, materials, emitters, camera and BVH together;
 //!   [`scene::builtin`] the built-in scenes; [`scene::pbrt`] the pbrt-v4
-//!   loader (`lexer`, `parser`, `ply`, `materials`, `build`, `shapes`);
+//!   loader (`lexer`, `parser`, `ply`, `materials`, `textures`, `build`, `shapes`);
 //!   [`scene::resolve`] the one resolver of scene names and paths.
 //! - [`settings`]: render settings from every source (flags, specs, scene
 //!   files) with one validation; the thread pool.
