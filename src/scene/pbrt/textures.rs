@@ -42,7 +42,8 @@ use crate::material::texture::{Encoding, ImageTexture, UvMapping, Wrap};
 /// A named texture: loaded, or why it cannot be used.
 pub(super) type TextureEntry = std::result::Result<Arc<ImageTexture>, String>;
 
-/// Reads an `imagemap` texture's parameters and file.
+/// Reads an `imagemap` texture's parameters and file (`warnings` without
+/// the location: the caller adds it).
 fn imagemap(p: &Params, loc: &Loc, dir: &Path, warnings: &mut Vec<String>) -> Result<TextureEntry> {
     let Some(file) = p.string("filename")? else {
         bail!("{loc}: imagemap texture without \"string filename\"");
@@ -82,7 +83,9 @@ fn imagemap(p: &Params, loc: &Loc, dir: &Path, warnings: &mut Vec<String>) -> Re
     let aniso = p.float("maxanisotropy")?;
     if filter.is_some() || aniso.is_some() {
         warnings.push(format!(
-            "{loc}: texture filter {filter:?} / maxanisotropy {aniso:?} ignored (bilinear lookup of the full-resolution image; no MIP map)"
+            "texture filter {} / maxanisotropy {} ignored (bilinear lookup of the full-resolution image; no MIP map)",
+            filter.unwrap_or("-"),
+            aniso.map_or("-".to_string(), |a| a.to_string())
         ));
     }
     Ok(match ImageTexture::read(&path, encoding) {
