@@ -205,11 +205,14 @@ impl std::ops::Deref for BsdfAt<'_> {
 
 impl Scene {
     /// The BSDF of `material` at surface coordinates `uv` (only textured
-    /// materials depend on `uv`).
+    /// materials depend on `uv`; their reflectance is clamped to [0, 1],
+    /// as pbrt-v4's diffuse material clamps its texture's value).
     #[inline]
     pub fn bsdf(&self, material: u32, uv: Vec2) -> BsdfAt<'_> {
         match self.textures.get(material as usize) {
-            Some(Some(t)) => BsdfAt::Textured(Diffuse::new(t.lookup(uv))),
+            Some(Some(t)) => {
+                BsdfAt::Textured(Diffuse::new(t.lookup(uv).clamp(Rgb::ZERO, Rgb::ONE)))
+            }
             _ => BsdfAt::Shared(self.materials[material as usize].as_ref()),
         }
     }

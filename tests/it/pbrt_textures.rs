@@ -136,6 +136,16 @@ fn png_and_exr_textures_load_and_look_up_as_in_pbrt_v4() {
     // Repeat wrap: u = 0.625 gives s = 1.75 ≡ 0.75, the same texel.
     let got = reflectance_at(&s, 4.0 * 0.625 - 2.0, 4.0 * 0.25 - 2.0);
     assert!(close(got, want), "repeat: {got:?}");
+    // The reflectance is clamped to [0, 1] (pbrt-v4's diffuse material):
+    // texel (0.7, 0.8, 0.9) × 2 → (1, 1, 1).
+    let s = scene(
+        &d,
+        &format!("Texture \"e\" \"spectrum\" \"imagemap\" \"string filename\" \"t.exr\" \"float scale\" 2\n\
+                  Material \"diffuse\" \"texture reflectance\" \"e\"\n{QUAD}"),
+    )
+    .unwrap();
+    let got = reflectance_at(&s, 4.0 * 0.25 - 2.0, 4.0 * 0.25 - 2.0);
+    assert!(close(got, Vec3::ONE), "clamp: {got:?}");
 }
 
 #[test]

@@ -15,6 +15,9 @@
 //!   a texel covers at least a pixel; a minified texture is noisier here
 //!   per sample but has the same mean over a region (filtering averages
 //!   linear texels), so block means agree.
+//! - The looked-up reflectance is clamped to [0, 1] per channel, as
+//!   pbrt-v4's diffuse material clamps its texture's value
+//!   (`Scene::bsdf`).
 //! - Every other texture class or type (float textures, `checkerboard`,
 //!   `scale`, `mix`, other mappings, ...) is recorded as unsupported: an
 //!   error naming the texture's line when a material uses it.
