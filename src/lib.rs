@@ -18,12 +18,13 @@
 //!   [`geometry::bvh`] the SAH bounding volume hierarchy.
 //! - [`material`]: the [`material::Bsdf`] trait and one file per BSDF
 //!   (`diffuse`, `diffuse_transmission`, `phong`, `mirror`, `dielectric`,
-//!   `rough_dielectric`, `microfacet`, `conductor`, `sum`).
+//!   `rough_dielectric`, `microfacet`, `conductor`, `sum`); `texture`, image
+//!   textures for a diffuse reflectance.
 //! - [`light`]: diffuse area emitters, light sampling p(y) = L(y)/L.
 //! - [`camera`]: the thin-lens camera, the lens vertex y_0, the importance W_e.
 //! - [`scene`]: shapes, materials, emitters, camera and BVH together;
 //!   [`scene::builtin`] the built-in scenes; [`scene::pbrt`] the pbrt-v4
-//!   loader (`lexer`, `parser`, `ply`, `materials`, `build`, `shapes`);
+//!   loader (`lexer`, `parser`, `ply`, `materials`, `textures`, `build`, `shapes`);
 //!   [`scene::resolve`] the one resolver of scene names and paths.
 //! - [`settings`]: render settings from every source (flags, specs, scene
 //!   files) with one validation; the thread pool.

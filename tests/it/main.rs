@@ -26,6 +26,7 @@ mod mis_weights;
 mod oracle;
 mod pbrt;
 mod pbrt_materials;
+mod pbrt_textures;
 mod plot;
 mod sampling;
 mod shard;
