@@ -10,6 +10,7 @@
 
 mod checkpoint;
 pub mod classes;
+pub mod interrupt;
 pub mod merge;
 pub mod outdir;
 pub mod prepared;

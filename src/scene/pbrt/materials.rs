@@ -1,6 +1,7 @@
 //! pbrt-v4 materials → mislab BSDFs.
 //!
-//! - `diffuse`: `rgb reflectance` (default 0.5) → [`Diffuse`].
+//! - `diffuse`: `rgb reflectance` (default 0.5, clamped to [0, 1] with a
+//!   warning as pbrt-v4 clamps it) → [`Diffuse`].
 //! - `conductor`: pbrt-v4's conductor uses the Trowbridge–Reitz (GGX)
 //!   distribution, so it maps to [`MicrofacetKind::Ggx`] with α = roughness
 //!   (`remaproughness false`) or α = √roughness (`remaproughness true`, the
@@ -21,9 +22,9 @@
 //!   is evaluated stochastically and its pdf has no closed form; every
 //!   MIS weight in mislab needs exact densities of every strategy, so an
 //!   approximation would bias the weights silently.
-//! - Any parameter given as a texture (`"texture reflectance" "name"`):
-//!   refused. mislab's BSDFs are constant per primitive (no texture lookup
-//!   at hit points).
+//! - A parameter given as a texture (`"texture reflectance" "name"`):
+//!   refused here; the loader's `textures` module handles the one
+//!   supported case first (a diffuse reflectance from an image texture).
 //!
 //! Refused and unknown types are an error naming the shape's and the
 //! material's file:line when a shape uses them (a scene may define
@@ -33,6 +34,7 @@ use anyhow::{bail, Result};
 
 use super::lexer::Loc;
 use super::parser::Params;
+use crate::material::texture::ImageTexture;
 use crate::material::{
     Bsdf, Conductor, Dielectric, Diffuse, DiffuseTransmission, Microfacet, MicrofacetKind, Mirror,
     RoughDielectric,
@@ -60,6 +62,9 @@ pub enum MatDesc {
         reflectance: Rgb,
         transmittance: Rgb,
     },
+    /// `diffuse` with an image-texture reflectance (`textures`); built by
+    /// `SceneBuilder::textured_material`.
+    TexturedDiffuse(std::sync::Arc<ImageTexture>),
 }
 
 impl MatDesc {
@@ -78,6 +83,7 @@ impl MatDesc {
                 reflectance,
                 transmittance,
             } => Box::new(DiffuseTransmission::new(reflectance, transmittance)),
+            MatDesc::TexturedDiffuse(ref t) => Box::new(Diffuse::new(t.mean())),
         }
     }
     /// Oriented materials (inside ≠ outside): the dielectrics.
@@ -95,6 +101,24 @@ pub fn conductor_f0(eta: Rgb, k: Rgb) -> Rgb {
     let num = (eta - Rgb::ONE) * (eta - Rgb::ONE) + k * k;
     let den = (eta + Rgb::ONE) * (eta + Rgb::ONE) + k * k;
     num / den.max(Rgb::splat(1e-6))
+}
+
+/// An RGB albedo clamped to [0, 1] per channel as pbrt-v4 does (its
+/// diffuse material clamps the reflectance it evaluates), with a warning
+/// naming the parameter's file and line when it changes anything; an
+/// error when a value is not finite.
+fn clamp_unit(v: Rgb, at: &Loc, what: &str, warnings: &mut Vec<String>) -> Result<Rgb> {
+    if !v.is_finite() {
+        bail!("{at}: {what} {v:?} is not finite");
+    }
+    let c = v.clamp(Rgb::ZERO, Rgb::ONE);
+    if c != v {
+        warnings.push(format!(
+            "{at}: {what} [{} {} {}] clamped to [{} {} {}] (pbrt-v4 clamps reflectance to [0, 1])",
+            v.x, v.y, v.z, c.x, c.y, c.z
+        ));
+    }
+    Ok(c)
 }
 
 /// pbrt-v4's α below which a microfacet surface is treated as smooth.
@@ -115,8 +139,8 @@ fn roughness(p: &Params, loc: &Loc) -> Result<f32> {
     if (u - v).abs() > 1e-6 * u.abs().max(v.abs()).max(1.0) {
         bail!("{loc}: anisotropic roughness (uroughness {u} ≠ vroughness {v}) is not supported");
     }
-    if !(u >= 0.0 && u.is_finite()) {
-        bail!("{loc}: roughness must be non-negative, got {u}");
+    if !(u >= 0.0 && (u as f32).is_finite()) {
+        bail!("{loc}: roughness must be a non-negative number within f32 range, got {u}");
     }
     Ok(u as f32)
 }
@@ -147,7 +171,11 @@ pub fn describe(
         )));
     }
     let desc = match ty {
-        "diffuse" => MatDesc::Diffuse(p.rgb("reflectance")?.unwrap_or(Rgb::splat(0.5))),
+        "diffuse" => {
+            let r = p.rgb("reflectance")?.unwrap_or(Rgb::splat(0.5));
+            let at = p.loc("reflectance").unwrap_or(loc);
+            MatDesc::Diffuse(clamp_unit(r, at, "diffuse reflectance", warnings)?)
+        }
         "conductor" => {
             if p.has("reflectance") {
                 bail!("{loc}: conductor with 'reflectance' is not supported (give rgb eta and k)");
@@ -175,8 +203,11 @@ pub fn describe(
                 },
                 Some(_) => p.float("eta")?.unwrap_or(1.5),
             };
-            if !(eta > 0.0 && eta.is_finite()) {
-                bail!("{loc}: dielectric eta must be positive, got {eta}");
+            // checked as the f32 the material keeps (3.4e39 is infinite there)
+            if !(eta as f32 > 0.0 && (eta as f32).is_finite()) {
+                bail!(
+                    "{loc}: dielectric eta must be a positive number within f32 range, got {eta}"
+                );
             }
             let alpha = alpha(p, loc)?;
             if alpha < SMOOTH_ALPHA {
