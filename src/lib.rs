@@ -20,6 +20,8 @@
 //!   (`diffuse`, `diffuse_transmission`, `phong`, `mirror`, `dielectric`,
 //!   `rough_dielectric`, `microfacet`, `conductor`, `sum`); `texture`, image
 //!   textures for a diffuse reflectance.
+//! - [`lpe`]: light path expressions over the vertex classes L, D, G, S,
+//!   E, compiled into one automaton (path classes; `parse`, `dfa`).
 //! - [`light`]: diffuse area emitters, light sampling p(y) = L(y)/L.
 //! - [`camera`]: the thin-lens camera, the lens vertex y_0, the importance W_e.
 //! - [`scene`]: shapes, materials, emitters, camera and BVH together;
@@ -79,6 +81,7 @@ pub mod experiment;
 pub mod geometry;
 pub mod image;
 pub mod light;
+pub mod lpe;
 pub mod material;
 pub mod math;
 pub mod metrics;

@@ -423,6 +423,7 @@ impl Golden {
             has_delta: Some(k.has_delta),
             furnace: k.furnace,
             notes: Vec::new(),
+            classes: Vec::new(),
         };
         input.apply_oracle();
         input.notes.clear();

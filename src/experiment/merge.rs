@@ -270,7 +270,7 @@ fn reference_of(out: &Path, found: &Found, opts: &MergeOptions) -> Result<Refere
         }
     }
     let est = Estimator::parse(&p.spec.reference.estimator)?;
-    reference::store_rendered(p, &est, &entry, &stats, nonfinite)
+    reference::store_rendered(p, &est, &entry, &stats, &[], nonfinite)
 }
 
 /// Merges `<out>.shards/` into `<out>` and returns `<out>`.

@@ -22,6 +22,7 @@ use crate::math::{Frame, Rgb, Vec2, Vec3};
 use crate::rng::Sampler;
 use crate::scene::NO_LIGHT;
 
+use super::classes::classify;
 #[cfg(feature = "negative-controls")]
 pub use super::defect::Defect;
 use super::mis::{can_produce, strategy_densities, weight, weight_ratio, PathDensities};
@@ -217,8 +218,9 @@ struct Contribution {
 
 /// Hands one contribution to the sink: its weight (from the densities in
 /// `sc.mis` when `plan.needs_densities()`, else `c.rec`), the injected
-/// defects and the path audit (tests only), the oracle terms. `lens` is
-/// the lens vertex of a light walk that crossed it (C_{i,−1}).
+/// defects and the path audit (tests only), the oracle terms, the path
+/// class (`Plan::classes`). `lens` is the lens vertex of a light walk that
+/// crossed it (C_{i,−1}).
 fn emit(
     plan: &Plan,
     sc: &mut Scratch,
@@ -249,12 +251,16 @@ fn emit(
         z.extend(sc.eye[..st.t()].iter().rev());
         sink.audit(&z, &d.path, st, w);
     }
-    #[cfg(not(feature = "negative-controls"))]
-    let _ = lens;
     if plan.oracle {
         oracle_terms(plan, d, st.s(), splat, value, sink);
     }
-    sink.add(st, splat, value, w);
+    match plan.classes {
+        Some(c) => {
+            let class = classify(plan, c, &sc.light, &sc.eye, st, lens.as_ref());
+            sink.add_in_class(class, st, splat, value, w)
+        }
+        None => sink.add(st, splat, value, w),
+    }
 }
 
 /// The variance oracle of `check` (src/check/mod.rs): the sample x_t of

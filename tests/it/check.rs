@@ -275,6 +275,7 @@ pub(crate) fn memory_input(
         has_delta: Some(facts.has_delta),
         furnace: facts.analytic,
         notes: Vec::new(),
+        classes: Vec::new(),
     };
     input.apply_oracle();
     input
