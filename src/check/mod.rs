@@ -215,6 +215,11 @@ fn units_and_left_out(
     let mut units = Vec::new();
     let mut untestable = Vec::new();
     let mut notes = input.notes.clone();
+    for e in &input.estimators {
+        if let Some(why) = crate::transport::pilot::biased_by_construction(&e.name) {
+            notes.push(format!("{}: {why}", e.name));
+        }
+    }
     let mut tally = suite::Tally {
         units: &mut units,
         untestable: &mut untestable,

@@ -269,6 +269,12 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         Estimator::parse(&args.estimator)
             .with_context(|| format!("--estimator '{}' (see `mislab list`)", args.estimator)),
     )?;
+    if args.pyramid && mislab::transport::pilot::needs_pilot(est.rule()) {
+        as_usage::<()>(Err(anyhow::anyhow!(
+            "--pyramid is not available for the pilot-based estimator '{}' (docs/estimators.md)",
+            est.name()
+        )))?;
+    }
     let overrides = args.overrides();
     as_usage(overrides.validate(Source::Cli))?;
     // An unknown built-in name is a usage error (exit 2); a scene file that

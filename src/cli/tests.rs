@@ -208,6 +208,7 @@ fn synthetic_output() -> RenderOutput {
         notes: vec!["C[0,-1] cannot produce paths through a pinhole".into()],
         rays: 1_000_000,
         snapshots: Vec::new(),
+        pilot: None,
     }
 }
 

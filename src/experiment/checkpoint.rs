@@ -10,6 +10,7 @@ use std::path::Path;
 use anyhow::{bail, Context, Result};
 use serde::{Deserialize, Serialize};
 
+use super::pilot_cost::PilotRuns;
 use super::reference::Reference;
 use crate::image::write_bytes_atomically;
 use crate::stats::accum::{from_bytes, to_bytes, ErrorStats, PixelStats};
@@ -35,6 +36,10 @@ pub(crate) struct Header {
     /// from the estimator's own run in `times`.
     #[serde(default)]
     pub pyramid_times: Vec<f64>,
+    /// The pilots of `optimal` / `variance-aware` (their time is in
+    /// `times` too).
+    #[serde(default, skip_serializing_if = "PilotRuns::is_empty")]
+    pub pilot: PilotRuns,
     pub rays: u64,
     pub nonfinite: u64,
     pub notes: Vec<String>,
@@ -64,6 +69,7 @@ impl Accum {
                 level_mse_runs: vec![Vec::new(); nlevels],
                 level_rel_mse_runs: vec![Vec::new(); nlevels],
                 pyramid_times: Vec::new(),
+                pilot: PilotRuns::default(),
                 rays: 0,
                 nonfinite: 0,
                 notes: Vec::new(),
@@ -196,6 +202,9 @@ pub(crate) fn update(
         h.level_times[l].push(*t);
     }
     h.times.push(dt);
+    if let Some(t) = &out.pilot {
+        h.pilot.add(t);
+    }
     h.rays += out.rays;
     h.nonfinite += out.nonfinite;
     if h.notes.is_empty() {

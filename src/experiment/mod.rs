@@ -10,6 +10,7 @@
 mod checkpoint;
 pub mod merge;
 pub mod outdir;
+pub mod pilot_cost;
 pub mod prepared;
 pub mod reference;
 pub mod results;

@@ -13,6 +13,7 @@ use super::Spec;
 use crate::scene::{self, Scene};
 use crate::settings::{Settings, Source};
 use crate::transport::mis::Combination;
+use crate::transport::pilot::needs_pilot;
 use crate::transport::render::pyramid_strategies;
 use crate::transport::{Estimator, Strategy};
 
@@ -45,7 +46,8 @@ impl Prepared {
         let mut scene = source.load()?;
         let settings = spec.overrides().apply(&mut scene, Source::Spec)?;
         let estimators = spec.parsed_estimators();
-        let pyramid_owner = spec.pyramid.then(|| pyramid_owner(&estimators));
+        let pyramid_owner = (spec.pyramid.then(|| pyramid_owner(&estimators)))
+            .filter(|&k| !needs_pilot(estimators[k].rule()));
         let strategies = if spec.pyramid {
             pyramid_strategies(settings.max_vertices)
         } else {
@@ -94,11 +96,12 @@ fn levels(spp: u32) -> Vec<u32> {
 }
 
 /// Which estimator carries the pyramid: `balance` when listed, else the
-/// first combination in the list, else the first estimator.
+/// first combination without a pilot in the list, else the first
+/// estimator.
 fn pyramid_owner(ests: &[Estimator]) -> usize {
     ests.iter()
         .position(|e| e.rule() == Some(Combination::Balance))
-        .or_else(|| ests.iter().position(|e| e.rule().is_some()))
+        .or_else(|| (ests.iter()).position(|e| e.rule().is_some() && !needs_pilot(e.rule())))
         .unwrap_or(0)
 }
 
@@ -116,6 +119,7 @@ mod tests {
         };
         assert_eq!(pyramid_owner(&ests(&["pt", "uniform", "balance"])), 2);
         assert_eq!(pyramid_owner(&ests(&["pt", "uniform", "power"])), 1);
+        assert_eq!(pyramid_owner(&ests(&["pt", "optimal", "power"])), 2);
         assert_eq!(pyramid_owner(&ests(&["pt", "nee"])), 0);
         assert_eq!(levels(16), vec![1, 2, 4, 8, 16]);
         assert_eq!(levels(6), vec![1, 2, 4, 6]);

@@ -140,6 +140,10 @@ pub struct EstimatorSummary {
     pub max_sample_ratio: f64,
     pub notes: Vec<String>,
     pub convergence: Vec<ConvergencePoint>,
+    /// `optimal` / `variance-aware`: the pilot's time and its share of
+    /// `time` (which includes it).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pilot: Option<super::pilot_cost::PilotSummary>,
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]

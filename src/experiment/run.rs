@@ -205,6 +205,9 @@ pub fn run(spec: &Spec, spec_dir: Option<&Path>, opts: &RunOptions) -> Result<Pa
             }
             if r == 0 {
                 write_first_run(partial, &name, &output.image)?;
+                if let Some(t) = &output.pilot {
+                    super::pilot_cost::write_tables(partial, &name, t)?;
+                }
             }
             update(&mut acc, &output, &reference, spec.epsilon, dt);
             acc.save(&ckpt)?;
@@ -245,6 +248,10 @@ pub(crate) fn render_run(
     let seed = hash_key(&[p.spec.seed, hash_str(&est.name()), r as u64]);
     let mut st = RenderSettings::new(p.spec.spp, p.max_vertices(), seed);
     st.snapshots = p.levels.clone();
+    st.pilot_spp = p
+        .spec
+        .pilot_spp
+        .unwrap_or(crate::transport::render::DEFAULT_PILOT_SPP);
     #[cfg(feature = "negative-controls")]
     {
         st.defect = opts.defect;

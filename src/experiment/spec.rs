@@ -101,6 +101,10 @@ pub struct Spec {
     /// ε of relMSE = MSE / (I*² + ε).
     #[serde(default = "default_epsilon")]
     pub epsilon: f64,
+    /// Passes of the pilot of `optimal` and `variance-aware` (default 4),
+    /// rendered in every run with seeds independent of the run's.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pilot_spp: Option<u32>,
 }
 
 impl Spec {
@@ -152,6 +156,9 @@ impl Spec {
             bail!("'reference.batches' must be at least 2 and at most 'reference.spp'");
         }
         self.overrides().validate(Source::Spec)?;
+        if self.pilot_spp == Some(0) {
+            bail!("'pilot_spp' must be at least 1");
+        }
         if !(self.epsilon > 0.0 && self.epsilon.is_finite()) {
             bail!("'epsilon' must be positive");
         }

@@ -159,6 +159,7 @@ pub(crate) fn write_store(
             max_sample_ratio,
             notes: acc.header.notes.clone(),
             convergence,
+            pilot: acc.header.pilot.summary(median(t)),
         });
     }
     let best = summaries

@@ -200,6 +200,7 @@ pub fn decode(bytes: &[u8]) -> Result<(RenderOutput, f64, Option<f64>)> {
             notes,
             rays,
             snapshots,
+            pilot: None,
         },
         seconds,
         has_pyramid_time.then_some(pyramid_seconds),
@@ -294,6 +295,7 @@ mod tests {
             notes: vec!["a note".into()],
             rays: 12345,
             snapshots: vec![(1, img(0.5), 0.25), (2, img(0.6), 0.5)],
+            pilot: None,
         };
         let bytes = encode(&out, 1.5, Some(2.5));
         let (back, t, pt) = decode(&bytes).unwrap();

@@ -25,6 +25,7 @@ use crate::scene::NO_LIGHT;
 #[cfg(feature = "negative-controls")]
 pub use super::defect::Defect;
 use super::mis::{can_produce, strategy_densities, weight, weight_ratio, PathDensities};
+use super::pilot;
 pub use super::plan::{Plan, Sink};
 use super::recursive::{self, step, Heuristic};
 use super::strategy::Strategy;
@@ -47,6 +48,8 @@ struct Densities {
     path: PathDensities,
     p: Vec<f64>,
     ok: Vec<bool>,
+    /// The pixel of the current sample (pilot-based rules weigh per pixel).
+    pixel: u32,
 }
 
 /// One pixel sample: both walks and all needed strategies. Returns the
@@ -65,6 +68,7 @@ pub fn sample_pixel(
     sc.light.clear();
     sc.eye.clear();
     sc.lens_hits.clear();
+    sc.mis.pixel = py * camera.width + px;
 
     // Light subpath: x_0 with p(y) = L(y)/L, a cosine-weighted direction.
     if plan.light_len > 0 {
@@ -239,6 +243,18 @@ fn emit(
     }
     if plan.oracle {
         oracle_terms(plan, d, st.s(), splat, value, sink);
+    }
+    if pilot::needs_pilot(plan.rule) {
+        // `weigh` filled d.p and d.ok (the rule has no ratio form).
+        let pixel = splat.unwrap_or(d.pixel);
+        match plan.pilot {
+            None => sink.path(st, pixel, value, &d.p, &d.ok),
+            Some(t) => match t.weigh(st, pixel, value, &d.p, &d.ok) {
+                pilot::Weighted::Scalar(w) => sink.add(st, splat, value, w),
+                pilot::Weighted::Rgb(v) => sink.add_rgb(st, splat, value, v),
+            },
+        }
+        return;
     }
     sink.add(st, splat, value, w);
 }

@@ -5,7 +5,9 @@
 //! `C[i,j]` (one strategy alone, unweighted, only its path length),
 //! `family:i=K`, `family:j=K`, `pt` (= `family:i=-1`), `nee`, `lt`
 //! (= `family:j=-1`), `lt-nee` (= `family:j=0`), `uniform`, `balance`
-//! (alias `bdpt`), `power` / `power:β` (default β = 2), `max`, `cutoff:α`.
+//! (alias `bdpt`), `power` / `power:β` (default β = 2), `max`, `cutoff:α`,
+//! and the pilot-based `optimal`, `optimal:reused`, `variance-aware`
+//! (`pilot`, docs/estimators.md).
 
 use anyhow::{anyhow, bail, Result};
 
@@ -53,6 +55,18 @@ pub const ESTIMATOR_FORMS: &[(&str, &str)] = &[
         "cutoff:alpha",
         "all strategies, cutoff heuristic with threshold alpha in [0,1]",
     ),
+    (
+        "optimal",
+        "all strategies, optimal MIS (Kondapaneni et al. 2019) from an independent pilot of pilot_spp passes",
+    ),
+    (
+        "optimal:reused",
+        "negative control: optimal MIS whose pilot is the run's own first passes (biased by construction)",
+    ),
+    (
+        "variance-aware",
+        "all strategies, variance-aware balance (Grittmann et al. 2019) from an independent pilot",
+    ),
 ];
 
 #[derive(Clone, Debug, PartialEq)]
@@ -71,7 +85,17 @@ pub enum Estimator {
 
 /// The estimators named by a plain word (for "did you mean").
 const NAMES: &[&str] = &[
-    "pt", "nee", "lt", "lt-nee", "uniform", "balance", "bdpt", "power", "max",
+    "pt",
+    "nee",
+    "lt",
+    "lt-nee",
+    "uniform",
+    "balance",
+    "bdpt",
+    "power",
+    "max",
+    "optimal",
+    "variance-aware",
 ];
 
 fn valid_forms() -> String {
@@ -102,6 +126,9 @@ impl Estimator {
             "balance" | "bdpt" => Estimator::Combined(Combination::Balance),
             "power" => Estimator::Combined(Combination::Power(2.0)),
             "max" => Estimator::Combined(Combination::Maximum),
+            "optimal" => Estimator::Combined(Combination::Optimal { reused: false }),
+            "optimal:reused" => Estimator::Combined(Combination::Optimal { reused: true }),
+            "variance-aware" => Estimator::Combined(Combination::VarianceAware),
             _ => {
                 if n.starts_with("C[") {
                     let st = n
@@ -153,6 +180,9 @@ impl Estimator {
             Estimator::Combined(Combination::Power(b)) => format!("power:{b}"),
             Estimator::Combined(Combination::Maximum) => "max".into(),
             Estimator::Combined(Combination::Cutoff(a)) => format!("cutoff:{a}"),
+            Estimator::Combined(Combination::Optimal { reused: false }) => "optimal".into(),
+            Estimator::Combined(Combination::Optimal { reused: true }) => "optimal:reused".into(),
+            Estimator::Combined(Combination::VarianceAware) => "variance-aware".into(),
         }
     }
 
@@ -249,6 +279,9 @@ mod tests {
             "power:3.5",
             "max",
             "cutoff:0.1",
+            "optimal",
+            "optimal:reused",
+            "variance-aware",
         ] {
             let e = Estimator::parse(n).unwrap();
             assert_eq!(Estimator::parse(&e.name()).unwrap(), e, "{n}");

@@ -164,6 +164,13 @@ pub enum Combination {
     Maximum,
     /// Strategies with p_m < α·max p dropped, balance among the rest.
     Cutoff(f64),
+    /// Optimal MIS from a pilot (`transport::optimal`, `pilot`);
+    /// `reused`: the pilot is the render's own first passes (a negative
+    /// control, biased by construction). Without its tables: balance.
+    Optimal { reused: bool },
+    /// Variance-aware balance from a pilot (`transport::optimal`).
+    /// Without its tables: balance.
+    VarianceAware,
 }
 
 /// Weight of strategy `s` under `rule`.
@@ -174,7 +181,7 @@ pub fn weight(rule: Combination, s: usize, p: &[f64], ok: &[bool]) -> f64 {
     let ps = p[s];
     match rule {
         Combination::Uniform => 1.0 / ok.iter().filter(|&&b| b).count() as f64,
-        Combination::Balance => {
+        Combination::Balance | Combination::Optimal { .. } | Combination::VarianceAware => {
             // Σ (p_m / p_s) is better conditioned than dividing sums.
             let sum: f64 = (0..p.len()).filter(|&m| ok[m]).map(|m| p[m] / ps).sum();
             1.0 / sum

@@ -5,13 +5,16 @@
 //! balance and power weights from sums carried along the subpaths), the
 //! strategy type C_{i,j} (`strategy`), the estimator names
 //! (`estimator`), what a render asks of the strategies (`plan`), the render
-//! loop with its film (`render`) and the fault injection of the negative
+//! loop with its film (`render`), the pilot-based optimal and
+//! variance-aware weights (`optimal`: formulas, `pilot`: the pilot) and the fault injection of the negative
 //! controls (`defect`, feature `negative-controls`).
 
 pub mod bdpt;
 pub mod defect;
 pub mod estimator;
 pub mod mis;
+pub mod optimal;
+pub mod pilot;
 pub mod plan;
 pub mod recursive;
 pub mod render;

@@ -12,6 +12,7 @@ use super::estimator::Estimator;
 use super::mis::Combination;
 #[cfg(feature = "negative-controls")]
 use super::mis::PathDensities;
+use super::pilot::PilotTables;
 use super::recursive::Heuristic;
 use super::strategy::Strategy;
 #[cfg(feature = "negative-controls")]
@@ -35,6 +36,18 @@ pub trait Sink {
     /// sample of another (or the same) strategy landing in pixel `splat`
     /// (None: the sample's own pixel). See `bdpt::oracle_terms`.
     fn second_moment(&mut self, _st: Strategy, _splat: Option<u32>, _m2: [f64; 3]) {}
+
+    /// A contribution of a pilot-based rule (`optimal`) whose weight
+    /// differs per channel: `weighted` is w·value per channel. The default
+    /// adds it as an unweighted value of weight 1.
+    fn add_rgb(&mut self, st: Strategy, splat: Option<u32>, _value: Rgb, weighted: Rgb) {
+        self.add(st, splat, weighted, 1.0);
+    }
+
+    /// The pilot of a pilot-based rule (`pilot`, when `Plan::pilot` is
+    /// None): one contribution landing in `pixel`, with the densities p_s
+    /// and producibility of its path, instead of `add`.
+    fn path(&mut self, _st: Strategy, _pixel: u32, _value: Rgb, _p: &[f64], _ok: &[bool]) {}
 }
 
 /// What one render needs to know about the estimator, precomputed.
@@ -62,6 +75,9 @@ pub struct Plan<'a> {
     /// A deliberate defect (negative-control tests only).
     #[cfg(feature = "negative-controls")]
     pub defect: Defect,
+    /// The solved pilot of a pilot-based rule (`optimal`,
+    /// `variance-aware`); None for such a rule: this render is the pilot.
+    pub pilot: Option<&'a PilotTables>,
 }
 
 impl<'a> Plan<'a> {
@@ -86,6 +102,7 @@ impl<'a> Plan<'a> {
             oracle: false,
             #[cfg(feature = "negative-controls")]
             defect: Defect::None,
+            pilot: None,
         };
         for st in Strategy::up_to(p.max_vertices) {
             if p.needs(st) {

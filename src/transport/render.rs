@@ -30,6 +30,7 @@ use crate::scene::Scene;
 #[cfg(feature = "negative-controls")]
 use super::bdpt::Defect;
 use super::bdpt::{sample_pixel, Plan, Scratch, Sink};
+use super::pilot::{self, PilotTables};
 use super::strategy::Strategy;
 use super::Estimator;
 
@@ -38,6 +39,9 @@ use pyramid::{add_term, add_value, scaled, written_zeros, PyrSum, PyramidFilm, N
 
 /// Rows per tile.
 const TILE_ROWS: u32 = 4;
+
+/// Default passes of the pilot of `optimal` and `variance-aware`.
+pub const DEFAULT_PILOT_SPP: u32 = 4;
 
 #[derive(Clone, Debug)]
 pub struct RenderSettings {
@@ -55,6 +59,9 @@ pub struct RenderSettings {
     /// curves: the image after k passes is an independent-run estimate
     /// with k spp). Counts above `spp` are ignored.
     pub snapshots: Vec<u32>,
+    /// Passes of the pilot of `optimal` and `variance-aware` (`pilot`;
+    /// default 4); ignored by the other estimators.
+    pub pilot_spp: u32,
     /// A deliberate defect for negative-control tests (feature
     /// `negative-controls`); no spec or flag can set it.
     #[cfg(feature = "negative-controls")]
@@ -70,6 +77,7 @@ impl RenderSettings {
             pyramid: false,
             oracle: false,
             snapshots: Vec::new(),
+            pilot_spp: DEFAULT_PILOT_SPP,
             #[cfg(feature = "negative-controls")]
             defect: Defect::None,
         }
@@ -92,6 +100,9 @@ pub struct RenderOutput {
     /// (passes, image after that many passes, seconds since the start),
     /// for each requested snapshot.
     pub snapshots: Vec<(u32, Image, f64)>,
+    /// The pilot of `optimal` / `variance-aware` (None for the others);
+    /// its time is part of the render's (and of the snapshots' times).
+    pub pilot: Option<PilotTables>,
 }
 
 /// The strategies of the pyramid in a fixed order: n = 2..=max, s = 0..=n
@@ -201,6 +212,26 @@ impl Sink for TileSink<'_> {
 
     /// Exact zeros are not stored: adding ±0 to a sum that starts at +0
     /// and only receives finite values never changes its bits.
+    /// Pilot-based rules have no pyramid (`render` refuses it).
+    fn add_rgb(&mut self, _st: Strategy, splat: Option<u32>, value: Rgb, weighted: Rgb) {
+        if !value.is_finite() || !weighted.is_finite() {
+            self.acc.nonfinite += 1;
+            return;
+        }
+        debug_assert!(self.pyramid.is_empty());
+        if weighted == Rgb::ZERO {
+            return;
+        }
+        match splat {
+            Some(p) => {
+                let p = p as usize;
+                let (t, pixel) = (p / self.tile_pixels, (p % self.tile_pixels) as u32);
+                self.acc.splats[t].push((pixel, weighted));
+            }
+            None => add(&mut self.acc.own[self.own_index], weighted),
+        }
+    }
+
     fn add(&mut self, st: Strategy, splat: Option<u32>, value: Rgb, weight: f64) {
         let weighted = value * weight as f32;
         if !value.is_finite() || !weighted.is_finite() {
@@ -387,7 +418,24 @@ pub fn render(
     let cam = &scene.camera;
     let (w, h) = (cam.width, cam.height);
     let npix = cam.pixel_count();
+    let start = std::time::Instant::now();
+    // The pilot first: its time is the estimator's.
+    let tables = pilot::needs_pilot(estimator.rule()).then(|| {
+        assert!(
+            !settings.pyramid,
+            "{}: the pyramid is not available for pilot-based estimators",
+            estimator.name()
+        );
+        pilot::run(
+            scene,
+            estimator,
+            settings.max_vertices,
+            settings.seed,
+            settings.pilot_spp,
+        )
+    });
     let mut plan = Plan::new(scene, estimator, settings.max_vertices, settings.pyramid);
+    plan.pilot = tables.as_ref();
     #[cfg(feature = "negative-controls")]
     {
         plan.defect = settings.defect;
@@ -401,7 +449,6 @@ pub fn render(
     let mut film = written_zeros(npix, [0.0f64; 3]);
     let (mut nonfinite, mut rays) = (0u64, 0u64);
     let mut snapshots = Vec::new();
-    let start = std::time::Instant::now();
     let ntiles = h.div_ceil(TILE_ROWS) as usize;
     let tile_pixels = (TILE_ROWS * w) as usize;
     let mut pyr = PyramidFilm::new(&plan, &strategies, w, h, plan.oracle);
@@ -458,6 +505,9 @@ pub fn render(
         scene.has_delta_material(),
         settings.max_vertices,
     );
+    if let Some(t) = &tables {
+        nonfinite += t.nonfinite;
+    }
     if nonfinite > 0 {
         notes.push(format!(
             "{nonfinite} NaN/Inf contributions were dropped: this is a bug, please report it"
@@ -471,6 +521,7 @@ pub fn render(
         notes,
         rays,
         snapshots,
+        pilot: tables,
     }
 }
 

@@ -21,6 +21,7 @@ mod furnace;
 mod lights_camera;
 mod materials;
 mod mis_weights;
+mod optimal;
 mod oracle;
 mod pbrt;
 mod pbrt_materials;

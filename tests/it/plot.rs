@@ -174,6 +174,7 @@ fn synthetic(dir: &Path, check: bool) -> Summary {
                         .collect(),
                 })
                 .collect(),
+            pilot: None,
         });
     }
     let best = estimators.iter().map(|e| e.efficiency).fold(0.0, f64::max);
