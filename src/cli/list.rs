@@ -95,6 +95,18 @@ pub const ESTIMATOR_FORMS: &[(&str, &str)] = &[
         "cutoff:α",
         "all strategies, balance among those with p >= α·max p",
     ),
+    (
+        "optimal",
+        "all strategies, optimal MIS (Kondapaneni et al. 2019) from an independent pilot (docs/estimators.md)",
+    ),
+    (
+        "optimal:reused",
+        "negative control: optimal MIS whose pilot is the run's own first passes (biased by construction)",
+    ),
+    (
+        "variance-aware",
+        "all strategies, variance-aware balance (Grittmann et al. 2019) from an independent pilot",
+    ),
 ];
 
 /// The listing, one line per entry.

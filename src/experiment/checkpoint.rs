@@ -10,6 +10,7 @@ use std::path::Path;
 use anyhow::{bail, Context, Result};
 use serde::{Deserialize, Serialize};
 
+use super::decomposition::{length_sums, lengths_of};
 use super::pilot_cost::PilotRuns;
 use super::reference::Reference;
 use crate::image::write_bytes_atomically;
@@ -54,6 +55,9 @@ pub(crate) struct Accum {
     /// Per pyramid strategy, the runs' variance-oracle second moments
     /// (`RenderOutput::oracle`; only the mean is used).
     pub oracle: Vec<PixelStats>,
+    /// With the pyramid: per path length, the stats of the sum of that
+    /// length's weighted images (`decomposition`).
+    pub lengths: Vec<PixelStats>,
 }
 
 impl Accum {
@@ -80,6 +84,9 @@ impl Accum {
                 .map(|_| (PixelStats::new(pixels), PixelStats::new(pixels)))
                 .collect(),
             oracle: (0..strategies).map(|_| PixelStats::new(pixels)).collect(),
+            lengths: (0..lengths_of(strategies))
+                .map(|_| PixelStats::new(pixels))
+                .collect(),
         }
     }
 
@@ -93,7 +100,7 @@ impl Accum {
         for (u, w) in &self.pyramid {
             v.extend([&u.mean, &u.m2, &w.mean, &w.m2]);
         }
-        for o in &self.oracle {
+        for o in self.oracle.iter().chain(&self.lengths) {
             v.extend([&o.mean, &o.m2]);
         }
         v
@@ -119,7 +126,8 @@ impl Accum {
             .with_context(|| format!("corrupt checkpoint {}", path.display()))?;
         let values = from_bytes(&bytes[nl + 1..]);
         let len = fresh.stats.mean.len();
-        if values.len() != len * (4 + 4 * fresh.pyramid.len() + 2 * fresh.oracle.len()) {
+        let arrays = 4 + 4 * fresh.pyramid.len() + 2 * (fresh.oracle.len() + fresh.lengths.len());
+        if values.len() != len * arrays {
             bail!(
                 "checkpoint {} does not match the experiment's size",
                 path.display()
@@ -150,7 +158,7 @@ impl Accum {
                 m2: next(),
             };
         }
-        for o in fresh.oracle.iter_mut() {
+        for o in fresh.oracle.iter_mut().chain(fresh.lengths.iter_mut()) {
             *o = PixelStats {
                 n,
                 mean: next(),
@@ -178,6 +186,11 @@ pub(crate) fn update(
     }
     for (k, m2) in out.oracle.iter().enumerate() {
         acc.oracle[k].add(m2);
+    }
+    if !acc.lengths.is_empty() {
+        for (l, sum) in length_sums(&out.pyramid).iter().enumerate() {
+            acc.lengths[l].add(sum);
+        }
     }
     let h = &mut acc.header;
     for (l, (_, img, t)) in out.snapshots.iter().enumerate() {

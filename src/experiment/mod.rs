@@ -8,6 +8,7 @@
 //! (the output folder: normalised, locked, replaced only when mislab's).
 
 mod checkpoint;
+pub mod decomposition;
 pub mod merge;
 pub mod outdir;
 pub mod pilot_cost;

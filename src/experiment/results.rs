@@ -178,6 +178,11 @@ pub struct PyramidSummary {
     /// (empty in older stores, where the estimator's time included it).
     #[serde(default)]
     pub pass_per_run_s: Vec<f64>,
+    /// Per path length, the variance of the estimator's length-n image
+    /// split into the strategies' own variances and their covariances
+    /// (`experiment::decomposition`; empty in older stores).
+    #[serde(default)]
+    pub decomposition: Vec<super::decomposition::LengthDecomposition>,
 }
 
 /// Version of the store's layout and of `summary.json`. A reader refuses

@@ -212,6 +212,10 @@ pub(crate) fn write_store(
                 strategies: list,
                 oracle: acc.oracle.len() == strategies.len(),
                 pass_per_run_s: acc.header.pyramid_times.clone(),
+                decomposition: super::decomposition::summarize(
+                    &acc.pyramid.iter().map(|p| &p.1).collect::<Vec<_>>(),
+                    &acc.lengths,
+                ),
             })
         }
     };

@@ -11,8 +11,11 @@
 //! - `errors-relmse.png`, `errors-zbias.png`: per estimator, per-pixel
 //!   relMSE (log false colour) and (m_p − I*_p)/s.e. (diverging false colour);
 //! - with a pyramid: `pyramid-{unweighted,weighted,weights,relvar}.png`
-//!   (Veach's thesis fig. 10.3 layout) and `variance-by-length.{png,svg}`;
+//!   (Veach's thesis fig. 10.3 layout), `variance-by-length.{png,svg}` and
+//!   `covariance-by-length.{png,svg}` (the variance decomposition per length);
 //! - with `check.json`: `zscore-hist.{png,svg}` and `zscore-qq.{png,svg}`;
+//! - with `optimal`: the report's table of every estimator's variance,
+//!   relMSE and efficiency over those of `optimal` (`optimum`);
 //!
 //! then `report.html` (with an interactive image viewer, `viewer`) and
 //! `report.md` beside `summary.json`, and `../index.html` listing every
@@ -26,7 +29,9 @@
 mod charts;
 mod check;
 mod colour;
+mod decomposition;
 mod estimators;
+mod optimum;
 mod pyramid;
 mod report;
 mod sheet;
@@ -132,6 +137,9 @@ const KNOWN_PLOTS: &[&str] = &[
     "pyramid-relvar.png",
     "variance-by-length.png",
     "variance-by-length.svg",
+    "covariance-by-length.png",
+    "covariance-by-length.svg",
+    "excess-variance.png",
     "zscore-hist.png",
     "zscore-hist.svg",
     "zscore-qq.png",
@@ -155,9 +163,11 @@ pub fn plot_all(results_dir: &Path) -> Result<Vec<PathBuf>> {
     files.extend(charts::efficiency(&res, &plots)?);
     let (sheets, relmse_scale) = estimators::images(&res, check.as_ref(), &plots)?;
     files.extend(sheets);
+    files.extend(optimum::excess_map(&res, &plots)?);
     if res.summary.pyramid.is_some() {
         files.extend(pyramid::pyramid(&res, &plots)?);
         files.extend(charts::variance_by_length(&res, &plots)?);
+        files.extend(decomposition::covariance_by_length(&res, &plots)?);
     }
     if let Some(c) = &check {
         files.extend(check::charts(&res, c, &plots)?);

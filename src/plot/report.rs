@@ -125,6 +125,8 @@ fn caption(stem: &str) -> &'static str {
         "pyramid-weights" => "The effective MIS weight of each strategy per pixel (0..1).",
         "pyramid-relvar" => "Per-pixel relative variance of each strategy alone (log false colour).",
         "variance-by-length" => "Per path length, each strategy's share of the summed weighted variance.",
+        "excess-variance" => "Per pixel, each estimator's one-run variance over that of optimal (independent pilot), from the independent runs; above 1 is variance the optimum removes.",
+        "covariance-by-length" => "Per path length, the variance of the pyramid estimator's length-n image: the strategies' own variances Σ_s Var(w_s F_s) (blue, 100 %) and the covariances between the strategies of that length (orange: added, red: removed), per pixel over the independent runs.",
         "zscore-hist" => "Histogram of test 1's block z-scores (k×k blocks × channels that the CLT guard kept, from check.json) against the N(0,1) density; points below 30 values.",
         "zscore-qq" => "Normal Q–Q plot of test 1's block z-scores (from check.json), n per estimator in the legend.",
         _ => "",
@@ -334,7 +336,22 @@ pub fn write(
                 }
             })
             .collect();
-        context! { estimator => p.estimator, strategies => strategies }
+        let decomposition: Vec<Value> = (p.decomposition.iter())
+            .map(|d| {
+                context! {
+                    n => d.n,
+                    variance => fmt_num(d.variance),
+                    parts => fmt_num(d.parts),
+                    covariance => fmt_num(d.covariance),
+                    share => if d.variance > 0.0 {
+                        format!("{:+.1} %", 100.0 * d.covariance / d.variance)
+                    } else {
+                        "–".into()
+                    },
+                }
+            })
+            .collect();
+        context! { estimator => p.estimator, strategies => strategies, decomposition => decomposition }
     });
     let viewer_json = script_json(viewer)?;
     let viewer_bytes: usize = viewer.images.iter().map(|i| i.data.len()).sum();
@@ -362,6 +379,7 @@ pub fn write(
         ),
         charts => charts,
         pyramid => pyramid,
+        optimum => super::optimum::context(s),
         spec => spec,
     };
     let env = env()?;

@@ -45,7 +45,7 @@ use crate::scene::Scene;
 
 /// Fewest pilot contributions of one length in one pixel for which the
 /// pilot's moments are used (else balance).
-pub const MIN_PATHS: f64 = 8.0;
+pub const MIN_PATHS: f64 = 4.0;
 
 /// Stream tag of the pilot's seeds.
 const PILOT_STREAM: u64 = 0x7069_6c6f_74;
@@ -127,7 +127,7 @@ impl PilotTables {
         let t = st.s();
         let base = pixel as usize * self.layout.table + self.layout.blocks[n].table;
         let m = n - 1;
-        let mut q = [0.0f64; 64];
+        let mut q = [0.0f64; 66]; // p.len() = n + 1 ≤ 65
         if !ok[t] || !balance_shares(p, ok, &mut q[..p.len()]) {
             return Weighted::Scalar(0.0);
         }

@@ -148,7 +148,7 @@ fn optimal_weights_sum_to_one_on_random_paths() {
     let (mut negative, mut checked) = (0, 0);
     for _ in 0..2000 {
         let n = 2 + (u() * 8.0) as usize;
-        let mut dens = |u: f64| {
+        let dens = |u: f64| {
             if u < 0.05 {
                 0.0
             } else {
@@ -189,18 +189,24 @@ fn optimal_weights_sum_to_one_on_random_paths() {
 
 /// Runs a small experiment of `estimators` on `scene` (balance reference)
 /// and checks it at the default level α = 0.01.
-fn check_small(scene: &str, estimators: &[&str], seed: u64, extra: &str) -> mislab::check::Report {
+fn check_small(
+    scene: &str,
+    estimators: &[&str],
+    seed: u64,
+    res: u32,
+    max_vertices: u32,
+) -> mislab::check::Report {
     use mislab::experiment::{run, Results, RunOptions, Spec};
     let root = std::env::temp_dir().join(format!(
-        "mislab-optimal-{}-{scene}-{seed}",
+        "mislab-optimal-{}-{scene}-{seed}-{res}",
         std::process::id()
     ));
     let _ = std::fs::remove_dir_all(&root);
     let est: Vec<String> = estimators.iter().map(|e| format!("\"{e}\"")).collect();
     let text = format!(
-        r#"{{"name":"opt-{scene}","scene":"{scene}","resolution":[24,24],"max_vertices":4,
-            "estimators":[{}],"pyramid":true,"spp":8,"runs":8,
-            "reference":{{"estimator":"balance","spp":64,"batches":16}},"seed":{seed}{extra}}}"#,
+        r#"{{"name":"opt-{scene}","scene":"{scene}","resolution":[{res},{res}],
+            "max_vertices":{max_vertices},"estimators":[{}],"pyramid":true,"spp":8,"runs":8,
+            "reference":{{"estimator":"balance","spp":256,"batches":16}},"seed":{seed}}}"#,
         est.join(",")
     );
     let spec = Spec::parse(&text, "opt").unwrap();
@@ -221,11 +227,14 @@ fn check_small(scene: &str, estimators: &[&str], seed: u64, extra: &str) -> misl
 /// `mislab check` passes `optimal` (independent pilot) and
 /// `variance-aware` on the furnace, the Cornell box and veach-mis (24²,
 /// 4 vertices, 8 runs × 8 spp, family-wise level 0.01, fixed seeds); the
-/// store of `optimal:reused` is flagged as biased by construction.
+/// store of `optimal:reused` (Cornell 32², 5 vertices, 8 runs × 8 spp) is
+/// flagged as biased by construction and fails test 1 (its bias measured
+/// at −0.00092 ± 0.00016 of a mean 0.11 on this store: about 6 standard
+/// errors).
 #[test]
 fn check_passes_pilot_estimators_and_flags_the_reused_pilot() {
     for scene in ["furnace", "cornell", "veach-mis"] {
-        let r = check_small(scene, &["balance", "optimal", "variance-aware"], 3, "");
+        let r = check_small(scene, &["balance", "optimal", "variance-aware"], 3, 24, 4);
         let failed: Vec<String> = (r.failures().iter())
             .filter(|f| f.subject == "optimal" || f.subject == "variance-aware")
             .map(|f| {
@@ -241,7 +250,9 @@ fn check_passes_pilot_estimators_and_flags_the_reused_pilot() {
             "{scene}: no row for optimal"
         );
     }
-    let r = check_small("cornell", &["balance", "optimal:reused"], 4, "");
+    // The negative control, where the test has power (32², 5 vertices):
+    // the reused pilot is flagged in the notes and found biased by test 1.
+    let r = check_small("cornell", &["balance", "optimal:reused"], 1, 32, 5);
     assert!(
         r.notes
             .iter()
@@ -249,4 +260,41 @@ fn check_passes_pilot_estimators_and_flags_the_reused_pilot() {
         "{:?}",
         r.notes
     );
+    assert!(
+        (r.failures().iter()).any(|f| f.subject == "optimal:reused" && f.test == "1 reference"),
+        "the reused pilot's bias went undetected: {:?}",
+        r.rows
+            .iter()
+            .filter(|f| f.subject == "optimal:reused")
+            .map(|f| (f.test.clone(), f.scope.clone(), f.statistic))
+            .collect::<Vec<_>>()
+    );
+}
+
+/// Same seed → bit-identical image and pilot tables at 1 and 2 threads.
+#[test]
+fn pilot_estimators_are_deterministic_at_any_thread_count() {
+    use mislab::transport::{render, Estimator, RenderSettings};
+    let mut scene = mislab::scene::builtin::furnace_with(0.5, 1.0, 0.2).unwrap();
+    scene.camera = scene.camera.with_resolution(9, 7);
+    for name in ["optimal", "variance-aware"] {
+        let est = Estimator::parse(name).unwrap();
+        let st = RenderSettings::new(4, 5, 3);
+        let at = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            pool.install(|| render(&scene, &est, &st, &|_| {}))
+        };
+        let (a, b) = (at(1), at(2));
+        assert_eq!(a.image, b.image, "{name}");
+        let (ta, tb) = (a.pilot.unwrap(), b.pilot.unwrap());
+        let (ia, ib) = (ta.images(), tb.images());
+        assert!(!ia.is_empty());
+        for (x, y) in ia.iter().zip(&ib) {
+            assert_eq!(x, y, "{name}");
+        }
+        assert_eq!(a.nonfinite, 0);
+    }
 }

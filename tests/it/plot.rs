@@ -259,6 +259,7 @@ fn synthetic(dir: &Path, check: bool) -> Summary {
             strategies: strat,
             oracle: false,
             pass_per_run_s: vec![0.5; RUNS as usize],
+            decomposition: Vec::new(),
         }),
         timings_note: "synthetic".into(),
     };
