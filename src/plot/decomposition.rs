@@ -12,7 +12,7 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
-use super::{fmt_num, pe, save, Figure, SANS};
+use super::{pe, save, Figure, SANS};
 use crate::experiment::results::Summary;
 use crate::experiment::Results;
 
@@ -60,7 +60,7 @@ impl Figure for CovarianceByLength<'_> {
                     .unwrap_or_default(),
                 _ => String::new(),
             })
-            .y_desc("% of Σ_s Var(w_s F_s) (blue = 100 %)")
+            .y_desc("% of Σ_s Var(w_s F_s) (blue = 100 %); label: covariance")
             .x_desc("path length (vertices n); orange: + covariance, red: − covariance")
             .label_style((SANS, 17))
             .axis_desc_style((SANS, 18))
@@ -93,7 +93,7 @@ impl Figure for CovarianceByLength<'_> {
             chart.draw_series([bar(lo, hi, colour)]).map_err(pe)?;
             chart
                 .draw_series([Text::new(
-                    format!("cov {c:+.0} %, Var {}", fmt_num(d.variance)),
+                    format!("{c:+.0} %"),
                     (SegmentValue::CenterOf(i), 100.0 + c.max(0.0) + 1.0),
                     above.clone(),
                 )])
