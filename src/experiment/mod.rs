@@ -9,6 +9,7 @@
 
 mod checkpoint;
 pub mod decomposition;
+pub mod interrupt;
 pub mod merge;
 pub mod outdir;
 pub mod pilot_cost;
