@@ -210,6 +210,7 @@ fn synthetic_output() -> RenderOutput {
         rays: 1_000_000,
         snapshots: Vec::new(),
         classes: Vec::new(),
+        pilot: None,
     }
 }
 

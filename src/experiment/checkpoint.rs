@@ -19,6 +19,8 @@ use std::path::Path;
 use anyhow::{bail, Context, Result};
 use serde::{Deserialize, Serialize};
 
+use super::decomposition::{length_sums, lengths_of};
+use super::pilot_cost::PilotRuns;
 use super::reference::Reference;
 use super::unit_file::checksum;
 use crate::image::write_bytes_atomically;
@@ -45,6 +47,10 @@ pub(crate) struct Header {
     /// from the estimator's own run in `times`.
     #[serde(default)]
     pub pyramid_times: Vec<f64>,
+    /// The pilots of `optimal` / `variance-aware` (their time is in
+    /// `times` too).
+    #[serde(default, skip_serializing_if = "PilotRuns::is_empty")]
+    pub pilot: PilotRuns,
     pub rays: u64,
     pub nonfinite: u64,
     pub notes: Vec<String>,
@@ -66,6 +72,9 @@ pub(crate) struct Accum {
     /// Per path class ("other" last): the runs' class images and their
     /// squared error against the reference's class image (`with_classes`).
     pub classes: Vec<(PixelStats, ErrorStats)>,
+    /// With the pyramid: per path length, the stats of the sum of that
+    /// length's weighted images (`decomposition`).
+    pub lengths: Vec<PixelStats>,
 }
 
 impl Accum {
@@ -81,6 +90,7 @@ impl Accum {
                 level_mse_runs: vec![Vec::new(); nlevels],
                 level_rel_mse_runs: vec![Vec::new(); nlevels],
                 pyramid_times: Vec::new(),
+                pilot: PilotRuns::default(),
                 rays: 0,
                 nonfinite: 0,
                 notes: Vec::new(),
@@ -93,6 +103,9 @@ impl Accum {
                 .collect(),
             oracle: (0..strategies).map(|_| PixelStats::new(pixels)).collect(),
             classes: Vec::new(),
+            lengths: (0..lengths_of(strategies))
+                .map(|_| PixelStats::new(pixels))
+                .collect(),
         }
     }
 
@@ -115,7 +128,7 @@ impl Accum {
         for (u, w) in &self.pyramid {
             v.extend([&u.mean, &u.m2, &w.mean, &w.m2]);
         }
-        for o in &self.oracle {
+        for o in self.oracle.iter().chain(&self.lengths) {
             v.extend([&o.mean, &o.m2]);
         }
         for (s, e) in &self.classes {
@@ -180,7 +193,10 @@ impl Accum {
             );
         }
         let len = fresh.stats.mean.len();
-        let arrays = 4 + 4 * fresh.pyramid.len() + 2 * fresh.oracle.len() + 4 * fresh.classes.len();
+        let arrays = 4
+            + 4 * fresh.pyramid.len()
+            + 2 * (fresh.oracle.len() + fresh.lengths.len())
+            + 4 * fresh.classes.len();
         if payload.len() != 8 * len * arrays {
             bail!(
                 "{} bytes of accumulators, the experiment's size needs {}",
@@ -220,7 +236,7 @@ impl Accum {
                 m2: next(),
             };
         }
-        for o in fresh.oracle.iter_mut() {
+        for o in fresh.oracle.iter_mut().chain(fresh.lengths.iter_mut()) {
             *o = PixelStats {
                 n,
                 mean: next(),
@@ -353,6 +369,11 @@ pub(crate) fn update(
         s.add(img);
         e.add(img, &r.0);
     }
+    if !acc.lengths.is_empty() {
+        for (l, sum) in length_sums(&out.pyramid).iter().enumerate() {
+            acc.lengths[l].add(sum);
+        }
+    }
     let h = &mut acc.header;
     for (l, (_, img, t)) in out.snapshots.iter().enumerate() {
         let (mut mse, mut rel) = (0.0, 0.0);
@@ -376,6 +397,9 @@ pub(crate) fn update(
         h.level_times[l].push(*t);
     }
     h.times.push(dt);
+    if let Some(t) = &out.pilot {
+        h.pilot.add(t);
+    }
     h.rays += out.rays;
     h.nonfinite += out.nonfinite;
     if h.notes.is_empty() {

@@ -10,9 +10,11 @@
 
 mod checkpoint;
 pub mod classes;
+pub mod decomposition;
 pub mod interrupt;
 pub mod merge;
 pub mod outdir;
+pub mod pilot_cost;
 pub mod prepared;
 pub mod reference;
 pub mod results;

@@ -141,6 +141,10 @@ pub struct EstimatorSummary {
     pub max_sample_ratio: f64,
     pub notes: Vec<String>,
     pub convergence: Vec<ConvergencePoint>,
+    /// `optimal` / `variance-aware`: the pilot's time and its share of
+    /// `time` (which includes it).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pilot: Option<super::pilot_cost::PilotSummary>,
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
@@ -175,6 +179,11 @@ pub struct PyramidSummary {
     /// (empty in older stores, where the estimator's time included it).
     #[serde(default)]
     pub pass_per_run_s: Vec<f64>,
+    /// Per path length, the variance of the estimator's length-n image
+    /// split into the strategies' own variances and their covariances
+    /// (`experiment::decomposition`; empty in older stores).
+    #[serde(default)]
+    pub decomposition: Vec<super::decomposition::LengthDecomposition>,
 }
 
 /// Version of the store's layout and of `summary.json`. A reader refuses

@@ -106,6 +106,10 @@ pub struct Spec {
     /// match wins, plus the implicit class "other".
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub path_classes: Vec<String>,
+    /// Passes of the pilot of `optimal` and `variance-aware` (default 4),
+    /// rendered in every run with seeds independent of the run's.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pilot_spp: Option<u32>,
 }
 
 impl Spec {
@@ -157,6 +161,9 @@ impl Spec {
             bail!("'reference.batches' must be at least 2 and at most 'reference.spp'");
         }
         self.overrides().validate(Source::Spec)?;
+        if self.pilot_spp == Some(0) {
+            bail!("'pilot_spp' must be at least 1");
+        }
         if !(self.epsilon > 0.0 && self.epsilon.is_finite()) {
             bail!("'epsilon' must be positive");
         }

@@ -195,6 +195,7 @@ pub(crate) fn write_store(
             max_sample_ratio,
             notes: acc.header.notes.clone(),
             convergence,
+            pilot: acc.header.pilot.summary(median(t)),
         });
     }
     let best = summaries
@@ -247,6 +248,10 @@ pub(crate) fn write_store(
                 strategies: list,
                 oracle: acc.oracle.len() == strategies.len(),
                 pass_per_run_s: acc.header.pyramid_times.clone(),
+                decomposition: super::decomposition::summarize(
+                    &acc.pyramid.iter().map(|p| &p.1).collect::<Vec<_>>(),
+                    &acc.lengths,
+                ),
             })
         }
     };

@@ -201,6 +201,7 @@ pub fn decode(bytes: &[u8]) -> Result<(RenderOutput, f64, Option<f64>)> {
             rays,
             snapshots,
             classes: Vec::new(),
+            pilot: None,
         },
         seconds,
         has_pyramid_time.then_some(pyramid_seconds),
@@ -296,6 +297,7 @@ mod tests {
             rays: 12345,
             snapshots: vec![(1, img(0.5), 0.25), (2, img(0.6), 0.5)],
             classes: Vec::new(),
+            pilot: None,
         };
         let bytes = encode(&out, 1.5, Some(2.5));
         let (back, t, pt) = decode(&bytes).unwrap();

@@ -26,6 +26,7 @@ use super::classes::classify;
 #[cfg(feature = "negative-controls")]
 pub use super::defect::Defect;
 use super::mis::{can_produce, strategy_densities, weight, weight_ratio, PathDensities};
+use super::pilot;
 pub use super::plan::{Plan, Sink};
 use super::recursive::{self, step, Heuristic};
 use super::strategy::Strategy;
@@ -48,6 +49,8 @@ struct Densities {
     path: PathDensities,
     p: Vec<f64>,
     ok: Vec<bool>,
+    /// The pixel of the current sample (pilot-based rules weigh per pixel).
+    pixel: u32,
 }
 
 /// One pixel sample: both walks and all needed strategies. Returns the
@@ -66,6 +69,7 @@ pub fn sample_pixel(
     sc.light.clear();
     sc.eye.clear();
     sc.lens_hits.clear();
+    sc.mis.pixel = py * camera.width + px;
 
     // Light subpath: x_0 with p(y) = L(y)/L, a cosine-weighted direction.
     if plan.light_len > 0 {
@@ -254,11 +258,27 @@ fn emit(
     if plan.oracle {
         oracle_terms(plan, d, st.s(), splat, value, sink);
     }
-    match plan.classes {
-        Some(c) => {
-            let class = classify(plan, c, &sc.light, &sc.eye, st, lens.as_ref());
-            sink.add_in_class(class, st, splat, value, w)
+    let class = plan
+        .classes
+        .map(|c| classify(plan, c, &sc.light, &sc.eye, st, lens.as_ref()));
+    let d = &sc.mis;
+    if pilot::needs_pilot(plan.rule) {
+        // `weigh` filled d.p and d.ok (the rule has no ratio form).
+        let pixel = splat.unwrap_or(d.pixel);
+        let Some(t) = plan.pilot else {
+            return sink.path(st, pixel, value, &d.p, &d.ok);
+        };
+        match (t.weigh(st, pixel, value, &d.p, &d.ok), class) {
+            (pilot::Weighted::Scalar(w), Some(k)) => sink.add_in_class(k, st, splat, value, w),
+            (pilot::Weighted::Scalar(w), None) => sink.add(st, splat, value, w),
+            // per-channel weights: the weighted value with weight 1
+            (pilot::Weighted::Rgb(v), Some(k)) => sink.add_in_class(k, st, splat, v, 1.0),
+            (pilot::Weighted::Rgb(v), None) => sink.add_rgb(st, splat, value, v),
         }
+        return;
+    }
+    match class {
+        Some(k) => sink.add_in_class(k, st, splat, value, w),
         None => sink.add(st, splat, value, w),
     }
 }

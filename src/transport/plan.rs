@@ -13,6 +13,7 @@ use super::estimator::Estimator;
 use super::mis::Combination;
 #[cfg(feature = "negative-controls")]
 use super::mis::PathDensities;
+use super::pilot::PilotTables;
 use super::recursive::Heuristic;
 use super::strategy::Strategy;
 #[cfg(feature = "negative-controls")]
@@ -49,6 +50,17 @@ pub trait Sink {
     ) {
         self.add(st, splat, value, weight)
     }
+    /// A contribution of a pilot-based rule (`optimal`) whose weight
+    /// differs per channel: `weighted` is w·value per channel. The default
+    /// adds it as an unweighted value of weight 1.
+    fn add_rgb(&mut self, st: Strategy, splat: Option<u32>, _value: Rgb, weighted: Rgb) {
+        self.add(st, splat, weighted, 1.0);
+    }
+
+    /// The pilot of a pilot-based rule (`pilot`, when `Plan::pilot` is
+    /// None): one contribution landing in `pixel`, with the densities p_s
+    /// and producibility of its path, instead of `add`.
+    fn path(&mut self, _st: Strategy, _pixel: u32, _value: Rgb, _p: &[f64], _ok: &[bool]) {}
 }
 
 /// What one render needs to know about the estimator, precomputed.
@@ -78,6 +90,9 @@ pub struct Plan<'a> {
     pub defect: Defect,
     /// Split every contribution by path class (`Sink::add_in_class`).
     pub classes: Option<&'a PathClasses>,
+    /// The solved pilot of a pilot-based rule (`optimal`,
+    /// `variance-aware`); None for such a rule: this render is the pilot.
+    pub pilot: Option<&'a PilotTables>,
 }
 
 impl<'a> Plan<'a> {
@@ -103,6 +118,7 @@ impl<'a> Plan<'a> {
             #[cfg(feature = "negative-controls")]
             defect: Defect::None,
             classes: None,
+            pilot: None,
         };
         for st in Strategy::up_to(p.max_vertices) {
             if p.needs(st) {

@@ -24,6 +24,7 @@ mod golden;
 mod lights_camera;
 mod materials;
 mod mis_weights;
+mod optimal;
 mod oracle;
 mod pbrt;
 mod pbrt_materials;

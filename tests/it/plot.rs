@@ -174,6 +174,7 @@ fn synthetic(dir: &Path, check: bool) -> Summary {
                         .collect(),
                 })
                 .collect(),
+            pilot: None,
         });
     }
     let best = estimators.iter().map(|e| e.efficiency).fold(0.0, f64::max);
@@ -258,6 +259,7 @@ fn synthetic(dir: &Path, check: bool) -> Summary {
             strategies: strat,
             oracle: false,
             pass_per_run_s: vec![0.5; RUNS as usize],
+            decomposition: Vec::new(),
         }),
         timings_note: "synthetic".into(),
         path_classes: Vec::new(),
