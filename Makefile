@@ -1,11 +1,11 @@
 # mislab: the commands a newcomer needs (see README.md).
-# Targets: run, experiments, plots, check, test, bench, build, fmt, clippy.
+# Targets: run, experiments, plots, check, test, bench, build, fmt, clippy, mutants.
 
 CARGO ?= cargo
 MISLAB := target/release/mislab
 MISLAB_DIST := target/dist/mislab
 
-.PHONY: run experiments plots check test bench build fmt clippy
+.PHONY: run experiments plots check test bench build fmt clippy mutants
 
 ## Build in release and run the main job: the built-in default experiment
 ## (experiments/quick.json) into results/quick/.
@@ -16,11 +16,21 @@ run: build
 experiments: build
 	for s in experiments/*.json; do $(MISLAB) run $$s || exit 1; done
 
-## Statistical unbiasedness checks (mislab check) over the fast experiments;
-## runs what is missing, fails on any detected bias.
-CHECK_SPECS ?= experiments/quick.json experiments/furnace.json
+## The regression suite (mislab check --suite regression): the experiments of
+## experiments/regression/ run afresh and checked; fails on any detected bias
+## or when some strategy up to 5 vertices is not detectable at 1 %.
 check: build
-	for s in $(CHECK_SPECS); do $(MISLAB) check $$s --quiet || exit 1; done
+	$(MISLAB) check --suite regression --quiet
+
+## Mutation testing (cargo-mutants, `cargo install cargo-mutants`) of the
+## transport, camera, lights, sampling and materials, with the regression
+## suite as the test: in place (incremental rebuilds), a timeout per mutant.
+## Long (hours); MUTANTS_ARGS narrows it, e.g. MUTANTS_ARGS="--shard 0/8".
+MUTANTS_ARGS ?=
+mutants:
+	$(CARGO) mutants --in-place --no-shuffle --timeout 900 --build-timeout 900 \
+	  -f 'src/transport/**' -f src/camera.rs -f src/light.rs -f src/sampling.rs -f 'src/material/**' \
+	  --test-tool=nextest --output target/mutants $(MUTANTS_ARGS) -- || true
 
 ## The test suite (the command .ci/run runs), in the same release profile as
 ## `make run`, so the dependency tree built by one is reused by the other

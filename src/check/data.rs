@@ -3,6 +3,7 @@
 
 use anyhow::Result;
 
+use super::paired::RunBlocks;
 use super::welch::Estimate;
 use crate::experiment::Results;
 use crate::image::Image;
@@ -63,6 +64,9 @@ pub struct CheckInput {
     pub has_delta: Option<bool>,
     /// The closed form, when the scene has one (the furnace).
     pub furnace: Option<Furnace>,
+    /// Per-run block means of the pyramid strategies (the paired test 2),
+    /// when the store has them (`pyramid/run_blocks.bin`).
+    pub run_blocks: Option<RunBlocks>,
     /// Things the reader should know (skipped parts).
     pub notes: Vec<String>,
 }
@@ -104,6 +108,42 @@ pub fn covers_everything(
             .coverage_notes(pinhole, has_delta, max_vertices)
             .is_empty(),
         Err(_) => false,
+    }
+}
+
+/// `pyramid/run_blocks.bin` of a store with `strategies` pyramid
+/// strategies, None (with a note) when it is missing or does not fit.
+fn load_run_blocks(
+    results: &Results,
+    strategies: usize,
+    notes: &mut Vec<String>,
+) -> Option<RunBlocks> {
+    let path = results.dir.join("pyramid/run_blocks.bin");
+    let s = &results.summary;
+    let read = std::fs::read(&path)
+        .map_err(anyhow::Error::from)
+        .and_then(|b| RunBlocks::from_bytes(&b));
+    match read {
+        Ok(rb)
+            if (rb.width, rb.height, rb.strategies, rb.runs)
+                == (s.width, s.height, strategies, s.runs) =>
+        {
+            Some(rb)
+        }
+        Ok(_) => {
+            notes.push(format!(
+                "{} does not match the store's size: test 2 uses unpaired Welch tests",
+                path.display()
+            ));
+            None
+        }
+        Err(e) => {
+            notes.push(format!(
+                "no per-run block means ({}: {e:#}; an older store): test 2 uses unpaired Welch tests",
+                path.display()
+            ));
+            None
+        }
     }
 }
 
@@ -169,6 +209,11 @@ impl CheckInput {
                 });
             }
         }
+        let run_blocks = if pyramid.is_empty() {
+            None
+        } else {
+            load_run_blocks(results, pyramid.len(), &mut notes)
+        };
         let mut input = CheckInput {
             experiment: s.experiment.clone(),
             scene: s.scene.clone(),
@@ -183,6 +228,7 @@ impl CheckInput {
             pyramid,
             has_delta: Some(s.scene_facts.has_delta),
             furnace: s.scene_facts.analytic,
+            run_blocks,
             notes,
         };
         input.apply_oracle();

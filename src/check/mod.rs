@@ -91,6 +91,10 @@
 //! fails iff that is below α.
 
 pub mod data;
+mod detect;
+pub mod paired;
+pub mod power;
+pub mod regression;
 pub mod report;
 pub mod suite;
 pub mod welch;
@@ -98,7 +102,8 @@ pub mod welch;
 use serde::{Deserialize, Serialize};
 
 pub use data::{CheckInput, EstimatorData, Furnace, StrategyData};
-pub use report::{Report, Row, Status};
+pub use detect::percent as power_percent;
+pub use report::{Detectable, Report, Row, Status};
 use welch::{Block, TTest};
 
 /// Default family-wise significance level.
@@ -122,6 +127,14 @@ pub struct CheckConfig {
     /// CLT guard: a side with an estimated variance is compared only when
     /// its relative standard error is at most this (suite::clt_ok).
     pub max_rel_se: f64,
+    /// A strategy or estimator whose smallest detectable bias (`power`,
+    /// relative, at power 0.8) exceeds this is reported "not tested".
+    pub max_mdb: f64,
+    /// Test 2 as paired tests of every strategy against the weighted sum
+    /// of its length, where the store has per-run block means
+    /// (`paired`); false: the unpaired Welch tests with the
+    /// Cauchy–Schwarz bound (kept to measure the power gained).
+    pub paired: bool,
 }
 
 impl Default for CheckConfig {
@@ -131,6 +144,8 @@ impl Default for CheckConfig {
             block: None,
             min_block_samples: DEFAULT_MIN_BLOCK_SAMPLES,
             max_rel_se: DEFAULT_MAX_REL_SE,
+            max_mdb: power::DEFAULT_MAX_MDB,
+            paired: true,
         }
     }
 }
@@ -220,6 +235,7 @@ fn units_and_left_out(
         untestable: &mut untestable,
         max_rel_se: config.max_rel_se,
     };
+    let paired = config.paired.then_some(input.run_blocks.as_ref()).flatten();
     let skipped = suite::against_reference(&mut tally, input, &tiles, &whole);
     for (e, why) in skipped {
         notes.push(format!("test 1 skips {e}: {why}"));
@@ -227,8 +243,14 @@ fn units_and_left_out(
     if input.reference.is_none() {
         notes.push("no reference: test 1 skipped".into());
     }
-    if let Some(w) = suite::strategies_agree(&mut tally, input, &tiles, &whole) {
+    if let Some(w) = suite::strategies_agree(&mut tally, input, &tiles, &whole, paired) {
         notes.push(format!("test 2 skipped: {w}"));
+    }
+    if let Some(rb) = paired.filter(|rb| rb.block != k) {
+        notes.push(format!(
+            "test 2 unpaired: the store's per-run block means are of {0}x{0} blocks, this check uses {k}x{k}",
+            rb.block
+        ));
     }
     suite::furnace(&mut tally, input, &tiles, &whole);
     if !untestable.is_empty() {

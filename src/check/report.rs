@@ -10,6 +10,7 @@ use serde::{Deserialize, Deserializer, Serialize};
 use crate::experiment::results::nullable;
 
 use super::data::CheckInput;
+use super::detect;
 use super::suite::{TailFigure, DOMINATED_WARN, FRACTION_WARN};
 use super::{CheckConfig, Scope, Test, Unit};
 use crate::stats::sidak;
@@ -20,6 +21,10 @@ pub enum Status {
     Pass,
     Fail,
     Warn,
+    /// Passed, but its smallest detectable bias is above
+    /// `CheckConfig::max_mdb`: the pass rules out too little to count.
+    #[serde(rename = "not_tested")]
+    NotTested,
 }
 
 impl Status {
@@ -28,6 +33,7 @@ impl Status {
             Status::Pass => "pass",
             Status::Fail => "FAIL",
             Status::Warn => "warn",
+            Status::NotTested => "not tested",
         }
     }
 }
@@ -67,6 +73,28 @@ pub struct Row {
     pub rel_diff: Option<f64>,
     /// p-values in the row.
     pub units: usize,
+    /// Smallest detectable relative bias of the row (`check::power`): the
+    /// least, over its units, of (q_{1−a/2} + q_{0.8})·SE/|expected| with
+    /// a its group's Šidák level; None where no unit has a non-zero
+    /// expected value (and for test 4).
+    #[serde(default)]
+    pub mdb: Option<f64>,
+}
+
+/// What `check` can say about one estimator or strategy: the smallest
+/// detectable bias over every unit it takes part in (as subject, or as
+/// one side of a test 2 comparison).
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct Detectable {
+    pub name: String,
+    /// "estimator" or "strategy".
+    pub kind: String,
+    /// None: no unit tested it (all left out by the CLT guard, or no test applies).
+    pub mdb: Option<f64>,
+    /// The test and scope of the unit giving `mdb` (e.g. "3 furnace image").
+    pub via: String,
+    /// mdb ≤ `max_mdb`; otherwise "not tested", never "passed".
+    pub tested: bool,
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -113,6 +141,16 @@ pub struct Report {
     /// at least one channel out (the bias maps hatch them).
     #[serde(default)]
     pub guard_blocks: BTreeMap<String, Vec<[u32; 4]>>,
+    /// Threshold on the smallest detectable bias (`CheckConfig::max_mdb`).
+    #[serde(default)]
+    pub max_mdb: f64,
+    /// Per estimator and strategy, the smallest detectable bias.
+    #[serde(default)]
+    pub detectable: Vec<Detectable>,
+    /// The one-line verdict: PASS/FAIL, the smallest detectable biases,
+    /// what was not tested and what the CLT guard left out.
+    #[serde(default)]
+    pub headline: String,
 }
 
 /// What the CLT guard left out of one (test, scope, subject).
@@ -151,11 +189,17 @@ pub(super) fn build(
             level: sidak::level(alpha / g as f64, m),
         })
         .collect();
+    let unit_mdb = detect::unit_detectable_bias(&units, &groups);
     // rows: (test, scope, subject) in first-appearance order of subjects
     let mut order: Vec<(Test, Scope, String)> = Vec::new();
     let mut worst: BTreeMap<(Test, Scope, String), (&Unit, usize)> = BTreeMap::new();
-    for u in &units {
+    let mut row_mdb: BTreeMap<(Test, Scope, String), f64> = BTreeMap::new();
+    for (u, d) in units.iter().zip(&unit_mdb) {
         let key = (u.test, u.scope, u.subject.clone());
+        if let Some(d) = d {
+            let e = row_mdb.entry(key.clone()).or_insert(f64::INFINITY);
+            *e = e.min(*d);
+        }
         match worst.get_mut(&key) {
             Some((w, n)) => {
                 *n += 1;
@@ -193,6 +237,12 @@ pub(super) fn build(
         if !u.label.is_empty() {
             where_ = format!("{}: {where_}", u.label);
         }
+        let mdb = row_mdb.get(key).copied();
+        let status = match (ok, mdb) {
+            (false, _) => Status::Fail,
+            (true, Some(d)) if d > config.max_mdb => Status::NotTested,
+            _ => Status::Pass,
+        };
         rows.push(Row {
             subject: key.2.clone(),
             test: u.test.label().into(),
@@ -204,10 +254,11 @@ pub(super) fn build(
             dof: Some(u.result.dof),
             p_raw: Some(u.result.p),
             p_value: Some(p_adj),
-            status: if ok { Status::Pass } else { Status::Fail },
+            status,
             worst: where_,
             rel_diff: (u.expected != 0.0).then(|| u.result.diff / u.expected.abs()),
             units: n,
+            mdb,
         });
     }
     let mut tail_rows = Vec::new();
@@ -242,6 +293,7 @@ pub(super) fn build(
             worst,
             rel_diff: None,
             units: 0,
+            mdb: None,
         });
         tail_rows.push(TailRow {
             estimator: t.estimator.clone(),
@@ -285,18 +337,32 @@ pub(super) fn build(
             }
         }
     }
+    let detectable = detect::detectables(input, config, &units, &unit_mdb, k);
+    let left_out_rows: Vec<LeftOut> = tally
+        .into_iter()
+        .map(|((t, s, subject), (out, tested))| LeftOut {
+            test: t.label().into(),
+            scope: scope_label(s),
+            subject,
+            left_out: out,
+            tested,
+        })
+        .collect();
+    let failed = rows.iter().filter(|r| r.status == Status::Fail).count();
+    let headline = detect::headline(
+        pass,
+        failed,
+        rows.len(),
+        &detectable,
+        &left_out_rows,
+        config,
+    );
     Report {
+        max_mdb: config.max_mdb,
+        detectable,
+        headline,
         max_rel_se: config.max_rel_se,
-        left_out: tally
-            .into_iter()
-            .map(|((t, s, subject), (out, tested))| LeftOut {
-                test: t.label().into(),
-                scope: scope_label(s),
-                subject,
-                left_out: out,
-                tested,
-            })
-            .collect(),
+        left_out: left_out_rows,
         guard_blocks,
         experiment: input.experiment.clone(),
         scene: input.scene.clone(),
@@ -351,10 +417,11 @@ impl Report {
             "scope".into(),
             "statistic".into(),
             "p (adj.)".into(),
+            "MDB".into(),
             "result".into(),
             "worst".into(),
         ];
-        let mut lines: Vec<[String; 7]> = vec![head];
+        let mut lines: Vec<[String; 8]> = vec![head];
         for r in &self.rows {
             let stat = match r.dof {
                 Some(d) if d.is_finite() => format!("t={:.2} (ν={:.0})", r.statistic, d),
@@ -367,11 +434,12 @@ impl Report {
                 r.scope.clone(),
                 stat,
                 fmt_p(r.p_value),
+                r.mdb.map_or("-".into(), detect::percent),
                 r.status.label().into(),
                 r.worst.clone(),
             ]);
         }
-        let mut width = [0usize; 7];
+        let mut width = [0usize; 8];
         for l in &lines {
             for (c, s) in l.iter().enumerate() {
                 width[c] = width[c].max(s.chars().count());
@@ -404,14 +472,13 @@ impl Report {
         }
         let _ = writeln!(
             out,
-            "{}: {} of {} rows failed at family-wise α = {} ({}x{} blocks)",
-            if self.pass { "PASS" } else { "FAIL" },
-            self.failures().len(),
-            self.rows.len(),
-            self.alpha,
+            "MDB: smallest relative bias a row's test detects with power 0.8 at its level; \
+             a passing row or subject above {} is \"not tested\" ({}x{} blocks)",
+            detect::percent(self.max_mdb),
             self.block,
             self.block
         );
+        let _ = writeln!(out, "{}", self.headline);
         out
     }
 }

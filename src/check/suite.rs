@@ -18,7 +18,7 @@ use super::{Scope, Test, Unit};
 /// the mean it implies), the larger of the two variances is judged: the
 /// runs of a strategy that missed a rare mode show a small variance, the
 /// oracle, estimated from every strategy's samples, does not.
-fn clt_ok(m: &Moment, oracle: Option<f64>, dof: f64, max_rel_se: f64) -> bool {
+pub(super) fn clt_ok(m: &Moment, oracle: Option<f64>, dof: f64, max_rel_se: f64) -> bool {
     let var = m.var.max(oracle.unwrap_or(0.0));
     dof <= 0.0 || (m.mean != 0.0 && var.sqrt() <= max_rel_se * m.mean.abs())
 }
@@ -159,14 +159,18 @@ fn length_members(input: &CheckInput, n: u32) -> (Vec<(String, Estimate)>, Vec<E
     (members, parts)
 }
 
-/// Test 2: for each path length, all strategies agree (pairwise Welch
-/// tests per block and per image). Needs the pyramid and a scene without
-/// delta materials (otherwise strategies cover different paths).
+/// Test 2: for each path length, all strategies agree: with per-run
+/// block means (`run_blocks`, at the block side of `tiles`), paired tests
+/// of every strategy against the weighted sum of its length
+/// (`paired::agree`); otherwise pairwise Welch tests per block and per
+/// image. Needs the pyramid and a scene without delta materials
+/// (otherwise strategies cover different paths).
 pub fn strategies_agree(
     tally: &mut Tally,
     input: &CheckInput,
     tiles: &[Block],
     whole: &Block,
+    run_blocks: Option<&super::paired::RunBlocks>,
 ) -> Option<String> {
     if input.pyramid.is_empty() {
         return Some("no pyramid in the store".into());
@@ -177,6 +181,13 @@ pub fn strategies_agree(
             return Some("the scene has delta materials: strategies cover different paths".into())
         }
         Some(false) => {}
+    }
+    if let Some(rb) = run_blocks {
+        let all = rb.tiles();
+        if all[..all.len() - 1] == *tiles && rb.runs >= 2 {
+            super::paired::agree(tally, input, rb);
+            return None;
+        }
     }
     for n in 2..=input.max_vertices {
         let (members, parts) = length_members(input, n);

@@ -225,6 +225,10 @@ pub struct TTest {
     pub z: f64,
     /// x − y.
     pub diff: f64,
+    /// The standard error of x − y the statistic divides by (floor
+    /// included); what the minimum detectable bias is computed from
+    /// (`check::power`).
+    pub se: f64,
 }
 
 /// Welch's t-test of mean(x) = mean(y):
@@ -249,6 +253,7 @@ pub fn welch(x: &Moment, y: &Moment) -> Option<TTest> {
             p: 0.0,
             z: Z_CAP,
             diff,
+            se: 0.0,
         });
     }
     let t = diff / se;
@@ -265,6 +270,7 @@ pub fn welch(x: &Moment, y: &Moment) -> Option<TTest> {
         p,
         z: z_of_p(p, t),
         diff,
+        se,
     })
 }
 

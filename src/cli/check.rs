@@ -16,7 +16,12 @@ use super::output::{usage, Failed};
 #[derive(Args, Debug)]
 pub struct CheckArgs {
     /// An experiment spec (experiments/X.json) or a results folder (results/X).
-    pub path: PathBuf,
+    #[arg(required_unless_present = "suite")]
+    pub path: Option<PathBuf>,
+    /// Run and check a built-in suite instead ("regression": the specs of
+    /// experiments/regression/, results in <out or results/regression>/<name>).
+    #[arg(long, conflicts_with = "path")]
+    pub suite: Option<String>,
     /// Results folder of a spec (default results/<name>).
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -26,6 +31,10 @@ pub struct CheckArgs {
     /// Block side k of the block tests (1 = per pixel) [default: from the sample count].
     #[arg(long)]
     pub block: Option<u32>,
+    /// A strategy or estimator whose smallest detectable bias (relative, at
+    /// power 0.8) is above this is reported "not tested".
+    #[arg(long, default_value_t = mislab::check::power::DEFAULT_MAX_MDB)]
+    pub max_mdb: f64,
     /// No progress bars while running a spec.
     #[arg(long, short)]
     pub quiet: bool,
@@ -41,9 +50,9 @@ pub struct CheckArgs {
 /// The results folder of `path`: a folder as it is; for a spec, its
 /// results folder, run first unless it holds a current store of exactly
 /// this spec (`Results::is_current`).
-fn results_dir(args: &CheckArgs) -> Result<PathBuf> {
-    if path_is_spec(&args.path) {
-        let spec = Spec::load(&args.path)?;
+fn results_dir(args: &CheckArgs, path: &Path) -> Result<PathBuf> {
+    if path_is_spec(path) {
+        let spec = Spec::load(path)?;
         let opts = RunOptions {
             out: args.out.clone(),
             quiet: args.quiet,
@@ -56,7 +65,7 @@ fn results_dir(args: &CheckArgs) -> Result<PathBuf> {
             }
             return Ok(out);
         }
-        let dir = args.path.parent().map(Path::to_path_buf);
+        let dir = path.parent().map(Path::to_path_buf);
         let pool = thread_pool(args.threads, Source::Cli)?;
         let out = pool.install(|| mislab::experiment::run(&spec, dir.as_deref(), &opts))?;
         if !args.quiet {
@@ -69,7 +78,7 @@ fn results_dir(args: &CheckArgs) -> Result<PathBuf> {
             "--out applies to an experiment spec, not to a results folder",
         ));
     }
-    Ok(args.path.clone())
+    Ok(path.to_path_buf())
 }
 
 fn path_is_spec(p: &Path) -> bool {
@@ -88,12 +97,20 @@ pub fn run(args: &CheckArgs) -> Result<()> {
     if args.block == Some(0) {
         return Err(usage("--block must be at least 1"));
     }
-    let dir = results_dir(args)?;
     let config = CheckConfig {
         alpha: args.alpha,
         block: args.block,
+        max_mdb: args.max_mdb,
         ..Default::default()
     };
+    let path = match (&args.path, &args.suite) {
+        (_, Some(suite)) => {
+            return super::suite::run(suite, args.out.clone(), &config, args.quiet, args.threads)
+        }
+        (Some(p), None) => p,
+        (None, None) => return Err(usage("give a spec, a results folder or --suite")),
+    };
+    let dir = results_dir(args, path)?;
     let report = check_dir(&dir, &config)?;
     if args.json {
         super::output::print_json(&report)?;

@@ -26,6 +26,7 @@ pub mod rayfile;
 pub mod rays;
 pub mod render;
 pub mod slurm;
+pub mod suite;
 
 #[cfg(test)]
 mod tests;

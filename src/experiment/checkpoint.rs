@@ -1,8 +1,10 @@
 //! The accumulators of one estimator over its runs ([`Accum`]: per-pixel
 //! mean and M2, squared error against the reference, largest sample, the
-//! pyramid's and the variance oracle's statistics, and the per-run
-//! figures in [`Header`]) and their checkpoint file: the header as one
-//! JSON line, then every array as little-endian f64, so that `--resume`
+//! pyramid's and the variance oracle's statistics, the per-run block
+//! means of the pyramid for the paired tests of `check`
+//! (`check::paired::RunBlocks`), and the per-run figures in [`Header`])
+//! and their checkpoint file: the header as one JSON line, then every
+//! array as little-endian f64 (the run blocks last), so that `--resume`
 //! continues bit-identically.
 
 use std::path::Path;
@@ -10,7 +12,10 @@ use std::path::Path;
 use anyhow::{bail, Context, Result};
 use serde::{Deserialize, Serialize};
 
+use super::prepared::Prepared;
 use super::reference::Reference;
+use crate::check::paired::RunBlocks;
+use crate::check::CheckConfig;
 use crate::image::write_bytes_atomically;
 use crate::stats::accum::{from_bytes, to_bytes, ErrorStats, PixelStats};
 use crate::transport::RenderOutput;
@@ -49,6 +54,9 @@ pub(crate) struct Accum {
     /// Per pyramid strategy, the runs' variance-oracle second moments
     /// (`RenderOutput::oracle`; only the mean is used).
     pub oracle: Vec<PixelStats>,
+    /// Per run, the block means of every pyramid strategy (the pyramid
+    /// owner only; `with_run_blocks`).
+    pub run_blocks: Option<RunBlocks>,
 }
 
 impl Accum {
@@ -74,7 +82,20 @@ impl Accum {
                 .map(|_| (PixelStats::new(pixels), PixelStats::new(pixels)))
                 .collect(),
             oracle: (0..strategies).map(|_| PixelStats::new(pixels)).collect(),
+            run_blocks: None,
         }
+    }
+
+    /// Also keeps the per-run block means of the pyramid strategies when
+    /// it has any, at the block side `check` uses by default for this
+    /// experiment (`CheckConfig::block_side`).
+    pub(crate) fn with_run_blocks(mut self, p: &Prepared) -> Accum {
+        if !self.pyramid.is_empty() {
+            let (w, h) = p.size();
+            let k = CheckConfig::default().block_side(p.spec.runs, p.spec.spp, w, h);
+            self.run_blocks = Some(RunBlocks::new(w, h, k, self.pyramid.len()));
+        }
+        self
     }
 
     fn arrays(&self) -> Vec<&Vec<f64>> {
@@ -99,6 +120,9 @@ impl Accum {
         for a in self.arrays() {
             bytes.extend(to_bytes(a));
         }
+        if let Some(rb) = &self.run_blocks {
+            bytes.extend(to_bytes(&rb.values));
+        }
         write_bytes_atomically(path, &bytes)
     }
 
@@ -113,13 +137,22 @@ impl Accum {
             .with_context(|| format!("corrupt checkpoint {}", path.display()))?;
         let values = from_bytes(&bytes[nl + 1..]);
         let len = fresh.stats.mean.len();
-        if values.len() != len * (4 + 4 * fresh.pyramid.len() + 2 * fresh.oracle.len()) {
+        let blocks = fresh
+            .run_blocks
+            .as_ref()
+            .map_or(0, |rb| rb.per_run() * header.runs_done as usize);
+        if values.len() != len * (4 + 4 * fresh.pyramid.len() + 2 * fresh.oracle.len()) + blocks {
             bail!(
                 "checkpoint {} does not match the experiment's size",
                 path.display()
             );
         }
-        let mut chunks = values.chunks_exact(len).map(|c| c.to_vec());
+        let (arrays, run_blocks) = values.split_at(values.len() - blocks);
+        if let Some(rb) = fresh.run_blocks.as_mut() {
+            rb.values = run_blocks.to_vec();
+            rb.runs = header.runs_done;
+        }
+        let mut chunks = arrays.chunks_exact(len).map(|c| c.to_vec());
         let mut next = || chunks.next().expect("sized above");
         let n = header.runs_done as u64;
         fresh.stats = PixelStats {
@@ -172,6 +205,10 @@ pub(crate) fn update(
     }
     for (k, m2) in out.oracle.iter().enumerate() {
         acc.oracle[k].add(m2);
+    }
+    if let Some(rb) = acc.run_blocks.as_mut() {
+        let images: Vec<_> = out.pyramid.iter().map(|(_, u, w)| (u, w)).collect();
+        rb.push_run(&images);
     }
     let h = &mut acc.header;
     for (l, (_, img, t)) in out.snapshots.iter().enumerate() {

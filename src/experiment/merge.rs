@@ -302,7 +302,8 @@ pub fn merge(out: &Path, opts: &MergeOptions) -> Result<PathBuf> {
         } else {
             0
         };
-        let mut acc = Accum::new(&plan.spec_hash, pixels, p.levels.len(), nstrat);
+        let mut acc =
+            Accum::new(&plan.spec_hash, pixels, p.levels.len(), nstrat).with_run_blocks(p);
         for run in 0..p.spec.runs {
             let unit = Unit::Run {
                 estimator: e,

@@ -181,7 +181,7 @@ pub fn run(spec: &Spec, spec_dir: Option<&Path>, opts: &RunOptions) -> Result<Pa
             0
         };
         let ckpt = state_dir.join(format!("{}.ckpt", slug(&name)));
-        let mut acc = Accum::new(&spec_hash, pixels, lv.len(), nstrat);
+        let mut acc = Accum::new(&spec_hash, pixels, lv.len(), nstrat).with_run_blocks(&p);
         if opts.resume && ckpt.is_file() {
             acc = Accum::load(&ckpt, acc)?;
             if acc.header.spec_hash != spec_hash {

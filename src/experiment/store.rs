@@ -14,7 +14,7 @@ use super::results::{
     slug, ConvergencePoint, EstimatorSummary, PyramidSummary, StrategySummary, Summary, Timing,
     SCHEMA_VERSION,
 };
-use crate::image::Image;
+use crate::image::{write_bytes_atomically, Image};
 use crate::stats::accum::to_image;
 
 /// Writes an EXR, creating its folder.
@@ -205,6 +205,9 @@ pub(crate) fn write_store(
                     unweighted_variance_mean: mean_of(&uv),
                     weighted_variance_mean: mean_of(&wv),
                 });
+            }
+            if let Some(rb) = &acc.run_blocks {
+                write_bytes_atomically(&dir.join("pyramid/run_blocks.bin"), &rb.to_bytes())?;
             }
             Some(PyramidSummary {
                 estimator: ests[k].name(),

@@ -19,6 +19,7 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Mutex, OnceLock};
 
+use mislab::check::paired::RunBlocks;
 use mislab::check::welch::Estimate;
 use mislab::check::{
     check, units, CheckConfig, CheckInput, EstimatorData, Report, Scope, StrategyData, Test,
@@ -31,7 +32,7 @@ use mislab::transport::Strategy;
 use mislab::transport::{render, Estimator, RenderSettings};
 use statrs::distribution::{Binomial, DiscreteCDF};
 
-static COUNTER: AtomicU64 = AtomicU64::new(0);
+pub(crate) static COUNTER: AtomicU64 = AtomicU64::new(0);
 
 /// Harness experiments run one at a time (each uses every core), sharing
 /// one reference cache.
@@ -43,7 +44,7 @@ fn references() -> &'static Path {
 }
 
 /// A fresh folder under the system temp dir.
-fn tmp(tag: &str) -> PathBuf {
+pub(crate) fn tmp(tag: &str) -> PathBuf {
     let k = COUNTER.fetch_add(1, Ordering::Relaxed);
     let d = std::env::temp_dir().join(format!("mislab-check-{}-{tag}-{k}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
@@ -53,18 +54,18 @@ fn tmp(tag: &str) -> PathBuf {
 
 /// The size of an experiment.
 #[derive(Clone, Copy)]
-struct Size {
-    res: u32,
-    max_vertices: u32,
-    spp: u32,
-    runs: u32,
-    ref_spp: u32,
+pub(crate) struct Size {
+    pub res: u32,
+    pub max_vertices: u32,
+    pub spp: u32,
+    pub runs: u32,
+    pub ref_spp: u32,
 }
 
 /// The "default size" of the power tests: that of experiments/quick.json
 /// (Cornell 64×64, 16 runs × 8 spp) with 5 instead of 6 vertices and a
 /// reference of 256 instead of 1024 spp (16 batches), for CI time.
-const DEFAULT: Size = Size {
+pub(crate) const DEFAULT: Size = Size {
     res: 64,
     max_vertices: 5,
     spp: 8,
@@ -82,7 +83,14 @@ const SMALL: Size = Size {
     ref_spp: 64,
 };
 
-fn spec(name: &str, scene: &str, size: Size, estimators: &[&str], seed: u64, extra: &str) -> Spec {
+pub(crate) fn spec(
+    name: &str,
+    scene: &str,
+    size: Size,
+    estimators: &[&str],
+    seed: u64,
+    extra: &str,
+) -> Spec {
     let est: Vec<String> = estimators.iter().map(|e| format!("\"{e}\"")).collect();
     let text = format!(
         r#"{{"name":"{name}","scene":"{scene}","resolution":[{r},{r}],"max_vertices":{m},
@@ -100,7 +108,7 @@ fn spec(name: &str, scene: &str, size: Size, estimators: &[&str], seed: u64, ext
 
 /// Runs `spec` with `defect` into a folder under `root` (references
 /// cached in one folder for all tests) and loads what check reads.
-fn run_store(spec: &Spec, defect: Defect, root: &Path) -> (PathBuf, CheckInput) {
+pub(crate) fn run_store(spec: &Spec, defect: Defect, root: &Path) -> (PathBuf, CheckInput) {
     let out = root.join(format!(
         "{}-{:x}",
         spec.name,
@@ -129,7 +137,7 @@ fn binomial_interval(n: u64, p: f64, tail: f64) -> (u64, u64) {
     (lo, hi)
 }
 
-fn describe_failures(r: &Report) -> String {
+pub(crate) fn describe_failures(r: &Report) -> String {
     r.failures()
         .iter()
         .map(|f| {
@@ -207,6 +215,8 @@ fn memory_input(scene_name: &str, size: Size, estimators: &[&str], seed: u64) ->
     let strategies = pyramid_strategies(mv);
     let mut pyramid = Vec::new();
     let mut data = Vec::new();
+    let k = CheckConfig::default().block_side(size.runs, size.spp, w, h);
+    let mut run_blocks = RunBlocks::new(w, h, k, strategies.len());
     for (e, name) in estimators.iter().enumerate() {
         let est = Estimator::parse(name).unwrap();
         let with_pyramid = *name == "balance";
@@ -228,6 +238,10 @@ fn memory_input(scene_name: &str, size: Size, estimators: &[&str], seed: u64) ->
             }
             for (k, o) in out.oracle.iter().enumerate() {
                 m2[k].add(o);
+            }
+            if with_pyramid {
+                let images: Vec<_> = out.pyramid.iter().map(|(_, u, w)| (u, w)).collect();
+                run_blocks.push_run(&images);
             }
         }
         if with_pyramid {
@@ -269,6 +283,7 @@ fn memory_input(scene_name: &str, size: Size, estimators: &[&str], seed: u64) ->
         pyramid,
         has_delta: Some(facts.has_delta),
         furnace: facts.analytic,
+        run_blocks: Some(run_blocks),
         notes: Vec::new(),
     };
     input.apply_oracle();
@@ -287,14 +302,18 @@ fn memory_input(scene_name: &str, size: Size, estimators: &[&str], seed: u64) ->
 /// - Single p-values, where the dependence is gone: per experiment the
 ///   green channel of every image-level comparison of test 1 and test 3
 ///   and of the first pair of each length of test 2, and of every block
-///   of test 1. The share below 0.1 and below 0.01 must lie in the
+///   of test 1 and of the first strategy of each length in the paired
+///   test 2. The share below 0.1 and below 0.01 must lie in the
 ///   central 99.9 % binomial interval (two-sided: too conservative fails
-///   too, which the family-wise count cannot show) for tests 1 and 3. For
-///   test 2 only the upper end applies: two strategies of one pass share
+///   too, which the family-wise count cannot show). The paired test 2
+///   (each strategy against the weighted sum over the runs, the exact
+///   variance of the difference) is exact in that sense; the unpaired
+///   test 2 it replaces was not: two strategies of one pass share
 ///   subpaths (C[-1,2] and C[0,1] share y_0, y_1), so their estimates are
 ///   positively correlated and Welch's test of their difference, which
-///   assumes independence, is conservative by construction (measured:
-///   ≈ 5–8 % below 0.1 depending on which pairs the CLT guard admits).
+///   assumes independence, is conservative by construction (measured
+///   before: ≈ 5–8 % below 0.1 depending on which pairs the CLT guard
+///   admits).
 #[test]
 fn false_positive_rate_is_consistent_with_alpha() {
     let furnace = Size {
@@ -309,8 +328,8 @@ fn false_positive_rate_is_consistent_with_alpha() {
     let n = cases.len() as u64;
     let (mut fail01, mut fail10) = (0u64, 0u64);
     let mut examples = Vec::new();
-    let (mut t1_image, mut t1_block, mut t2_image, mut t3_image) =
-        (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    let (mut t1_image, mut t1_block, mut t2_image, mut t2_block, mut t3_image) =
+        (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new());
     for (scene, size, est, seed) in &cases {
         let input = memory_input(scene, *size, est, *seed);
         let r01 = check(&input, &CheckConfig::default());
@@ -327,16 +346,28 @@ fn false_positive_rate_is_consistent_with_alpha() {
             fail10 += 1;
         }
         let (units, _, _) = units(&input, &CheckConfig::default());
-        // Σw (the Cauchy–Schwarz variance bound) is conservative by design: left out
+        // Σw with the Cauchy–Schwarz variance bound (test 3) is conservative
+        // by design: left out; the paired test 2 (exact variance) is in
         let mut seen = std::collections::HashSet::new();
-        for u in units
-            .iter()
-            .filter(|u| u.channel == 1 && !u.subject.contains('Σ') && !u.label.contains('Σ'))
-        {
+        let mut first_pair = std::collections::HashMap::new();
+        for u in units.iter().filter(|u| {
+            u.channel == 1
+                && (u.label.ends_with("(paired)")
+                    || !u.subject.contains('Σ') && !u.label.contains('Σ'))
+        }) {
             let list = match (u.test, u.scope) {
                 (Test::Reference, Scope::Image) => &mut t1_image,
                 (Test::Reference, Scope::Block) => &mut t1_block,
                 (Test::Agreement, Scope::Image) if seen.insert(u.subject.clone()) => &mut t2_image,
+                // one strategy per length: its blocks are independent
+                (Test::Agreement, Scope::Block)
+                    if *first_pair
+                        .entry(u.subject.clone())
+                        .or_insert(u.label.clone())
+                        == u.label =>
+                {
+                    &mut t2_block
+                }
                 (Test::Furnace, Scope::Image) => &mut t3_image,
                 _ => continue,
             };
@@ -357,6 +388,7 @@ fn false_positive_rate_is_consistent_with_alpha() {
         ("test 1 image", &t1_image),
         ("test 1 block", &t1_block),
         ("test 2 image", &t2_image),
+        ("test 2 block", &t2_block),
         ("test 3 image", &t3_image),
     ] {
         let m = ps.len() as u64;
@@ -367,7 +399,6 @@ fn false_positive_rate_is_consistent_with_alpha() {
                 "{what} p-values: {k}/{m} below {level} (rate {:.4}, 99.9% interval [{lo}, {hi}])",
                 k as f64 / m as f64
             );
-            let lo = if what.starts_with("test 2") { 0 } else { lo };
             if !(lo..=hi).contains(&k) {
                 bad.push(format!("{what} at {level}: {k}/{m}"));
             }
@@ -590,6 +621,20 @@ fn command_exit_status_and_check_json() {
             serde_json::from_str(&std::fs::read_to_string(dir.join("check.json")).unwrap())
                 .unwrap();
         assert_eq!(json["pass"].as_bool(), Some(ok));
+        // every test row states its smallest detectable bias, the headline too
+        let headline = json["headline"].as_str().unwrap_or_default();
+        assert!(
+            headline.starts_with(if ok { "PASS" } else { "FAIL" })
+                && headline.contains("smallest detectable bias")
+                && stdout.contains(headline),
+            "{headline}"
+        );
+        assert!(json["rows"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter(|r| r["p_value"].is_number())
+            .all(|r| r["mdb"].as_f64().is_some_and(|d| d > 0.0)));
         let z = json["z_scores"]["balance"]
             .as_array()
             .expect("z-scores of balance");
