@@ -23,14 +23,19 @@ check: build
 	$(MISLAB) check --suite regression --quiet
 
 ## Mutation testing (cargo-mutants, `cargo install cargo-mutants`) of the
-## transport, camera, lights, sampling and materials, with the regression
-## suite as the test: in place (incremental rebuilds), a timeout per mutant.
-## Long (hours); MUTANTS_ARGS narrows it, e.g. MUTANTS_ARGS="--shard 0/8".
-MUTANTS_ARGS ?=
+## transport, camera, lights, sampling and materials (2428 mutants), with the
+## regression suite as the test (tests/it/regression.rs, the ignored test that
+## runs `mislab check --suite regression`): in place, so that each mutant is
+## an incremental rebuild of the release profile (it edits src/ while it
+## runs: commit first), a timeout per mutant. Results in target/mutants/.
+## Days in full on 2 cores; MUTANTS_ARGS narrows it, e.g.
+## MUTANTS_ARGS="-f src/camera.rs --re importance" or "--shard 0/50".
+MUTANTS_FILES := -f 'src/transport/**' -f src/camera.rs -f src/light.rs -f src/sampling.rs -f 'src/material/**'
+MUTANTS_ARGS ?= $(MUTANTS_FILES)
 mutants:
-	$(CARGO) mutants --in-place --no-shuffle --timeout 900 --build-timeout 900 \
-	  -f 'src/transport/**' -f src/camera.rs -f src/light.rs -f src/sampling.rs -f 'src/material/**' \
-	  --test-tool=nextest --output target/mutants $(MUTANTS_ARGS) -- || true
+	$(CARGO) mutants --in-place --no-shuffle --profile release --timeout 900 --build-timeout 1800 \
+	  --output target/mutants $(MUTANTS_ARGS) \
+	  -- --test it -- --ignored --exact regression::regression_suite_passes
 
 ## The test suite (the command .ci/run runs), in the same release profile as
 ## `make run`, so the dependency tree built by one is reused by the other

@@ -5,7 +5,8 @@
 //! unweighted and weighted images of run r) is one draw of a variable with
 //! mean 0 when the MIS weights of every path sum to one and C_s is
 //! unbiased. Over the R runs, t = D̄ / (s_D/√R) with R − 1 degrees of
-//! freedom: the exact variance of the difference, where the unpaired
+//! freedom per block; over the image, the blocks' paired variances summed
+//! (`image_paired_t`). The exact variance of the difference, where the unpaired
 //! Welch test of `suite::strategies_agree` needs the Cauchy–Schwarz bound
 //! (Σ sd)² for the sum and ignores the positive correlation between a
 //! strategy and the sum that contains it (both conservative, both cost
@@ -19,8 +20,7 @@ use serde::{Deserialize, Serialize};
 use super::data::CheckInput;
 use super::suite::{clt_ok, Tally};
 use super::welch::{
-    block_moment, block_var, blocks, two_sided_p, z_of_p, Block, Estimate, Moment, TTest,
-    REL_SE_FLOOR, Z_CAP,
+    block_moment, block_var, blocks, t_of_difference, Block, Estimate, Moment, TTest,
 };
 use super::{Scope, Test, Unit};
 use crate::image::Image;
@@ -144,38 +144,13 @@ fn block_mean(img: &Image, b: &Block) -> [f64; 3] {
 /// `REL_SE_FLOOR`·`scale` (the size of the compared means) as in
 /// `welch::welch`. None when every difference and the scale are zero.
 pub fn paired_t(d: &[f64], scale: f64) -> Option<TTest> {
-    let r = d.len() as f64;
     if d.len() < 2 {
         return None;
     }
+    let r = d.len() as f64;
     let mean = d.iter().sum::<f64>() / r;
     let var = d.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (r - 1.0) / r;
-    if var == 0.0 && mean == 0.0 && scale == 0.0 {
-        return None;
-    }
-    let floor = REL_SE_FLOOR * scale.abs();
-    let se = (var + floor * floor).sqrt();
-    if !(se > 0.0 && se.is_finite() && mean.is_finite()) {
-        return Some(TTest {
-            t: f64::INFINITY,
-            dof: f64::INFINITY,
-            p: 0.0,
-            z: Z_CAP,
-            diff: mean,
-            se: 0.0,
-        });
-    }
-    let t = mean / se;
-    let dof = r - 1.0;
-    let p = two_sided_p(t, dof);
-    Some(TTest {
-        t,
-        dof,
-        p,
-        z: z_of_p(p, t),
-        diff: mean,
-        se,
-    })
+    t_of_difference(mean, var, var * var / (r - 1.0), scale.abs())
 }
 
 /// Test 2, paired: for every length n and every strategy C_s of that
@@ -254,8 +229,15 @@ pub(super) fn agree(tally: &mut Tally, input: &CheckInput, rb: &RunBlocks) {
                         }
                         continue;
                     }
-                    let d: Vec<f64> = (0..runs).map(|r| rb.get(r, s, 0, t, c) - sums[r]).collect();
-                    if let Some(result) = paired_t(&d, mx.mean.abs().max(my.mean.abs())) {
+                    let scale = mx.mean.abs().max(my.mean.abs());
+                    let result = if scope == Scope::Image {
+                        image_paired_t(rb, s, &idx, c, scale)
+                    } else {
+                        let d: Vec<f64> =
+                            (0..runs).map(|r| rb.get(r, s, 0, t, c) - sums[r]).collect();
+                        paired_t(&d, scale)
+                    };
+                    if let Some(result) = result {
                         tally.units.push(Unit {
                             test: Test::Agreement,
                             scope,
@@ -271,6 +253,45 @@ pub(super) fn agree(tally: &mut Tally, input: &CheckInput, rb: &RunBlocks) {
             }
         }
     }
+}
+
+/// The image-scope paired test of strategy `s` against the weighted sum
+/// of `length` (its strategies' indices), channel `c`: the image mean of
+/// the differences is the pixel-weighted mean of the tiles' (ω_t = pixels
+/// of tile t / pixels), its variance Σ ω_t² s²_t/R from every tile's own
+/// paired variance s²_t (tiles independent, as the unpaired test assumes
+/// of pixels), dof by Welch–Satterthwaite with Σ(ω_t² s²_t/R)²/(R − 1)
+/// in the denominator. So the image test keeps the exact paired variance
+/// within each tile and about T·(R − 1) degrees of freedom instead of
+/// R − 1, whose Student quantile at a multiple-comparison level would
+/// cost more power than the pairing gains. The standard error is floored
+/// at `REL_SE_FLOOR`·`scale` as in [`paired_t`].
+fn image_paired_t(
+    rb: &RunBlocks,
+    s: usize,
+    length: &[usize],
+    c: usize,
+    scale: f64,
+) -> Option<TTest> {
+    let tiles = rb.tiles();
+    let runs = rb.runs as f64;
+    let total = (rb.width * rb.height) as f64;
+    let (mut mean, mut var, mut v2) = (0.0, 0.0, 0.0);
+    for (t, b) in tiles[..tiles.len() - 1].iter().enumerate() {
+        let w = (b.w * b.h) as f64 / total;
+        let d: Vec<f64> = (0..rb.runs as usize)
+            .map(|r| {
+                let sum: f64 = length.iter().map(|&q| rb.get(r, q, 1, t, c)).sum();
+                rb.get(r, s, 0, t, c) - sum
+            })
+            .collect();
+        let m = d.iter().sum::<f64>() / runs;
+        let a = w * w * d.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (runs - 1.0) / runs;
+        mean += w * m;
+        var += a;
+        v2 += a * a / (runs - 1.0);
+    }
+    t_of_difference(mean, var, v2, scale.abs())
 }
 
 #[cfg(test)]

@@ -13,8 +13,10 @@
 //! Šidák level, `report::Group::level`), SE the one the unit's
 //! t-statistic divided by (`welch::TTest::se`). So δ_min says what a PASS
 //! rules out: a bias of that size in that unit would have failed the
-//! check four times in five. The unit test below checks the formula
-//! against a simulated t-test.
+//! check about four times in five. The unit test below checks the formula
+//! against a simulated t-test: the shifted-t approximation is slightly
+//! optimistic at few degrees of freedom (measured power 0.79 at ν = 15
+//! and a = 0.01, 0.76 at ν = 7 and a = 0.001; exact in the normal limit).
 
 use statrs::distribution::{ContinuousCDF, Normal, StudentsT};
 
@@ -56,21 +58,26 @@ mod tests {
     use super::*;
     use crate::check::welch::two_sided_p;
     use rand::{Rng, SeedableRng};
+
+    /// Uniform in [0, 1) with 53 random bits.
+    fn uniform(rng: &mut Xoshiro256PlusPlus) -> f64 {
+        (rng.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
+    }
     use rand_xoshiro::Xoshiro256PlusPlus;
 
     /// A standard normal deviate (Box–Muller).
     fn gauss(rng: &mut Xoshiro256PlusPlus) -> f64 {
-        let u: f64 = 1.0 - rng.random::<f64>();
-        let v: f64 = rng.random::<f64>();
+        let u = 1.0 - uniform(rng);
+        let v = uniform(rng);
         (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * v).cos()
     }
 
     /// Simulates the one-sample t-test of R normal samples (mean m(1+δ),
     /// sd σ) against the known m, at `level`, with δ = δ_min computed from
     /// the true standard error σ/√R and ν = R − 1: the rejection rate must
-    /// be 0.8 up to the Monte Carlo error (4000 trials: sd 0.0063; the
-    /// band ±0.03 also allows the shifted-t approximation's own error). A
-    /// bias of δ_min/2 (the negative control) is detected far less often.
+    /// be 0.8 up to the Monte Carlo error (4000 trials: sd 0.0063) and the
+    /// shifted-t approximation's own error (−0.045 at ν = 7): within ±0.06.
+    /// A bias of δ_min/2 (the negative control) is detected far less often.
     #[test]
     fn detectable_bias_has_power_0_8_in_a_simulated_t_test() {
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(15);
@@ -100,7 +107,7 @@ mod tests {
             let half = rate(delta / 2.0, &mut rng);
             println!("R={runs} a={level}: δ_min={delta:.4}, power {at:.3}, at δ_min/2 {half:.3}");
             assert!(
-                (at - DETECTION_POWER).abs() < 0.03,
+                (at - DETECTION_POWER).abs() < 0.06,
                 "R={runs} a={level}: {at}"
             );
             assert!(

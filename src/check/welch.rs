@@ -237,16 +237,28 @@ pub struct TTest {
 /// floor `REL_SE_FLOOR`·max(|x̄|, |ȳ|). Returns None when both sides are
 /// exactly zero with zero variance (nothing to test: a black pixel).
 pub fn welch(x: &Moment, y: &Moment) -> Option<TTest> {
-    let diff = x.mean - y.mean;
-    let scale = x.mean.abs().max(y.mean.abs());
-    let var = x.var + y.var;
+    t_of_difference(
+        x.mean - y.mean,
+        x.var + y.var,
+        x.var2_over_dof + y.var2_over_dof,
+        x.mean.abs().max(y.mean.abs()),
+    )
+}
+
+/// The t-test of a difference `diff` = 0 with variance `var` and
+/// Welch–Satterthwaite denominator `var2_over_dof` (Σ a²/ν; ν = var²/that,
+/// ∞ when 0): the standard error √var floored at `REL_SE_FLOOR`·`scale`
+/// (the size of the compared means). A zero standard error with a
+/// difference, or a non-finite input, is a certain failure; None when
+/// difference, variance and scale are all zero. Shared by [`welch`] and
+/// the paired tests (`check::paired`).
+pub fn t_of_difference(diff: f64, var: f64, var2_over_dof: f64, scale: f64) -> Option<TTest> {
     if var == 0.0 && diff == 0.0 && scale == 0.0 {
         return None;
     }
     let floor = REL_SE_FLOOR * scale;
     let se = (var + floor * floor).sqrt();
     if se.is_nan() || se <= 0.0 || !se.is_finite() || !diff.is_finite() {
-        // se = 0 with a difference, or a non-finite input: a certain failure
         return Some(TTest {
             t: f64::INFINITY,
             dof: f64::INFINITY,
@@ -257,9 +269,8 @@ pub fn welch(x: &Moment, y: &Moment) -> Option<TTest> {
         });
     }
     let t = diff / se;
-    let v2 = x.var2_over_dof + y.var2_over_dof;
-    let dof = if v2 > 0.0 {
-        var * var / v2
+    let dof = if var2_over_dof > 0.0 {
+        var * var / var2_over_dof
     } else {
         f64::INFINITY
     };

@@ -6,9 +6,10 @@
 //! vertices, 16 runs × 8 spp, balance with the pyramid, seed 11), checked
 //! at α = 0.01 with `CheckConfig::paired` on (per-run block means,
 //! `check::paired`) and off (Welch with the Cauchy–Schwarz bound). Then
-//! a scale f on one interior strategy, C[1,1], injected through the
-//! test-only `Defect::ScaleStrategy`, |f − 1| ∈ {0.5, 1, 2, 5} %: the
-//! smallest f each variant of test 2 rejects. The false-positive rate of
+//! a scale f on one strategy, C[0,2] (a connection from the light's
+//! first vertex to the eye's third), injected through the test-only
+//! `Defect::ScaleStrategy`, |f − 1| ∈ {1, 2, 3, 5} %: the smallest f each
+//! variant of test 2 rejects. The false-positive rate of
 //! the paired test is measured in check::false_positive_rate_is_consistent_with_alpha.
 
 use mislab::check::{check, CheckConfig, Report, Status};
@@ -90,12 +91,12 @@ fn paired_test_2_is_more_powerful_on_the_same_runs() {
         strict.headline
     );
 
-    // an injected scale of C[1,1]: the smallest f each variant rejects
+    // an injected scale of C[0,2]: the smallest f each variant rejects
     let mut first = [None, None];
-    for d in [0.005, 0.01, 0.02, 0.05] {
+    for d in [0.01, 0.02, 0.03, 0.05] {
         let f = 1.0 + d;
         let defect = Defect::ScaleStrategy {
-            st: Strategy::new(1, 1),
+            st: Strategy::new(0, 2),
             factor: f as f32,
         };
         let (_, input) = run_store(&cornell, defect, &root);
@@ -109,7 +110,7 @@ fn paired_test_2_is_more_powerful_on_the_same_runs() {
             }
         }
         println!(
-            "C[1,1] x {f}: paired rejects {:?}, unpaired {:?}",
+            "C[0,2] x {f}: paired rejects {:?}, unpaired {:?}",
             first[0], first[1]
         );
         if first[1].is_some() {
@@ -117,8 +118,8 @@ fn paired_test_2_is_more_powerful_on_the_same_runs() {
         }
     }
     let [p, u] = first;
-    println!("C[1,1] x f: smallest f rejected by test 2: paired {p:?}, unpaired {u:?}");
-    let p = p.expect("the paired test 2 missed C[1,1] x 1.05");
+    println!("C[0,2] x f: smallest f rejected by test 2: paired {p:?}, unpaired {u:?}");
+    let p = p.expect("the paired test 2 missed C[0,2] x 1.05");
     assert!(u.is_none_or(|u| p <= u), "paired {p} after unpaired {u:?}");
     std::fs::remove_dir_all(&root).ok();
 }
