@@ -12,46 +12,51 @@ use anyhow::{anyhow, bail, Result};
 use super::mis::Combination;
 use super::strategy::Strategy;
 
-/// The valid name forms, for error messages and `mislab list`.
+/// The valid name forms with one line each: the one list that error
+/// messages, `mislab list` and its JSON read
+/// (docs/notation.md#estimators and #combining-strategies).
 pub const ESTIMATOR_FORMS: &[(&str, &str)] = &[
     (
         "C[i,j]",
-        "one strategy alone, unweighted (i, j >= -1); only paths of i+j+2 vertices",
+        "one strategy alone, unweighted: light vertices x_0..x_i joined to eye vertices y_0..y_j (i, j >= -1); only paths of i+j+2 vertices",
     ),
     (
         "family:i=K",
-        "single technique: C[min(K,n-1), n-2-i] for paths of n vertices",
+        "single technique: for each path length n, the strategy with i = min(K, n-1)",
     ),
     (
         "family:j=K",
-        "single technique: C[n-2-j, min(K,n-1)] for paths of n vertices",
+        "single technique: for each path length n, the strategy with j = min(K, n-1)",
     ),
-    ("pt", "path tracing, BRDF sampling only: family:i=-1"),
+    ("pt", "path tracing, BSDF sampling only (= family:i=-1)"),
     (
         "nee",
-        "path tracing with next-event estimation: C[-1,1] for n=2, C[0,n-2] for n>=3",
+        "path tracing with next-event estimation (C[-1,1] for n = 2, C[0,n-2] for n >= 3)",
     ),
     (
         "lt",
-        "light tracing, the light walk hits the lens: family:j=-1 (needs --aperture > 0)",
+        "light tracing, the light walk hits the lens (= family:j=-1; needs --aperture > 0)",
     ),
     (
         "lt-nee",
-        "light tracing with connections to the lens: family:j=0",
+        "light tracing connecting to a lens sample (= family:j=0)",
     ),
     (
         "uniform",
-        "all strategies, weight 1/(number able to produce the path)",
+        "all strategies, weight 1/(number that can produce the path)",
     ),
-    ("balance", "all strategies, balance heuristic (alias: bdpt)"),
+    ("balance | bdpt", "all strategies, balance heuristic"),
     (
-        "power[:beta]",
-        "all strategies, power heuristic, beta = 2 by default",
+        "power | power:beta",
+        "all strategies, power heuristic (beta in (0, 100], 2 by default)",
     ),
-    ("max", "all strategies, maximum heuristic"),
+    (
+        "max",
+        "all strategies, the one with the largest density takes the path",
+    ),
     (
         "cutoff:alpha",
-        "all strategies, cutoff heuristic with threshold alpha in [0,1]",
+        "all strategies, balance among those with p >= alpha * max p (alpha in [0, 1])",
     ),
 ];
 
@@ -68,6 +73,15 @@ pub enum Estimator {
     /// All strategies combined by a rule.
     Combined(Combination),
 }
+
+/// Largest β of `power:β`: r^β of the density ratios r overflows or
+/// underflows long before, so that the weights are those of `max`.
+pub const MAX_POWER_BETA: f64 = 100.0;
+
+/// Longest canonical estimator name: names become file and folder names
+/// of the results store (`estimators/<name>/`), and `power:1e308` written
+/// out has 315 characters, more than a file name may have.
+pub const MAX_NAME_LEN: usize = 40;
 
 /// The estimators named by a plain word (for "did you mean").
 const NAMES: &[&str] = &[
@@ -114,10 +128,12 @@ impl Estimator {
                     Estimator::FamilyJ(parse_index(k, n)?)
                 } else if let Some(b) = n.strip_prefix("power:") {
                     match b.parse::<f64>() {
-                        Ok(beta) if beta.is_finite() && beta > 0.0 => {
+                        Ok(beta) if beta > 0.0 && beta <= MAX_POWER_BETA => {
                             Estimator::Combined(Combination::Power(beta))
                         }
-                        _ => bail!("estimator '{n}': beta must be a positive number"),
+                        _ => bail!(
+                            "estimator '{n}': beta must be a number in (0, {MAX_POWER_BETA}] (beyond that the power heuristic is the maximum heuristic, `max`)"
+                        ),
                     }
                 } else if let Some(a) = n.strip_prefix("cutoff:") {
                     match a.parse::<f64>() {
@@ -135,6 +151,12 @@ impl Estimator {
                 }
             }
         };
+        let canonical = est.name();
+        if canonical.len() > MAX_NAME_LEN {
+            bail!(
+                "estimator '{n}': its parameter written out is '{canonical}', longer than {MAX_NAME_LEN} characters (it names files of the results store); give it with fewer digits"
+            );
+        }
         Ok(est)
     }
 
@@ -269,6 +291,18 @@ mod tests {
             "{err}"
         );
         assert!(Estimator::parse("cutoff:2").is_err());
+        // parameters whose canonical name cannot be a file name, or out of range
+        for bad in [
+            "power:1e308",
+            "power:0",
+            "power:inf",
+            "power:NaN",
+            "cutoff:1e-300",
+            "cutoff:NaN",
+        ] {
+            assert!(Estimator::parse(bad).is_err(), "{bad}");
+        }
+        assert!(Estimator::parse("power:100").is_ok() && Estimator::parse("cutoff:1e-6").is_ok());
     }
 
     #[test]
