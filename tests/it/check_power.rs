@@ -9,7 +9,10 @@
 //! a scale f on one strategy, C[0,2] (a connection from the light's
 //! first vertex to the eye's third), injected through the test-only
 //! `Defect::ScaleStrategy`, |f − 1| ∈ {1, 2, 3, 5} %: the smallest f each
-//! variant of test 2 rejects. The false-positive rate of
+//! variant of test 2 rejects. Measured (seed 11): the paired MDB over the
+//! unpaired one has median 0.71 over the 10 strategies both test (0.02
+//! for C[0,0], 1.005 at worst), and C[0,2] × f is first rejected at f =
+//! 1.03 paired, 1.05 unpaired; about 30 s. The false-positive rate of
 //! the paired test is measured in check::false_positive_rate_is_consistent_with_alpha.
 
 use mislab::check::{check, CheckConfig, Report, Status};
