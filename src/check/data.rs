@@ -65,7 +65,7 @@ pub struct CheckInput {
     /// The closed form, when the scene has one (the furnace).
     pub furnace: Option<Furnace>,
     /// Per-run block means of the pyramid strategies (the paired test 2),
-    /// when the store has them (`pyramid/run_blocks.bin`).
+    /// when the store has them (`run_blocks.bin`).
     pub run_blocks: Option<RunBlocks>,
     /// Things the reader should know (skipped parts).
     pub notes: Vec<String>,
@@ -111,14 +111,14 @@ pub fn covers_everything(
     }
 }
 
-/// `pyramid/run_blocks.bin` of a store with `strategies` pyramid
+/// `run_blocks.bin` of a store with `strategies` pyramid
 /// strategies, None (with a note) when it is missing or does not fit.
 fn load_run_blocks(
     results: &Results,
     strategies: usize,
     notes: &mut Vec<String>,
 ) -> Option<RunBlocks> {
-    let path = results.dir.join("pyramid/run_blocks.bin");
+    let path = results.dir.join("run_blocks.bin");
     let s = &results.summary;
     let read = std::fs::read(&path)
         .map_err(anyhow::Error::from)

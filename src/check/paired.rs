@@ -12,7 +12,7 @@
 //! strategy and the sum that contains it (both conservative, both cost
 //! power). The per-run block means are [`RunBlocks`], accumulated during
 //! the runs (`experiment::checkpoint`) and stored as
-//! `pyramid/run_blocks.bin` (results/README.md).
+//! `run_blocks.bin` (results/README.md).
 
 use anyhow::{bail, Context, Result};
 use serde::{Deserialize, Serialize};
@@ -88,7 +88,7 @@ impl RunBlocks {
         self.values[(((r * self.strategies + s) * 2 + kind) * nt + t) * 3 + c]
     }
 
-    /// The file `pyramid/run_blocks.bin`: this struct as one JSON line,
+    /// The file `run_blocks.bin`: this struct as one JSON line,
     /// then the values as little-endian f64.
     pub fn to_bytes(&self) -> Vec<u8> {
         let mut out = serde_json::to_vec(self).expect("plain struct");

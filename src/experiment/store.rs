@@ -207,7 +207,7 @@ pub(crate) fn write_store(
                 });
             }
             if let Some(rb) = &acc.run_blocks {
-                write_bytes_atomically(&dir.join("pyramid/run_blocks.bin"), &rb.to_bytes())?;
+                write_bytes_atomically(&dir.join("run_blocks.bin"), &rb.to_bytes())?;
             }
             Some(PyramidSummary {
                 estimator: ests[k].name(),
