@@ -18,12 +18,15 @@
 //!   [`geometry::bvh`] the SAH bounding volume hierarchy.
 //! - [`material`]: the [`material::Bsdf`] trait and one file per BSDF
 //!   (`diffuse`, `diffuse_transmission`, `phong`, `mirror`, `dielectric`,
-//!   `rough_dielectric`, `microfacet`, `conductor`, `sum`).
+//!   `rough_dielectric`, `microfacet`, `conductor`, `sum`); `texture`, image
+//!   textures for a diffuse reflectance.
+//! - [`lpe`]: light path expressions over the vertex classes L, D, G, S,
+//!   E, compiled into one automaton (path classes; `parse`, `dfa`).
 //! - [`light`]: diffuse area emitters, light sampling p(y) = L(y)/L.
 //! - [`camera`]: the thin-lens camera, the lens vertex y_0, the importance W_e.
 //! - [`scene`]: shapes, materials, emitters, camera and BVH together;
 //!   [`scene::builtin`] the built-in scenes; [`scene::pbrt`] the pbrt-v4
-//!   loader (`lexer`, `parser`, `ply`, `materials`, `build`, `shapes`);
+//!   loader (`lexer`, `parser`, `ply`, `materials`, `textures`, `build`, `shapes`);
 //!   [`scene::resolve`] the one resolver of scene names and paths.
 //! - [`settings`]: render settings from every source (flags, specs, scene
 //!   files) with one validation; the thread pool.
@@ -55,7 +58,8 @@
 //! - [`check`]: statistical unbiasedness tests of a results store:
 //!   [`check::data`] what it reads (the store only), [`check::welch`]
 //!   estimates, blocks and Welch's t,
-//!   [`check::suite`] the four tests, [`check::report`] the outcome.
+//!   [`check::suite`] the four tests, [`check::report`] the outcome,
+//!   [`check::golden`] the regression against a trusted build's runs.
 //! - [`plot`]: charts, image sheets and the HTML/Markdown report of a
 //!   results store (private `charts`, `check`, `colour`, `report`, `sheet`).
 //! - [`metrics`]: image difference metrics of a test image against a
@@ -64,7 +68,7 @@
 //!
 //! The binary (`src/main.rs`) parses arguments and dispatches to the
 //! binary-private `cli` modules, one per command (`render`, `list`, `run` /
-//! `reference` / `show` in `experiment`, `compare`, `plot`, `check`,
+//! `reference` / `show` in `experiment`, `compare`, `plot`, `check`, `golden`,
 //! `bench` with `rays`, `completions`; `output` the exit codes and JSON
 //! output).
 
@@ -77,6 +81,7 @@ pub mod experiment;
 pub mod geometry;
 pub mod image;
 pub mod light;
+pub mod lpe;
 pub mod material;
 pub mod math;
 pub mod metrics;

@@ -30,6 +30,13 @@
 //!    pixel's R-run sum held by one run (from `max_sample.exr`): a warning
 //!    figure for heavy tails that a finite-looking variance hides, not a
 //!    failure. A NaN/Inf contribution dropped by the renderer fails.
+//! 5. **Path classes against the reference's.** With path classes in the
+//!    store (README "Path classes"), every class image of every estimator
+//!    that test 1 tests, against the reference's image of that class,
+//!    exactly as test 1 (Welch per image and per block, the same CLT
+//!    guard, which leaves out more here: class images are sparse). Rows
+//!    are named "estimator · class"; the groups (5, image) and (5, block)
+//!    take their share of α like the others.
 //!
 //! **What a mislab reference cannot reveal.** The reference of test 1 is
 //! rendered by mislab itself, so a bias that every estimator shares (a
@@ -92,6 +99,7 @@
 
 pub mod data;
 mod detect;
+pub mod golden;
 pub mod paired;
 pub mod power;
 pub mod regression;
@@ -174,6 +182,10 @@ pub enum Test {
     Agreement,
     /// Test 3: furnace closed form.
     Furnace,
+    /// Current runs against a trusted build's runs (`golden`).
+    Golden,
+    /// Test 5: each path class of an estimator vs the reference's class.
+    Class,
 }
 
 impl Test {
@@ -182,6 +194,8 @@ impl Test {
             Test::Reference => "1 reference",
             Test::Agreement => "2 strategies",
             Test::Furnace => "3 furnace",
+            Test::Golden => "golden",
+            Test::Class => "5 path classes",
         }
     }
 }
@@ -212,7 +226,7 @@ pub struct Unit {
 /// The p-values of tests 1–3 (for calibration studies), the block side,
 /// and notes on what was skipped.
 pub fn units(input: &CheckInput, config: &CheckConfig) -> (Vec<Unit>, u32, Vec<String>) {
-    let (units, k, notes, _) = units_and_left_out(input, config);
+    let (units, k, notes, _) = units_and_left_out(input, config, None);
     (units, k, notes)
 }
 
@@ -220,10 +234,12 @@ pub fn units(input: &CheckInput, config: &CheckConfig) -> (Vec<Unit>, u32, Vec<S
 /// subject and block.
 pub(crate) type LeftOutUnit = (Test, Scope, String, welch::Block);
 
-/// [`units`] and the comparisons the CLT guard left out.
+/// [`units`] (with the golden test when `golden` is given) and the
+/// comparisons the CLT guard left out.
 fn units_and_left_out(
     input: &CheckInput,
     config: &CheckConfig,
+    golden: Option<&golden::Golden>,
 ) -> (Vec<Unit>, u32, Vec<String>, Vec<LeftOutUnit>) {
     let k = config.block_side(input.runs, input.spp, input.width, input.height);
     let (tiles, whole) = suite::layout(input, k);
@@ -253,6 +269,10 @@ fn units_and_left_out(
         ));
     }
     suite::furnace(&mut tally, input, &tiles, &whole);
+    if let Some(g) = golden {
+        notes.extend(golden::against_golden(&mut tally, input, g, &tiles, &whole));
+    }
+    suite::classes_against_reference(&mut tally, input, &tiles, &whole);
     if !untestable.is_empty() {
         let mut groups: std::collections::BTreeMap<(Test, Scope), (usize, usize)> =
             Default::default();
@@ -284,7 +304,12 @@ fn units_and_left_out(
 
 /// Runs the four tests on `input`.
 pub fn check(input: &CheckInput, config: &CheckConfig) -> Report {
-    let (units, k, notes, left_out) = units_and_left_out(input, config);
+    check_with(input, config, None)
+}
+
+/// [`check`], with the golden test when `golden` is given.
+fn check_with(input: &CheckInput, config: &CheckConfig, golden: Option<&golden::Golden>) -> Report {
+    let (units, k, notes, left_out) = units_and_left_out(input, config, golden);
     let tails = suite::tails(input);
     report::build(input, config, k, units, tails, notes, &left_out)
 }

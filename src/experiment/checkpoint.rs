@@ -71,6 +71,9 @@ pub(crate) struct Accum {
     /// Per run, the block means of every pyramid strategy (the pyramid
     /// owner only; `with_run_blocks`).
     pub run_blocks: Option<RunBlocks>,
+    /// Per path class ("other" last): the runs' class images and their
+    /// squared error against the reference's class image (`with_classes`).
+    pub classes: Vec<(PixelStats, ErrorStats)>,
 }
 
 impl Accum {
@@ -98,7 +101,17 @@ impl Accum {
                 .collect(),
             oracle: (0..strategies).map(|_| PixelStats::new(pixels)).collect(),
             run_blocks: None,
+            classes: Vec::new(),
         }
+    }
+
+    /// The accumulators of `classes` path classes added.
+    pub(crate) fn with_classes(mut self, classes: usize) -> Accum {
+        let pixels = self.stats.mean.len() / 3;
+        self.classes = (0..classes)
+            .map(|_| (PixelStats::new(pixels), ErrorStats::new(pixels)))
+            .collect();
+        self
     }
 
     /// Also keeps the per-run block means of the pyramid strategies when
@@ -125,6 +138,9 @@ impl Accum {
         }
         for o in &self.oracle {
             v.extend([&o.mean, &o.m2]);
+        }
+        for (s, e) in &self.classes {
+            v.extend([&s.mean, &s.m2, &e.sq_err, &e.max]);
         }
         v
     }
@@ -188,7 +204,7 @@ impl Accum {
             );
         }
         let len = fresh.stats.mean.len();
-        let arrays = 4 + 4 * fresh.pyramid.len() + 2 * fresh.oracle.len();
+        let arrays = 4 + 4 * fresh.pyramid.len() + 2 * fresh.oracle.len() + 4 * fresh.classes.len();
         let blocks =
             (fresh.run_blocks.as_ref()).map_or(0, |rb| rb.per_run() * header.runs_done as usize);
         if payload.len() != 8 * (len * arrays + blocks) {
@@ -240,6 +256,18 @@ impl Accum {
                 n,
                 mean: next(),
                 m2: next(),
+            };
+        }
+        for (s, e) in fresh.classes.iter_mut() {
+            *s = PixelStats {
+                n,
+                mean: next(),
+                m2: next(),
+            };
+            *e = ErrorStats {
+                n,
+                sq_err: next(),
+                max: next(),
             };
         }
         check_stats("the image", &fresh.stats)?;
@@ -347,6 +375,14 @@ pub(crate) fn update(
     }
     for (k, m2) in out.oracle.iter().enumerate() {
         acc.oracle[k].add(m2);
+    }
+    for ((s, e), (img, r)) in acc
+        .classes
+        .iter_mut()
+        .zip(out.classes.iter().zip(&reference.classes))
+    {
+        s.add(img);
+        e.add(img, &r.0);
     }
     if let Some(rb) = acc.run_blocks.as_mut() {
         let images: Vec<_> = out.pyramid.iter().map(|(_, u, w)| (u, w)).collect();

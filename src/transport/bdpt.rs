@@ -18,10 +18,11 @@
 //! the same scene.
 
 use crate::material::Mode;
-use crate::math::{Frame, Rgb, Vec3};
+use crate::math::{Frame, Rgb, Vec2, Vec3};
 use crate::rng::Sampler;
 use crate::scene::NO_LIGHT;
 
+use super::classes::classify;
 #[cfg(feature = "negative-controls")]
 pub use super::defect::Defect;
 use super::mis::{can_produce, strategy_densities, weight, weight_ratio, PathDensities};
@@ -86,6 +87,7 @@ pub fn sample_pixel(
             pdf_rev: 0.0,
             cont: 0.0,
             ratio_sum: 0.0,
+            uv: Vec2::ZERO,
         });
         if plan.light_len > 1 {
             let (dir, pdf_dir) = scene
@@ -134,6 +136,7 @@ pub fn sample_pixel(
             pdf_rev: 0.0,
             cont: 0.0,
             ratio_sum: 0.0,
+            uv: Vec2::ZERO,
         });
         if plan.eye_len > 1 {
             let spec = WalkSpec {
@@ -215,8 +218,9 @@ struct Contribution {
 
 /// Hands one contribution to the sink: its weight (from the densities in
 /// `sc.mis` when `plan.needs_densities()`, else `c.rec`), the injected
-/// defects and the path audit (tests only), the oracle terms. `lens` is
-/// the lens vertex of a light walk that crossed it (C_{i,−1}).
+/// defects and the path audit (tests only), the oracle terms, the path
+/// class (`Plan::classes`). `lens` is the lens vertex of a light walk that
+/// crossed it (C_{i,−1}).
 fn emit(
     plan: &Plan,
     sc: &mut Scratch,
@@ -247,12 +251,16 @@ fn emit(
         z.extend(sc.eye[..st.t()].iter().rev());
         sink.audit(&z, &d.path, st, w);
     }
-    #[cfg(not(feature = "negative-controls"))]
-    let _ = lens;
     if plan.oracle {
         oracle_terms(plan, d, st.s(), splat, value, sink);
     }
-    sink.add(st, splat, value, w);
+    match plan.classes {
+        Some(c) => {
+            let class = classify(plan, c, &sc.light, &sc.eye, st, lens.as_ref());
+            sink.add_in_class(class, st, splat, value, w)
+        }
+        None => sink.add(st, splat, value, w),
+    }
 }
 
 /// The variance oracle of `check` (src/check/mod.rs): the sample x_t of
@@ -469,7 +477,7 @@ fn connect(plan: &Plan, sc: &mut Scratch, i: usize, j: usize, sink: &mut impl Si
     let (fy, cos_y, splat, ly) = if let Kind::Surface { material } = y.kind {
         let frame = Frame::from_normal(y.ns);
         let (wo, wi) = (frame.to_local(y.wo), frame.to_local(-w));
-        let f = scene.materials[material as usize].eval(wo, wi, Mode::Radiance);
+        let f = scene.bsdf(material, y.uv).eval(wo, wi, Mode::Radiance);
         (f, wi.z.abs(), None, Some((frame, wo, wi)))
     } else {
         let Some(r) = camera.raster_of(y.p, -w) else {
@@ -488,7 +496,7 @@ fn connect(plan: &Plan, sc: &mut Scratch, i: usize, j: usize, sink: &mut impl Si
     let (fx, cos_x, lx) = if let Kind::Surface { material } = x.kind {
         let frame = Frame::from_normal(x.ns);
         let (wo, wi) = (frame.to_local(x.wo), frame.to_local(w));
-        let f = scene.materials[material as usize].eval(wo, wi, Mode::Importance);
+        let f = scene.bsdf(material, x.uv).eval(wo, wi, Mode::Importance);
         (
             f * shading_correction(x.ng, x.ns, x.wo, w),
             wi.z.abs(),
