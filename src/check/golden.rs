@@ -422,6 +422,7 @@ impl Golden {
             pyramid,
             has_delta: Some(k.has_delta),
             furnace: k.furnace,
+            run_blocks: None,
             notes: Vec::new(),
             classes: Vec::new(),
         };

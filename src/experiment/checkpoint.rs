@@ -1,8 +1,10 @@
 //! The accumulators of one estimator over its runs ([`Accum`]: per-pixel
 //! mean and M2, squared error against the reference, largest sample, the
-//! pyramid's and the variance oracle's statistics, and the per-run
-//! figures in [`Header`]) and their checkpoint file: the header as one
-//! JSON line, then every array as little-endian f64, so that `--resume`
+//! pyramid's and the variance oracle's statistics, the per-run block
+//! means of the pyramid for the paired tests of `check`
+//! (`check::paired::RunBlocks`), and the per-run figures in [`Header`])
+//! and their checkpoint file: the header as one JSON line, then every
+//! array as little-endian f64 (the run blocks last), so that `--resume`
 //! continues bit-identically.
 //!
 //! A checkpoint is validated before it is used ([`Accum::load`]): the
@@ -21,8 +23,11 @@ use serde::{Deserialize, Serialize};
 
 use super::decomposition::{length_sums, lengths_of};
 use super::pilot_cost::PilotRuns;
+use super::prepared::Prepared;
 use super::reference::Reference;
 use super::unit_file::checksum;
+use crate::check::paired::RunBlocks;
+use crate::check::CheckConfig;
 use crate::image::write_bytes_atomically;
 use crate::stats::accum::{from_bytes, to_bytes, ErrorStats, PixelStats};
 use crate::transport::RenderOutput;
@@ -69,6 +74,9 @@ pub(crate) struct Accum {
     /// Per pyramid strategy, the runs' variance-oracle second moments
     /// (`RenderOutput::oracle`; only the mean is used).
     pub oracle: Vec<PixelStats>,
+    /// Per run, the block means of every pyramid strategy (the pyramid
+    /// owner only; `with_run_blocks`).
+    pub run_blocks: Option<RunBlocks>,
     /// Per path class ("other" last): the runs' class images and their
     /// squared error against the reference's class image (`with_classes`).
     pub classes: Vec<(PixelStats, ErrorStats)>,
@@ -102,6 +110,7 @@ impl Accum {
                 .map(|_| (PixelStats::new(pixels), PixelStats::new(pixels)))
                 .collect(),
             oracle: (0..strategies).map(|_| PixelStats::new(pixels)).collect(),
+            run_blocks: None,
             classes: Vec::new(),
             lengths: (0..lengths_of(strategies))
                 .map(|_| PixelStats::new(pixels))
@@ -115,6 +124,18 @@ impl Accum {
         self.classes = (0..classes)
             .map(|_| (PixelStats::new(pixels), ErrorStats::new(pixels)))
             .collect();
+        self
+    }
+
+    /// Also keeps the per-run block means of the pyramid strategies when
+    /// it has any, at the block side `check` uses by default for this
+    /// experiment (`CheckConfig::block_side`).
+    pub(crate) fn with_run_blocks(mut self, p: &Prepared) -> Accum {
+        if !self.pyramid.is_empty() {
+            let (w, h) = p.size();
+            let k = CheckConfig::default().block_side(p.spec.runs, p.spec.spp, w, h);
+            self.run_blocks = Some(RunBlocks::new(w, h, k, self.pyramid.len()));
+        }
         self
     }
 
@@ -141,6 +162,9 @@ impl Accum {
         let mut payload = Vec::new();
         for a in self.arrays() {
             payload.extend(to_bytes(a));
+        }
+        if let Some(rb) = &self.run_blocks {
+            payload.extend(to_bytes(&rb.values));
         }
         let mut header = self.header.clone();
         header.checksum = format!("{:016x}", checksum(&payload));
@@ -197,11 +221,13 @@ impl Accum {
             + 4 * fresh.pyramid.len()
             + 2 * (fresh.oracle.len() + fresh.lengths.len())
             + 4 * fresh.classes.len();
-        if payload.len() != 8 * len * arrays {
+        let blocks =
+            (fresh.run_blocks.as_ref()).map_or(0, |rb| rb.per_run() * header.runs_done as usize);
+        if payload.len() != 8 * (len * arrays + blocks) {
             bail!(
                 "{} bytes of accumulators, the experiment's size needs {}",
                 payload.len(),
-                8 * len * arrays
+                8 * (len * arrays + blocks)
             );
         }
         validate_header(
@@ -211,6 +237,11 @@ impl Accum {
             !fresh.pyramid.is_empty(),
         )?;
         let values = from_bytes(payload);
+        let (values, run_blocks) = values.split_at(len * arrays);
+        if let Some(rb) = fresh.run_blocks.as_mut() {
+            rb.values = run_blocks.to_vec();
+            rb.runs = header.runs_done;
+        }
         let mut chunks = values.chunks_exact(len).map(|c| c.to_vec());
         let mut next = || chunks.next().expect("sized above");
         let n = header.runs_done as u64;
@@ -373,6 +404,10 @@ pub(crate) fn update(
         for (l, sum) in length_sums(&out.pyramid).iter().enumerate() {
             acc.lengths[l].add(sum);
         }
+    }
+    if let Some(rb) = acc.run_blocks.as_mut() {
+        let images: Vec<_> = out.pyramid.iter().map(|(_, u, w)| (u, w)).collect();
+        rb.push_run(&images);
     }
     let h = &mut acc.header;
     for (l, (_, img, t)) in out.snapshots.iter().enumerate() {

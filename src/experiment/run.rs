@@ -211,7 +211,9 @@ pub fn run(spec: &Spec, spec_dir: Option<&Path>, opts: &RunOptions) -> Result<Pa
             0
         };
         let ckpt = state_dir.join(checkpoint_name(k, &name));
-        let mut acc = Accum::new(&spec_hash, pixels, lv.len(), nstrat).with_classes(classes);
+        let mut acc = Accum::new(&spec_hash, pixels, lv.len(), nstrat)
+            .with_classes(classes)
+            .with_run_blocks(&p);
         if opts.resume && ckpt.is_file() {
             acc = Accum::load(&ckpt, acc, spec.runs)?;
             if acc.header.spec_hash != spec_hash {
