@@ -410,6 +410,14 @@ fn false_positive_rate_is_consistent_with_alpha() {
             }
         }
     }
+    assert_calibrated((fail01, hi01), (fail10, hi10), n, &bad);
+}
+
+/// The verdict of a calibration run: the experiments failing at α = 0.01
+/// and at α = 0.1 (each with the upper end of its binomial interval), out
+/// of `n`, and the p-value groups whose rate fell outside their interval.
+pub(crate) fn assert_calibrated(at01: (u64, u64), at10: (u64, u64), n: u64, bad: &[String]) {
+    let ((fail01, hi01), (fail10, hi10)) = (at01, at10);
     assert!(
         fail01 <= hi01,
         "too many false positives at α = 0.01: {fail01}/{n}"
@@ -418,7 +426,7 @@ fn false_positive_rate_is_consistent_with_alpha() {
         fail10 <= hi10,
         "too many false positives at α = 0.1: {fail10}/{n}"
     );
-    assert!(bad.is_empty(), "single p-values not calibrated: {bad:?}");
+    assert!(bad.is_empty(), "p-values not calibrated: {bad:?}");
 }
 
 /// Smallest family-adjusted p of a test ("1 reference", …) over image or block rows.

@@ -301,15 +301,7 @@ fn calibrate(n: u64, size: Size) {
             }
         }
     }
-    assert!(
-        fail01 <= hi01,
-        "too many false positives at α = 0.01: {fail01}/{n}"
-    );
-    assert!(
-        fail10 <= hi10,
-        "too many false positives at α = 0.1: {fail10}/{n}"
-    );
-    assert!(bad.is_empty(), "p-values not calibrated: {bad:?}");
+    crate::check::assert_calibrated((fail01, hi01), (fail10, hi10), n, &bad);
 }
 
 /// Do the contributions of `subject` stay in their pixel? Eye-side
