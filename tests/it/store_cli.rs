@@ -8,6 +8,7 @@
 //! Each test runs the built binary and fails on the code before these
 //! fixes (noted per test).
 
+use crate::common::store::fresh_dir;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
@@ -16,10 +17,7 @@ fn bin() -> Command {
 }
 
 fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("mislab-storecli-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    fresh_dir("storecli", name)
 }
 
 fn stderr(o: &Output) -> String {

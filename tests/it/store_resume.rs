@@ -5,18 +5,16 @@
 //! estimator parameters whose names cannot be file names refused up
 //! front. Each test fails on the code before these fixes (noted per test).
 
+use crate::common::store::{fresh_dir, quiet_run as opts};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use mislab::experiment::outdir::{is_temp_name, OutDir};
 use mislab::experiment::unit_file::checksum;
-use mislab::experiment::{run, Results, RunOptions, Spec};
+use mislab::experiment::{run, Results, Spec};
 
 fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("mislab-resume-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    fresh_dir("resume", name)
 }
 
 const SPEC: &str = r#"{"name":"t","scene":"furnace","resolution":[8,6],"max_vertices":3,
@@ -25,15 +23,6 @@ const SPEC: &str = r#"{"name":"t","scene":"furnace","resolution":[8,6],"max_vert
 
 fn spec() -> Spec {
     Spec::parse(SPEC, "s.json").unwrap()
-}
-
-fn opts(root: &Path, out: &Path) -> RunOptions {
-    RunOptions {
-        out: Some(out.to_path_buf()),
-        references: Some(root.join("refs")),
-        quiet: true,
-        ..Default::default()
-    }
 }
 
 /// Stops a run after `n` runs, leaving `<out>.partial` with checkpoints.

@@ -5,17 +5,15 @@
 //! validated before any rendering. Each test fails on the code before
 //! these fixes (noted per test).
 
+use crate::common::store::{fresh_dir, quiet_run as opts};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use mislab::experiment::outdir::OutDir;
-use mislab::experiment::{run, Results, RunOptions, Spec};
+use mislab::experiment::{run, Results, Spec};
 
 fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("mislab-safety-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    fresh_dir("safety", name)
 }
 
 fn spec(name: &str, extra: &str) -> Spec {
@@ -28,15 +26,6 @@ fn spec(name: &str, extra: &str) -> Spec {
         "s.json",
     )
     .unwrap()
-}
-
-fn opts(root: &Path, out: &Path) -> RunOptions {
-    RunOptions {
-        out: Some(out.to_path_buf()),
-        references: Some(root.join("refs")),
-        quiet: true,
-        ..Default::default()
-    }
 }
 
 fn err(r: anyhow::Result<PathBuf>) -> String {

@@ -1,8 +1,30 @@
 //! Comparing results stores in tests: every file's bytes, summary.json
 //! without the figures that are timings (or derived from them) and the
-//! reference's origin (rendered or cached).
+//! reference's origin (rendered or cached); a fresh scratch folder and the
+//! quiet run options of the store tests.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
+
+use mislab::experiment::RunOptions;
+
+/// An empty folder `mislab-<module>-<pid>-<name>` under the system's temp
+/// folder (removed first if a previous test run left it).
+pub fn fresh_dir(module: &str, name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("mislab-{module}-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// Quiet run options writing to `out`, with the reference cache in `root/refs`.
+pub fn quiet_run(root: &Path, out: &Path) -> RunOptions {
+    RunOptions {
+        out: Some(out.to_path_buf()),
+        references: Some(root.join("refs")),
+        quiet: true,
+        ..Default::default()
+    }
+}
 
 /// Every file of a results folder with its bytes, summary.json without
 /// its timing fields.
