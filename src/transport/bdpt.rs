@@ -258,25 +258,29 @@ fn emit(
     if plan.oracle {
         oracle_terms(plan, d, st.s(), splat, value, sink);
     }
-    let class = plan
-        .classes
-        .map(|c| classify(plan, c, &sc.light, &sc.eye, st, lens.as_ref()));
     let d = &sc.mis;
-    if pilot::needs_pilot(plan.rule) {
+    let pilot_weight = if pilot::needs_pilot(plan.rule) {
         // `weigh` filled d.p and d.ok (the rule has no ratio form).
         let pixel = splat.unwrap_or(d.pixel);
         let Some(t) = plan.pilot else {
             return sink.path(st, pixel, value, &d.p, &d.ok);
         };
-        match (t.weigh(st, pixel, value, &d.p, &d.ok), class) {
-            (pilot::Weighted::Scalar(w), Some(k)) => sink.add_in_class(k, st, splat, value, w),
-            (pilot::Weighted::Scalar(w), None) => sink.add(st, splat, value, w),
-            // per-channel weights: the weighted value with weight 1
-            (pilot::Weighted::Rgb(v), Some(k)) => sink.add_in_class(k, st, splat, v, 1.0),
-            (pilot::Weighted::Rgb(v), None) => sink.add_rgb(st, splat, value, v),
+        Some(t.weigh(st, pixel, value, &d.p, &d.ok))
+    } else {
+        None
+    };
+    let class = plan
+        .classes
+        .map(|c| classify(plan, c, &sc.light, &sc.eye, st, lens.as_ref()));
+    let (value, w) = match pilot_weight {
+        None => (value, w),
+        Some(pilot::Weighted::Scalar(pw)) => (value, pw),
+        Some(pilot::Weighted::Rgb(v)) if class.is_none() => {
+            return sink.add_rgb(st, splat, value, v);
         }
-        return;
-    }
+        // per-channel weights into a class film: the weighted value, weight 1
+        Some(pilot::Weighted::Rgb(v)) => (v, 1.0),
+    };
     match class {
         Some(k) => sink.add_in_class(k, st, splat, value, w),
         None => sink.add(st, splat, value, w),
