@@ -180,6 +180,8 @@ impl Overrides {
         }
         if let Some(a) = self.aperture {
             scene.camera.lens_radius = a;
+            // the environment's bounding sphere must contain the new lens
+            scene.refit_environment()?;
         }
         if let Some(f) = self.focus_distance {
             scene.camera.focus_distance = f;

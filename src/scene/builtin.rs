@@ -33,6 +33,9 @@ use crate::camera::Camera;
 use crate::material::{Bsdf, Dielectric, Diffuse, Mirror, Phong, Sum};
 use crate::math::{Rgb, Vec3};
 
+pub use super::env_furnace::{
+    env_furnace_closed_form, env_furnace_with, EnvFurnace, ENV_FURNACE_ALBEDO, ENV_FURNACE_L,
+};
 pub use super::point_furnace::{
     point_furnace_closed_form, point_furnace_with, DeltaFurnace, POINT_FURNACE_I,
 };
@@ -46,6 +49,10 @@ pub const BUILTIN_SCENES: &[(&str, &str)] = &[
     (
         "point-furnace",
         "closed diffuse sphere, albedo a, a point light of intensity I at its centre: radiance exactly a*I/(pi*R^2*(1-a))",
+    ),
+    (
+        "env-furnace",
+        "diffuse quad of albedo a filling half the film under a constant environment L: pixels exactly L or a*L",
     ),
     (
         "cornell",
@@ -85,6 +92,7 @@ pub fn builtin(name: &str) -> Result<Scene> {
     match name {
         "furnace" => furnace_with(FURNACE_ALBEDO, FURNACE_LE, 0.0),
         "point-furnace" => point_furnace_with(FURNACE_ALBEDO, POINT_FURNACE_I, None, 0.0, 0.0),
+        "env-furnace" => env_furnace_with(ENV_FURNACE_ALBEDO, Rgb::splat(ENV_FURNACE_L), 16, 0.1),
         "cornell" => cornell(),
         "veach-mis" => veach_mis(),
         "smallvcm-mirror" => smallvcm(SmallVcmVariant::Mirror),

@@ -4,6 +4,7 @@
 //! turns a scene name into one of them.
 
 pub mod builtin;
+pub mod env_furnace;
 pub mod pbrt;
 pub mod point_furnace;
 pub mod zoo;
@@ -15,7 +16,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::camera::Camera;
 use crate::geometry::{shadow_ray, Bvh, Hit, Ray, Shape, SurfacePoint};
-use crate::light::{AreaLight, Lights, PointLight};
+use crate::light::{AreaLight, EnvLight, Lights, PointLight};
 use crate::material::texture::ImageTexture;
 use crate::material::{Bsdf, Diffuse};
 use crate::math::{Rgb, Vec2, Vec3};
@@ -250,6 +251,23 @@ impl Scene {
         !self.bvh.occluded(&self.shapes, &shadow_ray(a, na, b, nb))
     }
 
+    /// Recomputes the environment light's bounding sphere (and with it
+    /// the light selection) for the current camera: call after moving the
+    /// camera or widening its lens, which must stay inside the sphere
+    /// (`light::infinite`). Nothing changes without an environment light.
+    pub fn refit_environment(&mut self) -> Result<()> {
+        let Some(env) = &self.lights.env else {
+            return Ok(());
+        };
+        let env = environment_around(&self.shapes, &self.camera, env.radiance);
+        self.lights = Lights::with_env(
+            self.lights.lights.clone(),
+            self.lights.points.clone(),
+            Some(env),
+        )?;
+        Ok(())
+    }
+
     pub fn has_delta_material(&self) -> bool {
         self.materials.iter().any(|m| m.is_delta())
     }
@@ -283,6 +301,26 @@ impl Scene {
     }
 }
 
+/// The environment light of radiance `radiance` around the bounding
+/// sphere of the shapes and the lens (the lens must lie inside it: a light
+/// walk from the environment reaches every point inside with density
+/// |cos θ|/(πr²), `light::infinite`): centre the box's centre, radius its
+/// half-diagonal, 0.1 % larger (and at least 1e-3).
+fn environment_around(shapes: &[Shape], camera: &Camera, radiance: Rgb) -> EnvLight {
+    let mut b = shapes
+        .iter()
+        .fold(crate::geometry::Aabb::EMPTY, |b, s| b.union(&s.bounds()));
+    let lens = Vec3::splat(camera.lens_radius);
+    b = b.grow(camera.position - lens).grow(camera.position + lens);
+    let center = b.centroid();
+    let radius = (0.5 * (b.max - b.min).length() * 1.001).max(1e-3);
+    EnvLight {
+        radiance,
+        center,
+        radius,
+    }
+}
+
 /// Emission of a primitive: radiance and sidedness.
 #[derive(Clone, Copy, Debug)]
 pub struct Emission {
@@ -299,6 +337,8 @@ pub struct SceneBuilder {
     material_names: Vec<String>,
     lights: Vec<AreaLight>,
     points: Vec<PointLight>,
+    /// The constant environment radiance (the sum of every one added).
+    env: Option<Rgb>,
     degenerate: usize,
     warnings: Vec<String>,
     textures: Vec<Option<std::sync::Arc<ImageTexture>>>,
@@ -319,6 +359,7 @@ impl SceneBuilder {
             material_names: Vec::new(),
             lights: Vec::new(),
             points: Vec::new(),
+            env: None,
             degenerate: 0,
             warnings: Vec::new(),
             textures: Vec::new(),
@@ -344,6 +385,13 @@ impl SceneBuilder {
     /// Adds a delta-position light (`point` or `spot`).
     pub fn point_light(&mut self, l: PointLight) {
         self.points.push(l);
+    }
+
+    /// Adds constant environment radiance L (pbrt-v4's `infinite` light
+    /// with a constant `L`). Several add up: the sum of constant
+    /// environments is one constant environment.
+    pub fn environment(&mut self, radiance: Rgb) {
+        self.env = Some(self.env.unwrap_or(Rgb::ZERO) + radiance);
     }
 
     pub fn warn(&mut self, w: String) {
@@ -490,7 +538,11 @@ impl SceneBuilder {
         if self.shapes.is_empty() {
             anyhow::bail!("scene '{}' has no geometry", self.name);
         }
-        let lights = Lights::new(self.lights, self.points)
+        let env = self
+            .env
+            .filter(|l| l.max_element() > 0.0)
+            .map(|radiance| environment_around(&self.shapes, &camera, radiance));
+        let lights = Lights::with_env(self.lights, self.points, env)
             .map_err(|e| anyhow::anyhow!("scene '{}': {e}", self.name))?;
         let bvh = Bvh::build(&self.shapes);
         let mut warnings = self.warnings;

@@ -30,8 +30,13 @@ use super::pilot;
 pub use super::plan::{Plan, Sink};
 use super::recursive::{self, step, Heuristic};
 use super::strategy::Strategy;
-use super::vertex::{cos_at, pdf_area, pdf_area_framed, pdf_area_own, Kind, Vertex};
+use super::vertex::{
+    at_infinity, cos_at, pdf_area_framed, pdf_area_own, pdf_to_infinity_framed, pdf_towards, Kind,
+    Vertex,
+};
 use super::walk::{shading_correction, walk, LensHit, WalkSpec};
+
+mod env;
 
 /// Reusable buffers of one worker.
 #[derive(Default)]
@@ -85,7 +90,7 @@ pub fn sample_pixel(
             ng: n,
             ns: n,
             wo: Vec3::ZERO,
-            beta: Rgb::splat(1.0 / ls.pdf_area),
+            beta: Rgb::splat(1.0 / plan.env_point_pdf(ls.pdf_area, ls.light)),
             light: ls.light,
             delta: false,
             delta_prob: 0.0,
@@ -96,9 +101,12 @@ pub fn sample_pixel(
             uv: Vec2::ZERO,
         });
         if plan.light_len > 1 {
-            let (dir, pdf_dir) = scene
-                .lights
-                .sample_direction(ls.light, n, sampler.next_2d());
+            let u = sampler.next_2d();
+            let (dir, pdf_dir) = scene.lights.sample_direction(ls.light, n, u);
+            if let Some(e) = scene.lights.env_of(ls.light) {
+                // the environment: the ray starts on the disc (`light::infinite`)
+                sc.light[0].p = e.sample_disc(n, u).0;
+            }
             if pdf_dir > 0.0 {
                 let (le, cos) = scene.lights.emission(ls.light, n, dir);
                 let pdf_dir = plan.emission_pdf(pdf_dir, scene.lights.is_delta(ls.light));
@@ -116,6 +124,7 @@ pub fn sample_pixel(
                     ratio_sums: plan
                         .heuristic
                         .map(|h| (h, !scene.lights.is_delta(ls.light))),
+                    escape: None,
                 };
                 rays += walk(scene, sampler, &mut sc.light, hits, dir, beta, &spec);
             }
@@ -154,6 +163,7 @@ pub fn sample_pixel(
                 max_len: plan.eye_len,
                 divide_by_rr: plan.divides_by_continuation(),
                 ratio_sums: plan.heuristic.map(|h| (h, plan.lens_hittable)),
+                escape: scene.lights.env_index(),
             };
             rays += walk(scene, sampler, &mut sc.eye, None, dir, Rgb::ONE, &spec);
         }
@@ -172,11 +182,20 @@ pub fn sample_pixel(
             light_hits_lens(plan, sc, hit, sink);
         }
     }
-    // C_{i,j}, i, j ≥ 0: one deterministic edge x_i — y_j.
+    // C_{i,j}, i, j ≥ 0: one deterministic edge x_i — y_j (from the
+    // environment's x_0 at infinity: `env::connect_env`).
+    let env_x0 = sc
+        .light
+        .first()
+        .is_some_and(|x| scene.lights.is_infinite(x.light));
     for i in 0..sc.light.len() {
         for j in 0..sc.eye.len() {
             if plan.needs(Strategy::new(i as i32, j as i32)) {
-                rays += connect(plan, sc, i, j, sink);
+                rays += if i == 0 && env_x0 {
+                    env::connect_env(plan, sc, j, sink)
+                } else {
+                    connect(plan, sc, i, j, sink)
+                };
             }
         }
     }
@@ -399,9 +418,15 @@ fn eye_hits_light(plan: &Plan, sc: &mut Scratch, j: usize, sink: &mut impl Sink)
     // y_j as the light endpoint: p(y) and the emission density towards y_{j−1}.
     let prev = &sc.eye[j - 1];
     let p_point = scene.lights.pdf_point(y.light) as f64;
-    let d2 = (prev.p - y.p).length_squared() as f64;
-    let p_emit =
-        scene.lights.pdf_direction(y.light, y.ng, y.wo) as f64 * cos_at(prev.ng, y.wo) as f64 / d2;
+    let p_emit = match scene.lights.env_of(y.light) {
+        // y_j at infinity: p(d) in solid angle, then the disc (`light::infinite`)
+        Some(e) => e.pdf_first_hit(prev.ng, y.ng),
+        None => {
+            let d2 = (prev.p - y.p).length_squared() as f64;
+            scene.lights.pdf_direction(y.light, y.ng, y.wo) as f64 * cos_at(prev.ng, y.wo) as f64
+                / d2
+        }
+    };
     // E from y_j's sum; y_j, as the light's point, counts as non-delta.
     let rec = plan.heuristic.map(|h| {
         let s = ratio_step(h, y.ratio_sum, &sc.eye, j - 1, p_emit, plan.lens_hittable);
@@ -431,7 +456,11 @@ fn light_hits_lens(plan: &Plan, sc: &mut Scratch, hit: LensHit, sink: &mut impl 
     let camera = &scene.camera;
     let i = hit.i;
     let prev = sc.light[i - 1];
-    let to_prev = (prev.p - hit.p).normalize();
+    let to_prev = if at_infinity(scene, &prev) {
+        prev.ng
+    } else {
+        (prev.p - hit.p).normalize()
+    };
     let Some(raster) = camera.raster_of(hit.p, to_prev) else {
         return;
     };
@@ -450,10 +479,10 @@ fn light_hits_lens(plan: &Plan, sc: &mut Scratch, hit: LensHit, sink: &mut impl 
     // lens density), p←(x_{i−1}) from the lens, p←(x_{i−2}) from x_{i−1}.
     let fwd_i = pdf_area_own(scene, &prev, hit.p, camera.forward);
     let rev_i = camera.lens_pdf_area() as f64;
-    let rev_1 = pdf_area(scene, &lens, Vec3::ZERO, prev.p, prev.ng);
+    let rev_1 = pdf_towards(scene, &lens, Vec3::ZERO, &prev);
     let rev_2 = (i >= 2).then(|| {
         let pp = &sc.light[i - 2];
-        pdf_area(scene, &prev, -to_prev, pp.p, pp.ng)
+        pdf_towards(scene, &prev, -to_prev, pp)
     });
     let delta_light = scene.lights.is_delta(sc.light[0].light);
     let rec = plan.heuristic.map(|h| {
@@ -494,8 +523,9 @@ fn connect(plan: &Plan, sc: &mut Scratch, i: usize, j: usize, sink: &mut impl Si
     let camera = &scene.camera;
     let st = Strategy::new(i as i32, j as i32);
     let (x, y) = (&sc.light[i], &sc.eye[j]);
-    // Only surface vertices scatter, so only they can be delta.
-    if x.delta || y.delta {
+    // Only surface vertices scatter, so only they can be delta; an eye
+    // walk's vertex at infinity (the environment) takes no connection.
+    if x.delta || y.delta || y.kind == Kind::Light {
         return 0;
     }
     let d = y.p - x.p;
@@ -558,8 +588,13 @@ fn connect(plan: &Plan, sc: &mut Scratch, i: usize, j: usize, sink: &mut impl Si
     let (rev_x1, fwd_y) = match &lx {
         Some((frame, wo, wi)) => {
             let xp = &sc.light[i - 1];
+            let rev = if i == 1 && at_infinity(scene, xp) {
+                pdf_to_infinity_framed(scene, x, frame, *wi, None, xp.ng)
+            } else {
+                pdf_area_framed(scene, x, frame, *wi, None, xp.p, xp.ng)
+            };
             (
-                Some(pdf_area_framed(scene, x, frame, *wi, None, xp.p, xp.ng)),
+                Some(rev),
                 pdf_area_framed(scene, x, frame, *wo, Some(x.cont), y.p, y.ng),
             )
         }

@@ -12,7 +12,7 @@ use crate::math::{Frame, Vec3};
 
 use super::plan::Plan;
 use super::strategy::Strategy;
-use super::vertex::{Kind, Vertex};
+use super::vertex::{at_infinity, Kind, Vertex};
 
 /// The path of a contribution as `emit` receives it: the light vertices
 /// x_0..x_{c−1}, the lens vertex of a light walk that crossed it, then the
@@ -89,7 +89,13 @@ fn vertex_symbol(plan: &Plan, to_light: &Vertex, v: &Vertex, to_eye: &Vertex) ->
     let class = if bsdf.class_depends_on_directions() {
         let frame = Frame::from_normal(v.ns);
         let dir = |p: Vec3| frame.to_local((p - v.p).normalize_or_zero());
-        bsdf.class_at(dir(to_eye.p), dir(to_light.p))
+        // the environment's z_0 at infinity is a direction (its `ng`)
+        let light_dir = if at_infinity(plan.scene, to_light) {
+            frame.to_local(to_light.ng)
+        } else {
+            dir(to_light.p)
+        };
+        bsdf.class_at(dir(to_eye.p), light_dir)
     } else {
         bsdf.class_at(Vec3::ZERO, Vec3::ZERO)
     };

@@ -41,6 +41,10 @@ pub enum Defect {
     /// The emission-direction density of a point or spot light multiplied
     /// by `factor` in the light walk's throughput (`bdpt::sample_pixel`).
     DeltaLightDirectionPdf(f32),
+    /// The environment light's direction density p(d) multiplied by
+    /// `factor` in x_0's throughput 1/p(y) (`bdpt::sample_pixel`): every
+    /// strategy that takes x_0 from the light side is off by 1/factor.
+    EnvDirectionPdf(f32),
 }
 
 impl Plan<'_> {
@@ -96,6 +100,19 @@ impl Plan<'_> {
         #[cfg(feature = "negative-controls")]
         if let (Defect::DeltaLightDirectionPdf(f), true) = (self.defect, _delta_light) {
             return pdf * f;
+        }
+        pdf
+    }
+
+    /// p(y) of x_0 as its throughput 1/p(y) divides by it
+    /// (`EnvDirectionPdf`, for the environment light).
+    #[inline(always)]
+    pub(super) fn env_point_pdf(&self, pdf: f32, _light: u32) -> f32 {
+        #[cfg(feature = "negative-controls")]
+        if let Defect::EnvDirectionPdf(f) = self.defect {
+            if self.scene.lights.is_infinite(_light) {
+                return pdf * f;
+            }
         }
         pdf
     }

@@ -18,7 +18,11 @@ use crate::scene::Scene;
 pub enum Kind {
     /// y_0, a point on the lens.
     Lens,
-    /// x_0, a point sampled on emitter `Vertex::light` with p(y) = L(y)/L.
+    /// x_0, a point sampled on emitter `Vertex::light` with p(y) = L(y)/L;
+    /// for the environment light (`light::infinite`) the vertex at
+    /// infinity, `ng` = `ns` = its direction d (from the scene towards the
+    /// light): x_0 of a light walk, or the last vertex of an eye walk that
+    /// escaped.
     Light,
     /// A scattering vertex on a surface of material `material`.
     Surface { material: u32 },
@@ -146,13 +150,33 @@ fn pdf_area_with(
     target: Vec3,
     target_ng: Vec3,
 ) -> f64 {
+    if v.kind == Kind::Light {
+        if let Some(e) = scene.lights.env_of(v.light) {
+            // parallel rays from the disc: |cos θ|/(πr²), no 1/d²
+            return e.pdf_first_hit(target_ng, v.ng);
+        }
+    }
     let d = target - v.p;
     let d2 = d.length_squared();
     if d2 <= 0.0 {
         return 0.0;
     }
     let w = d / d2.sqrt();
-    let pdf_dir = match v.kind {
+    let pdf_dir = pdf_dir_with(scene, v, local, cont, w);
+    pdf_dir * cos_at(target_ng, w) as f64 / d2 as f64
+}
+
+/// The solid-angle density (times P_j at a Surface vertex) with which `v`
+/// samples the unit direction `w`.
+#[inline(always)]
+fn pdf_dir_with(
+    scene: &Scene,
+    v: &Vertex,
+    local: impl FnOnce() -> (Frame, Vec3),
+    cont: Option<f32>,
+    w: Vec3,
+) -> f64 {
+    match v.kind {
         Kind::Lens => lens_pdf_dir(&scene.camera, v.ng, w),
         Kind::Light => scene.lights.pdf_direction(v.light, v.ng, w) as f64,
         Kind::Surface { material } => {
@@ -166,8 +190,56 @@ fn pdf_area_with(
             let p_cont = cont.unwrap_or_else(|| continuation(bsdf, a));
             pd as f64 * p_cont as f64
         }
-    };
-    pdf_dir * cos_at(target_ng, w) as f64 / d2 as f64
+    }
+}
+
+/// Is `v` the vertex at infinity of the environment light (`light::infinite`)?
+#[inline]
+pub fn at_infinity(scene: &Scene, v: &Vertex) -> bool {
+    v.kind == Kind::Light && scene.lights.is_infinite(v.light)
+}
+
+/// The density with which `v`, reached along `arrival`, samples the
+/// environment's vertex at infinity in direction `d` (unit, from `v`
+/// towards the light): the solid-angle density of d times P_j, without
+/// a geometric factor (docs/notation.md#the-environment-light). For the
+/// lens the camera's direction density.
+pub fn pdf_to_infinity(scene: &Scene, v: &Vertex, arrival: Vec3, d: Vec3) -> f64 {
+    pdf_dir_with(
+        scene,
+        v,
+        || {
+            let frame = Frame::from_normal(v.ns);
+            (frame, frame.to_local(arrival))
+        },
+        None,
+        d,
+    )
+}
+
+/// [`pdf_to_infinity`] with the frame and local arrival at hand and P_j
+/// `cont` (as [`pdf_area_framed`]).
+#[inline]
+pub fn pdf_to_infinity_framed(
+    scene: &Scene,
+    v: &Vertex,
+    frame: &Frame,
+    arrival_local: Vec3,
+    cont: Option<f32>,
+    d: Vec3,
+) -> f64 {
+    pdf_dir_with(scene, v, || (*frame, arrival_local), cont, d)
+}
+
+/// The density with which `v`, reached along `arrival`, samples vertex
+/// `target`: [`pdf_area`], or [`pdf_to_infinity`] when `target` is the
+/// environment's vertex at infinity (its `ng` is its direction).
+pub fn pdf_towards(scene: &Scene, v: &Vertex, arrival: Vec3, target: &Vertex) -> f64 {
+    if at_infinity(scene, target) {
+        pdf_to_infinity(scene, v, arrival, target.ng)
+    } else {
+        pdf_area(scene, v, arrival, target.p, target.ng)
+    }
 }
 
 fn lens_pdf_dir(camera: &Camera, forward: Vec3, w: Vec3) -> f64 {

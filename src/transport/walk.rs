@@ -9,7 +9,10 @@ use crate::rng::Sampler;
 use crate::scene::Scene;
 
 use super::recursive::{step, Heuristic};
-use super::vertex::{continuation, pdf_area, pdf_area_framed, pdf_area_own, Kind, Vertex};
+use super::vertex::{
+    at_infinity, continuation, pdf_area, pdf_area_framed, pdf_area_own, pdf_to_infinity,
+    pdf_to_infinity_framed, Kind, Vertex,
+};
 
 /// A light-walk ray that crossed the lens: C_{i,−1} with x_i = `p`.
 #[derive(Clone, Copy, Debug)]
@@ -28,6 +31,9 @@ pub(super) struct WalkSpec {
     pub(super) max_len: usize,
     pub(super) divide_by_rr: bool,
     pub(super) ratio_sums: Option<(Heuristic, bool)>,
+    /// An eye walk in a scene with an environment light: its index. A ray
+    /// that escapes then ends the walk on the vertex at infinity.
+    pub(super) escape: Option<u32>,
 }
 
 /// The random walk of either subpath, from its last vertex in direction
@@ -58,7 +64,8 @@ pub(super) fn walk(
         // (7.8e-4 forward in the Cornell box, enough to shift the light's
         // edge by 0.006 px against the connections to y_0). Surfaces
         // leave along their normal.
-        let origin = if prev.kind == Kind::Lens {
+        // The environment's x_0 holds the ray's origin on its disc.
+        let origin = if prev.kind == Kind::Lens || at_infinity(scene, prev) {
             prev.p
         } else {
             offset_ray_origin(prev.p, prev.ng, dir)
@@ -76,7 +83,12 @@ pub(super) fn walk(
                 });
             }
         }
-        let Some((h, sp)) = hit else { break };
+        let Some((h, sp)) = hit else {
+            if let Some(light) = spec.escape {
+                escape(scene, path, &prev_local, light, dir, beta, spec);
+            }
+            break;
+        };
         let prim = scene.prims[h.prim as usize];
         let uv = scene.uv_at(&h);
         let bsdf_at = scene.bsdf(prim.material, uv);
@@ -108,27 +120,7 @@ pub(super) fn walk(
             uv,
         });
         let k = path.len() - 1;
-        if k >= 2 {
-            // The density with which a walk coming the other way (from
-            // this vertex, through path[k-1]) samples path[k-2].
-            let (a, b) = (&path[k - 2], &path[k - 1]);
-            let rev = match &prev_local {
-                Some((f, _)) => pdf_area_framed(scene, b, f, f.to_local(-wo), None, a.p, a.ng),
-                None => pdf_area(scene, b, -wo, a.p, a.ng),
-            } as f32;
-            path[k - 2].pdf_rev = rev;
-            // With p←(v_{k−2}) final: S_{k−1} = q(v_{k−2})·(valid_{k−2} + S_{k−2}).
-            if let Some((h, valid_0)) = spec.ratio_sums {
-                let c = k - 2;
-                let valid = if c == 0 {
-                    valid_0
-                } else {
-                    !(path[c - 1].delta | path[c].delta)
-                };
-                let q = h.ratio(path[c].pdf_rev as f64, path[c].pdf_fwd as f64);
-                path[k].ratio_sum = step(path[k - 1].ratio_sum, q, valid);
-            }
-        }
+        close_reverse(scene, path, &prev_local, wo, spec);
         if path.len() >= max_len {
             break;
         }
@@ -160,6 +152,95 @@ pub(super) fn walk(
         }
     }
     rays
+}
+
+/// With vertex v_k just pushed (arriving along `wo`, unit, from v_k
+/// towards v_{k−1}), k ≥ 2: the density p←(v_{k−2}) with which a walk
+/// coming the other way (from v_k, through v_{k−1}) samples v_{k−2}, and
+/// S_{k−1} = q(v_{k−2})·(valid_{k−2} + S_{k−2}) of v_k (`recursive`).
+/// `prev_local`: the shading frame and local wo of v_{k−1} when it is a
+/// surface vertex. A light walk's x_0 at infinity (the environment) is
+/// sampled in solid angle (`vertex::pdf_to_infinity`).
+#[inline(always)]
+fn close_reverse(
+    scene: &Scene,
+    path: &mut [Vertex],
+    prev_local: &Option<(Frame, Vec3)>,
+    wo: Vec3,
+    spec: &WalkSpec,
+) {
+    let k = path.len() - 1;
+    if k < 2 {
+        return;
+    }
+    let (a, b) = (&path[k - 2], &path[k - 1]);
+    let rev = if k == 2 && at_infinity(scene, a) {
+        match prev_local {
+            Some((f, _)) => pdf_to_infinity_framed(scene, b, f, f.to_local(-wo), None, a.ng),
+            None => pdf_to_infinity(scene, b, -wo, a.ng),
+        }
+    } else {
+        match prev_local {
+            Some((f, _)) => pdf_area_framed(scene, b, f, f.to_local(-wo), None, a.p, a.ng),
+            None => pdf_area(scene, b, -wo, a.p, a.ng),
+        }
+    } as f32;
+    path[k - 2].pdf_rev = rev;
+    // With p←(v_{k−2}) final: S_{k−1} = q(v_{k−2})·(valid_{k−2} + S_{k−2}).
+    if let Some((h, valid_0)) = spec.ratio_sums {
+        let c = k - 2;
+        let valid = if c == 0 {
+            valid_0
+        } else {
+            !(path[c - 1].delta | path[c].delta)
+        };
+        let q = h.ratio(path[c].pdf_rev as f64, path[c].pdf_fwd as f64);
+        path[k].ratio_sum = step(path[k - 1].ratio_sum, q, valid);
+    }
+}
+
+/// An eye walk's ray in direction `dir` escaped: it reaches the
+/// environment light `light` at infinity. Pushes that vertex (kind Light,
+/// `ng` = `ns` = `dir`, `p` out along `dir` beyond the bounding sphere)
+/// with p→ the solid-angle density of `dir` at the previous vertex
+/// (times its P_j), for C_{−1,j}.
+fn escape(
+    scene: &Scene,
+    path: &mut Vec<Vertex>,
+    prev_local: &Option<(Frame, Vec3)>,
+    light: u32,
+    dir: Vec3,
+    beta: Rgb,
+    spec: &WalkSpec,
+) {
+    let prev = path.last().expect("walk starts from an endpoint");
+    let far = scene
+        .lights
+        .env
+        .as_ref()
+        .map_or(1.0, |e| 2.0 * e.radius + (prev.p - e.center).length());
+    let pdf_fwd = match prev_local {
+        Some((f, wo)) => pdf_to_infinity_framed(scene, prev, f, *wo, Some(prev.cont), dir),
+        None => pdf_to_infinity(scene, prev, prev.wo, dir),
+    } as f32;
+    let p = prev.p + dir * far;
+    path.push(Vertex {
+        kind: Kind::Light,
+        p,
+        ng: dir,
+        ns: dir,
+        wo: -dir,
+        beta,
+        light,
+        delta: false,
+        delta_prob: 0.0,
+        pdf_fwd,
+        pdf_rev: 0.0,
+        cont: 0.0,
+        ratio_sum: 0.0,
+        uv: crate::math::Vec2::ZERO,
+    });
+    close_reverse(scene, path, prev_local, -dir, spec);
 }
 
 /// The adjoint correction for shading normals on the light side

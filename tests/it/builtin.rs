@@ -58,8 +58,15 @@ fn every_builtin_builds_with_emitters_and_a_sane_camera() {
         assert!(c.tan_x > 0.0 && c.tan_y > 0.0 && c.tan_x.is_finite() && c.tan_y.is_finite());
         assert!(s.defaults.max_vertices >= 3 && s.defaults.spp >= 1);
         assert_eq!(s.materials.len(), s.material_names.len());
-        // The centre ray hits something in every built-in scene.
-        let centre = Vec2::new(c.width as f32 * 0.5, c.height as f32 * 0.5);
+        // The centre ray hits something in every built-in scene (the
+        // env-furnace's object fills half the film, its edge through the
+        // centre: a ray a quarter of the film into that half).
+        let mut centre = Vec2::new(c.width as f32 * 0.5, c.height as f32 * 0.5);
+        if *name == "env-furnace" {
+            let f = mislab::scene::builtin::env_furnace_closed_form(&s);
+            let px = if f.on_object(&s, 0, 0) { 0.25 } else { 0.75 };
+            centre.x = c.width as f32 * px;
+        }
         assert!(
             material_at(&s, centre).is_some(),
             "{name}: centre ray escapes"

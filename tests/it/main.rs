@@ -24,6 +24,7 @@ mod experiment;
 mod furnace;
 mod fuzz;
 mod golden;
+mod infinite_light;
 mod lights_camera;
 mod materials;
 mod mis_weights;

@@ -666,7 +666,6 @@ fn materials_and_refusals_for_pbrt_v4_scenes() {
     for (kind, why) in [
         ("goniometric", "delta-position light with an image"),
         ("projection", "delta-position light with an image"),
-        ("infinite", "environment light"),
         ("distant", "delta-direction"),
     ] {
         let e = err_of(

@@ -437,13 +437,13 @@ impl Loader {
                          assume emitters at finite positions"
                     }
                     "infinite" => {
-                        "an environment light: escaped rays, light subpaths starting at infinity \
-                         and their densities in every strategy are not implemented"
+                        self.need_world(d, true)?;
+                        return self.env_light(d);
                     }
                     _ => "unknown light type",
                 };
                 bail!(
-                    "{}: LightSource \"{kind}\" is not supported ({why}); supported: LightSource \"point\", \"spot\" and AreaLightSource \"diffuse\"",
+                    "{}: LightSource \"{kind}\" is not supported ({why}); supported: LightSource \"point\", \"spot\", \"infinite\" (constant L) and AreaLightSource \"diffuse\"",
                     d.loc
                 )
             }

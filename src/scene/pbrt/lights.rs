@@ -9,6 +9,14 @@
 //! `to` (0 0 1), `coneangle` θ_e (30°) and `conedeltaangle` (5°,
 //! θ_s = θ_e − conedeltaangle). `from` is transformed by the CTM as a
 //! point, `to − from` as a direction (normalised).
+//!
+//! `LightSource "infinite"` with a constant `L` (`light::infinite`): `L`
+//! (rgb only, as for area lights; default 1 1 1, pbrt-v4's default
+//! illuminant), `scale` (1) and `illuminance` E_v (unset: L·scale; set
+//! to E_v > 0: L·scale·E_v/π, pbrt-v4's normalisation, so that an L of
+//! rgb (1, 1, 1) gives the illuminance E_v on an unoccluded upward
+//! surface). The transform is irrelevant for a constant L. Environment
+//! maps (`filename`) and `portal` are refused.
 
 use super::build::{v3, Loader};
 use super::parser::Directive;
@@ -17,6 +25,34 @@ use crate::math::{Rgb, Vec3};
 use anyhow::{bail, Result};
 
 impl Loader {
+    /// Adds the constant environment light of `LightSource "infinite"`.
+    pub(super) fn env_light(&mut self, d: &Directive) -> Result<()> {
+        let p = &d.params;
+        for key in ["filename", "portal"] {
+            if p.has(key) {
+                bail!(
+                    "{}: LightSource \"infinite\" with \"{key}\" is not supported (an environment map needs an importance-sampled distribution and its densities in every strategy; only a constant \"L\" is)",
+                    p.loc(key).unwrap_or(&d.loc)
+                );
+            }
+        }
+        let l = p.rgb("L")?.unwrap_or(Rgb::ONE);
+        let scale = p.float("scale")?.unwrap_or(1.0);
+        let factor = match p.float("illuminance")? {
+            Some(e) if e > 0.0 => scale * e / std::f64::consts::PI,
+            _ => scale,
+        };
+        let radiance = l * factor as f32;
+        if !radiance.is_finite() || radiance.min_element() < 0.0 {
+            bail!(
+                "{}: LightSource \"infinite\": L must be finite and non-negative",
+                d.loc
+            );
+        }
+        self.b.environment(radiance);
+        Ok(())
+    }
+
     /// Adds the `point` or `spot` light of directive `d`.
     pub(super) fn delta_light(&mut self, d: &Directive, kind: &str) -> Result<()> {
         let p = &d.params;
