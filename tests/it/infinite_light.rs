@@ -191,3 +191,59 @@ fn environment_directions_follow_their_density() {
     let tilted = |w: Vec3| (1.0 + 0.1 * w.z as f64) / (4.0 * std::f64::consts::PI);
     gof_reject("density tilted by 10 %", &gof(&tilted), ALPHA);
 }
+
+/// Loads pbrt-v4 text as `scene.pbrt` in a fresh directory.
+fn load_text(test: &str, text: &str) -> anyhow::Result<Scene> {
+    let d = std::env::temp_dir().join(format!("mislab-infinite-{}-{test}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    let p = d.join("scene.pbrt");
+    std::fs::write(&p, text).unwrap();
+    let s = mislab::scene::pbrt::load(&p);
+    let _ = std::fs::remove_dir_all(&d);
+    s
+}
+
+const HEADER: &str = "Film \"rgb\" \"integer xresolution\" [ 8 ] \"integer yresolution\" [ 8 ]\n\
+Camera \"perspective\" \"float fov\" [ 30 ]\nWorldBegin\n";
+const SPHERE: &str = "Material \"diffuse\"\nShape \"sphere\" \"float radius\" 1\n";
+
+#[test]
+fn loader_reads_constant_infinite_lights_and_refuses_maps() {
+    let env = |text: &str| {
+        let s = load_text("env", &format!("{HEADER}{text}{SPHERE}")).unwrap();
+        s.lights.env.clone().expect("an environment light")
+    };
+    // rgb L and scale; the only light, with no area light needed
+    let e = env("Rotate 30 1 0 0\nLightSource \"infinite\" \"rgb L\" [ 0.5 1 2 ] \"float scale\" 2\n");
+    assert_eq!(e.radiance, Vec3::new(1.0, 2.0, 4.0));
+    // default L (pbrt-v4's illuminant: 1 1 1) and illuminance E_v: L·E_v/π
+    let e = env("LightSource \"infinite\" \"float illuminance\" 6.2831853\n");
+    assert!((e.radiance - Vec3::splat(2.0)).abs().max_element() < 1e-6, "{e:?}");
+    let e = env("LightSource \"infinite\"\n");
+    assert_eq!(e.radiance, Vec3::ONE);
+    // two constant environments are one with the sum
+    let e = env("LightSource \"infinite\" \"rgb L\" [ 1 0 0 ]\nLightSource \"infinite\" \"rgb L\" [ 0 0 3 ]\n");
+    assert_eq!(e.radiance, Vec3::new(1.0, 0.0, 3.0));
+    // an area light keeps index 0, the environment comes last
+    let s = load_text(
+        "env-area",
+        &format!("{HEADER}LightSource \"infinite\" \"rgb L\" [ 1 1 1 ]\nAttributeBegin\nAreaLightSource \"diffuse\" \"rgb L\" [ 1 2 3 ]\nShape \"trianglemesh\" \"point3 P\" [ 0 0 5  1 0 5  0 1 5 ] \"integer indices\" [ 0 1 2 ]\nAttributeEnd\n{SPHERE}"),
+    )
+    .unwrap();
+    assert_eq!((s.lights.count(), s.lights.env_index()), (2, Some(1)));
+    assert!(s.lights.is_infinite(1) && !s.lights.is_infinite(0) && s.lights.hittable());
+    // refused, naming file, line and column of the parameter
+    for (text, at, why) in [
+        ("LightSource \"infinite\"\n  \"string filename\" \"sky.exr\"\n", "scene.pbrt:5:3", "filename"),
+        ("LightSource \"infinite\" \"point3 portal\" [ 0 0 0  1 0 0  1 1 0  0 1 0 ]\n", "scene.pbrt:4:", "portal"),
+        ("LightSource \"infinite\" \"blackbody L\" 5000\n", "scene.pbrt:4:", "only RGB"),
+        ("LightSource \"infinite\" \"rgb L\" [ -1 1 1 ]\n", "scene.pbrt:4:1", "non-negative"),
+    ] {
+        let e = match load_text("env-refused", &format!("{HEADER}{text}{SPHERE}")) {
+            Ok(_) => panic!("{text}: expected an error"),
+            Err(e) => format!("{e:#}"),
+        };
+        assert!(e.contains(at) && e.contains(why), "{text}: {e}");
+    }
+}

@@ -27,13 +27,19 @@ use mislab::rng::Sampler;
 use mislab::scene::{Emission, Scene, SceneBuilder, SceneDefaults};
 use mislab::transport::bdpt::{sample_pixel, Defect, Plan, Scratch, Sink};
 use mislab::transport::mis::{can_produce, strategy_densities, weight, Combination, PathDensities};
-use mislab::transport::vertex::{cos_at, pdf_area, Vertex};
+use mislab::transport::vertex::{cos_at, pdf_area, pdf_towards, Vertex};
 use mislab::transport::{Estimator, Strategy};
 
 /// A closed box with random materials, a random sphere or two, a quad
 /// light and a sphere light; with `delta_lights` also a point light and
 /// a spot light.
 fn random_scene(seed: u64, lens_radius: f32, delta_lights: bool) -> Scene {
+    random_scene_with(seed, lens_radius, delta_lights, false)
+}
+
+/// [`random_scene`]; with `env` the box is open (no +x wall, no ceiling)
+/// under a constant environment light.
+fn random_scene_with(seed: u64, lens_radius: f32, delta_lights: bool, env: bool) -> Scene {
     let mut rng = Sampler::new(&[seed, 42]);
     let mut b = SceneBuilder::new("random");
     let mut mats = Vec::new();
@@ -112,6 +118,9 @@ fn random_scene(seed: u64, lens_radius: f32, delta_lights: bool) -> Scene {
     for (k, w) in walls.iter().enumerate() {
         // keep two walls diffuse so that there is always something to connect to
         let m = if k < 2 { mats[0] } else { pick(&mut rng) };
+        if env && (k == 3 || k == 5) {
+            continue;
+        }
         b.quad(w[0], w[1], w[2], w[3], m, None);
     }
     for _ in 0..2 {
@@ -156,6 +165,9 @@ fn random_scene(seed: u64, lens_radius: f32, delta_lights: bool) -> Scene {
             spot: Some(Spot::new(c(-0.3, -1.0, -0.4).normalize(), 50.0, 15.0)),
         });
     }
+    if env {
+        b.environment(Rgb::new(0.4, 0.6, 0.9));
+    }
     let cam = Camera::look_at(
         c(0.0, -0.3, 0.95),
         c(0.3, 0.5, 0.0),
@@ -183,19 +195,32 @@ fn densities_from_scratch(scene: &Scene, z: &[Vertex], lens_factor: f64) -> (Vec
     let mut rev = vec![0.0; n];
     let light = z[0].light;
     fwd[0] = scene.lights.pdf_point(light) as f64;
-    let d01 = z[1].p - z[0].p;
-    let w01 = d01.normalize();
-    fwd[1] = scene.lights.pdf_direction(light, z[0].ng, w01) as f64 * cos_at(z[1].ng, w01) as f64
-        / d01.length_squared() as f64;
+    // the environment's z_0 is a direction (its normal): p(d) in solid
+    // angle, the first hit |cos θ_1|/(πr²), densities towards it in solid
+    // angle (`pdf_towards`)
+    let env = scene.lights.env_of(light);
+    fwd[1] = match env {
+        Some(e) => e.pdf_first_hit(z[1].ng, z[0].ng),
+        None => {
+            let d01 = z[1].p - z[0].p;
+            let w01 = d01.normalize();
+            scene.lights.pdf_direction(light, z[0].ng, w01) as f64 * cos_at(z[1].ng, w01) as f64
+                / d01.length_squared() as f64
+        }
+    };
     for k in 2..n {
-        let arrival = (z[k - 2].p - z[k - 1].p).normalize();
+        let arrival = if k == 2 && env.is_some() {
+            z[0].ng
+        } else {
+            (z[k - 2].p - z[k - 1].p).normalize()
+        };
         fwd[k] = pdf_area(scene, &z[k - 1], arrival, z[k].p, z[k].ng);
     }
     rev[n - 1] = scene.camera.lens_pdf_area() as f64 * lens_factor;
-    rev[n - 2] = pdf_area(scene, &z[n - 1], Vec3::ZERO, z[n - 2].p, z[n - 2].ng);
+    rev[n - 2] = pdf_towards(scene, &z[n - 1], Vec3::ZERO, &z[n - 2]);
     for k in (0..n.saturating_sub(2)).rev() {
         let arrival = (z[k + 2].p - z[k + 1].p).normalize();
-        rev[k] = pdf_area(scene, &z[k + 1], arrival, z[k].p, z[k].ng);
+        rev[k] = pdf_towards(scene, &z[k + 1], arrival, &z[k]);
     }
     (fwd, rev)
 }
@@ -221,6 +246,9 @@ struct Report {
     lens_paths: usize,
     /// Paths that start on a point or spot light.
     delta_light_paths: usize,
+    /// Paths from the environment light by strategy: s = 0 (an escaped
+    /// eye walk), s = 1 (NEE towards it), s ≥ 2 (a light walk from it).
+    env_paths: [usize; 3],
     /// The renderer's weights against the product form of its rule.
     rule_weights: usize,
     rule_mismatches: Vec<String>,
@@ -253,6 +281,13 @@ impl Sink for Audit<'_> {
         // a path from a point/spot light: flagged so, z_0 unreachable from
         // the eye (p←(z_0) = 0), so that s = 0 cannot produce it
         let delta_light = scene.lights.is_delta(z[0].light);
+        if scene.lights.is_infinite(z[0].light) {
+            r.env_paths[s.min(2)] += 1;
+            if d.delta_light() {
+                r.weight_failures
+                    .push(format!("environment path flagged as a delta-light path (n = {n})"));
+            }
+        }
         if delta_light {
             r.delta_light_paths += 1;
             if !d.delta_light() || d[0].rev != 0.0 || s == 0 {
@@ -487,5 +522,51 @@ fn delta_lights_keep_densities_and_weights_exact() {
             delta_paths > 300 && delta_paths < paths,
             "{delta_paths} of {paths}"
         );
+    }
+}
+
+/// A constant environment light over open random boxes (with the area
+/// lights, and with the point and spot lights for odd seeds: the
+/// environment's index comes after them): the incremental densities of
+/// every path from it (its vertex at infinity reached by an escaped eye
+/// walk, by NEE, or starting a light walk) equal the from-scratch ones,
+/// the weights of every rule sum to 1, and the renderer's weights
+/// (recursive balance and power, uniform's ratio form) equal the product
+/// form within 1e-9.
+#[test]
+fn environment_light_keeps_densities_and_weights_exact() {
+    for est in ["balance", "power", "uniform"] {
+        let (mut paths, mut env, mut weights) = (0, [0usize; 3], 0);
+        let mut worst: f64 = 0.0;
+        for seed in 0..4u64 {
+            for lens in [0.0f32, 0.25] {
+                let scene = random_scene_with(seed, lens, seed % 2 == 1, true);
+                assert!(scene.lights.env.is_some());
+                let r = audit_in(scene, seed, 1.0, est, Defect::None);
+                paths += r.paths;
+                weights += r.rule_weights;
+                worst = worst.max(r.worst_rule);
+                for k in 0..3 {
+                    env[k] += r.env_paths[k];
+                }
+                assert_eq!(
+                    r.density_mismatches, 0,
+                    "{est} seed {seed} lens {lens}: worst {}",
+                    r.worst_density
+                );
+                let f = &r.weight_failures;
+                assert!(
+                    f.is_empty(),
+                    "{est} seed {seed} lens {lens}: {}",
+                    f[..f.len().min(5)].join("\n")
+                );
+                let m = &r.rule_mismatches;
+                assert!(m.is_empty(), "{est}: {}", m[..m.len().min(5)].join("\n"));
+            }
+        }
+        println!(
+            "{est}: {paths} paths, from the environment {env:?} (s = 0, 1, >= 2), {weights} renderer weights, worst relative difference {worst:.2e}"
+        );
+        assert!(env.iter().all(|&k| k > 100), "{env:?} of {paths}");
     }
 }
