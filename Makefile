@@ -23,7 +23,7 @@ check: build
 	$(MISLAB) check --suite regression --quiet
 
 ## Mutation testing (cargo-mutants, `cargo install cargo-mutants`) of the
-## transport, camera, lights, sampling and materials (2428 mutants), with the
+## transport, camera, lights, sampling and materials (3245 mutants on 2026-12-15), with the
 ## regression suite as the test (tests/it/regression.rs, the ignored test that
 ## runs `mislab check --suite regression`): in place, so that each mutant is
 ## an incremental rebuild of the release profile (it edits src/ while it
