@@ -247,3 +247,28 @@ fn loader_reads_constant_infinite_lights_and_refuses_maps() {
         assert!(e.contains(at) && e.contains(why), "{text}: {e}");
     }
 }
+
+/// The bounding sphere holds the lens (a light walk must be able to reach
+/// every lens point with density |cos θ|/(πr²)), also after the aperture
+/// is widened: `Scene::refit_environment`, which the `--aperture`
+/// override calls, grows it; the environment's power grows with r².
+#[test]
+fn bounding_sphere_holds_the_lens_after_refit() {
+    let mut s = scene();
+    let inside = |s: &Scene| {
+        let e = s.lights.env.as_ref().unwrap();
+        let c = &s.camera;
+        [c.right, -c.right, c.up, -c.up]
+            .iter()
+            .all(|&a| (c.position + a * c.lens_radius - e.center).length() <= e.radius)
+    };
+    assert!(inside(&s));
+    let (r0, p0) = (s.lights.env.as_ref().unwrap().radius, s.lights.total_power());
+    s.camera.lens_radius = 3.0;
+    assert!(!inside(&s), "the test needs a lens outside the old sphere");
+    s.refit_environment().unwrap();
+    assert!(inside(&s));
+    let r1 = s.lights.env.as_ref().unwrap().radius;
+    let ratio = (s.lights.total_power() / p0) as f64;
+    assert!(r1 > r0 && (ratio - (r1 as f64 / r0 as f64).powi(2)).abs() < 1e-4);
+}
