@@ -93,7 +93,12 @@ pub(super) fn walk(
         let uv = scene.uv_at(&h);
         let bsdf_at = scene.bsdf(prim.material, uv);
         let bsdf = &*bsdf_at;
-        let wo = (prev.p - sp.p).try_normalize().unwrap_or(-dir);
+        // from the environment's x_0 at infinity: exactly d
+        let wo = if at_infinity(scene, prev) {
+            -dir
+        } else {
+            (prev.p - sp.p).try_normalize().unwrap_or(-dir)
+        };
         let frame = Frame::from_normal(sp.ns);
         let wo_local = frame.to_local(wo);
         let p_cont = continuation(bsdf, wo_local);
