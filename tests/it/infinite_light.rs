@@ -215,11 +215,15 @@ fn loader_reads_constant_infinite_lights_and_refuses_maps() {
         s.lights.env.clone().expect("an environment light")
     };
     // rgb L and scale; the only light, with no area light needed
-    let e = env("Rotate 30 1 0 0\nLightSource \"infinite\" \"rgb L\" [ 0.5 1 2 ] \"float scale\" 2\n");
+    let e =
+        env("Rotate 30 1 0 0\nLightSource \"infinite\" \"rgb L\" [ 0.5 1 2 ] \"float scale\" 2\n");
     assert_eq!(e.radiance, Vec3::new(1.0, 2.0, 4.0));
     // default L (pbrt-v4's illuminant: 1 1 1) and illuminance E_v: L·E_v/π
     let e = env("LightSource \"infinite\" \"float illuminance\" 6.2831853\n");
-    assert!((e.radiance - Vec3::splat(2.0)).abs().max_element() < 1e-6, "{e:?}");
+    assert!(
+        (e.radiance - Vec3::splat(2.0)).abs().max_element() < 1e-6,
+        "{e:?}"
+    );
     let e = env("LightSource \"infinite\"\n");
     assert_eq!(e.radiance, Vec3::ONE);
     // two constant environments are one with the sum
@@ -235,10 +239,26 @@ fn loader_reads_constant_infinite_lights_and_refuses_maps() {
     assert!(s.lights.is_infinite(1) && !s.lights.is_infinite(0) && s.lights.hittable());
     // refused, naming file, line and column of the parameter
     for (text, at, why) in [
-        ("LightSource \"infinite\"\n  \"string filename\" \"sky.exr\"\n", "scene.pbrt:5:3", "filename"),
-        ("LightSource \"infinite\" \"point3 portal\" [ 0 0 0  1 0 0  1 1 0  0 1 0 ]\n", "scene.pbrt:4:", "portal"),
-        ("LightSource \"infinite\" \"blackbody L\" 5000\n", "scene.pbrt:4:", "only RGB"),
-        ("LightSource \"infinite\" \"rgb L\" [ -1 1 1 ]\n", "scene.pbrt:4:1", "non-negative"),
+        (
+            "LightSource \"infinite\"\n  \"string filename\" \"sky.exr\"\n",
+            "scene.pbrt:5:3",
+            "filename",
+        ),
+        (
+            "LightSource \"infinite\" \"point3 portal\" [ 0 0 0  1 0 0  1 1 0  0 1 0 ]\n",
+            "scene.pbrt:4:",
+            "portal",
+        ),
+        (
+            "LightSource \"infinite\" \"blackbody L\" 5000\n",
+            "scene.pbrt:4:",
+            "only RGB",
+        ),
+        (
+            "LightSource \"infinite\" \"rgb L\" [ -1 1 1 ]\n",
+            "scene.pbrt:4:1",
+            "non-negative",
+        ),
     ] {
         let e = match load_text("env-refused", &format!("{HEADER}{text}{SPHERE}")) {
             Ok(_) => panic!("{text}: expected an error"),
@@ -263,7 +283,10 @@ fn bounding_sphere_holds_the_lens_after_refit() {
             .all(|&a| (c.position + a * c.lens_radius - e.center).length() <= e.radius)
     };
     assert!(inside(&s));
-    let (r0, p0) = (s.lights.env.as_ref().unwrap().radius, s.lights.total_power());
+    let (r0, p0) = (
+        s.lights.env.as_ref().unwrap().radius,
+        s.lights.total_power(),
+    );
     s.camera.lens_radius = 3.0;
     assert!(!inside(&s), "the test needs a lens outside the old sphere");
     s.refit_environment().unwrap();

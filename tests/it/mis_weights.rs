@@ -11,8 +11,12 @@
 //! - with point and spot lights (delta positions) in the scene: the same,
 //!   and every path from them is flagged, has p←(z_0) = 0 and weight 0
 //!   for s = 0 (C_{−1,j}, which cannot produce it) under every rule;
+//! - with a constant environment light over open boxes: the same for the
+//!   paths from its vertex at infinity (escaped eye walks, NEE, light
+//!   walks from its disc), with the point and spot lights too;
 //! - negative controls: a deliberately wrong density (the lens density
-//!   doubled) is caught by the from-scratch comparison, and recursive
+//!   doubled, the environment's disc density halved) is caught by the
+//!   from-scratch comparison, and recursive
 //!   weights with a stale reverse density (`Defect::StaleReverseDensity`)
 //!   by the weight comparison.
 
@@ -189,7 +193,14 @@ fn random_scene_with(seed: u64, lens_radius: f32, delta_lights: bool, env: bool)
 }
 
 /// p→ and p← of every vertex of z, from the vertices alone.
-fn densities_from_scratch(scene: &Scene, z: &[Vertex], lens_factor: f64) -> (Vec<f64>, Vec<f64>) {
+/// `disc_factor` scales the environment's disc density 1/(πr²) (1: the
+/// true one; else a negative control).
+fn densities_from_scratch(
+    scene: &Scene,
+    z: &[Vertex],
+    lens_factor: f64,
+    disc_factor: f64,
+) -> (Vec<f64>, Vec<f64>) {
     let n = z.len();
     let mut fwd = vec![0.0; n];
     let mut rev = vec![0.0; n];
@@ -200,7 +211,7 @@ fn densities_from_scratch(scene: &Scene, z: &[Vertex], lens_factor: f64) -> (Vec
     // angle (`pdf_towards`)
     let env = scene.lights.env_of(light);
     fwd[1] = match env {
-        Some(e) => e.pdf_first_hit(z[1].ng, z[0].ng),
+        Some(e) => e.pdf_first_hit(z[1].ng, z[0].ng) * disc_factor,
         None => {
             let d01 = z[1].p - z[0].p;
             let w01 = d01.normalize();
@@ -259,6 +270,7 @@ struct Audit<'a> {
     scene: &'a Scene,
     rule: Option<Combination>,
     lens_factor: f64,
+    disc_factor: f64,
     r: Report,
 }
 
@@ -284,8 +296,9 @@ impl Sink for Audit<'_> {
         if scene.lights.is_infinite(z[0].light) {
             r.env_paths[s.min(2)] += 1;
             if d.delta_light() {
-                r.weight_failures
-                    .push(format!("environment path flagged as a delta-light path (n = {n})"));
+                r.weight_failures.push(format!(
+                    "environment path flagged as a delta-light path (n = {n})"
+                ));
             }
         }
         if delta_light {
@@ -302,7 +315,7 @@ impl Sink for Audit<'_> {
                 "area-light path flagged as a delta-light path (n = {n})"
             ));
         }
-        let (f2, r2) = densities_from_scratch(scene, z, self.lens_factor);
+        let (f2, r2) = densities_from_scratch(scene, z, self.lens_factor, self.disc_factor);
         for k in 0..n {
             for (a, b) in [(d[k].fwd, f2[k]), (d[k].rev, r2[k])] {
                 let rel = (a - b).abs() / a.abs().max(b.abs()).max(1e-30);
@@ -373,6 +386,17 @@ fn audit_scene(seed: u64, lens: f32, lens_factor: f64, est: &str, defect: Defect
 }
 
 fn audit_in(scene: Scene, seed: u64, lens_factor: f64, est: &str, defect: Defect) -> Report {
+    audit_full(scene, seed, lens_factor, 1.0, est, defect)
+}
+
+fn audit_full(
+    scene: Scene,
+    seed: u64,
+    lens_factor: f64,
+    disc_factor: f64,
+    est: &str,
+    defect: Defect,
+) -> Report {
     let est = Estimator::parse(est).unwrap();
     let mut plan = Plan::new(&scene, &est, 7, true);
     plan.audit = true;
@@ -381,6 +405,7 @@ fn audit_in(scene: Scene, seed: u64, lens_factor: f64, est: &str, defect: Defect
         scene: &scene,
         rule: plan.rule,
         lens_factor,
+        disc_factor,
         r: Report::default(),
     };
     let mut scratch = Scratch::default();
@@ -569,4 +594,23 @@ fn environment_light_keeps_densities_and_weights_exact() {
         );
         assert!(env.iter().all(|&k| k > 100), "{env:?} of {paths}");
     }
+}
+
+/// Negative control: a disc density 1/(2πr²) instead of 1/(πr²) for the
+/// first hit from the environment, in the from-scratch densities, is caught.
+#[test]
+fn negative_control_wrong_environment_disc_density_is_caught() {
+    let r = audit_full(
+        random_scene_with(0, 0.25, false, true),
+        0,
+        1.0,
+        0.5,
+        "balance",
+        Defect::None,
+    );
+    assert!(
+        r.density_mismatches > 100,
+        "a halved disc density went unnoticed: {}",
+        r.density_mismatches
+    );
 }
