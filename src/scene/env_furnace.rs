@@ -74,7 +74,7 @@ pub fn env_furnace_with(albedo: f32, radiance: Rgb, size: u32, lens_radius: f32)
     if !(radiance.min_element() >= 0.0 && radiance.max_element() > 0.0 && radiance.is_finite()) {
         bail!("env-furnace radiance must be non-negative, finite and not all zero");
     }
-    if size == 0 || size % 2 != 0 {
+    if size == 0 || !size.is_multiple_of(2) {
         bail!("env-furnace film size must be even, got {size}");
     }
     if !(0.0..0.5).contains(&lens_radius) {
