@@ -51,19 +51,28 @@ fn as_factor(c: f32) -> f32 {
 /// The coat and base lobes as a [`Sum`] (coat first): reflectance ρ of the
 /// base, coat roughness α (raised to [`COAT_MIN_ALPHA`]), coat index η.
 pub fn coated_diffuse(reflectance: Rgb, alpha: f32, eta: f32) -> Sum {
+    coated_diffuse_on(Box::new(coat(alpha, eta)), reflectance, eta)
+}
+
+/// The coat lobe alone: GGX reflection with the dielectric Fresnel of η
+/// (a [`Conductor`] with k = 0; building it tabulates its albedo, so a
+/// textured material builds it once and shares it, [`coated_diffuse_on`]).
+pub fn coat(alpha: f32, eta: f32) -> Conductor {
     assert!(
         eta.is_finite() && eta > 0.0,
         "coated diffuse: eta must be positive, got {eta}"
     );
-    let coat = Conductor::new(
+    Conductor::new(
         Microfacet::new(MicrofacetKind::Ggx, alpha.max(COAT_MIN_ALPHA)),
         Rgb::splat(eta),
         Rgb::ZERO,
-    );
-    Sum::new(vec![
-        Box::new(coat),
-        Box::new(CoatedBase::new(reflectance, eta)),
-    ])
+    )
+}
+
+/// The [`Sum`] of a given `coat` lobe (from [`coat`] with the same η) and
+/// the base of reflectance ρ under a coat of index η.
+pub fn coated_diffuse_on(coat: Box<dyn Bsdf>, reflectance: Rgb, eta: f32) -> Sum {
+    Sum::new(vec![coat, Box::new(CoatedBase::new(reflectance, eta))])
 }
 
 /// Ashikhmin–Shirley's coupled diffuse lobe under a coat of index η (see

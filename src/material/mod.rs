@@ -104,3 +104,33 @@ pub trait Bsdf: Send + Sync + std::fmt::Debug {
     /// Short name for listings ("diffuse", "phong", ...).
     fn name(&self) -> &'static str;
 }
+
+/// A shared BSDF is that BSDF: every method delegates, so a lobe built
+/// once (a conductor with its albedo table, say) can sit in many [`Sum`]s
+/// that are built per surface point (`scene::textured`).
+impl<B: Bsdf + ?Sized> Bsdf for std::sync::Arc<B> {
+    fn eval(&self, wo: Vec3, wi: Vec3, mode: Mode) -> Rgb {
+        (**self).eval(wo, wi, mode)
+    }
+    fn pdf(&self, wo: Vec3, wi: Vec3) -> f32 {
+        (**self).pdf(wo, wi)
+    }
+    fn sample(&self, wo: Vec3, uc: f32, u: Vec2, mode: Mode) -> Option<BsdfSample> {
+        (**self).sample(wo, uc, u, mode)
+    }
+    fn albedo(&self, wo: Vec3) -> Rgb {
+        (**self).albedo(wo)
+    }
+    fn is_delta(&self) -> bool {
+        (**self).is_delta()
+    }
+    fn class_at(&self, wo: Vec3, wi: Vec3) -> VertexClass {
+        (**self).class_at(wo, wi)
+    }
+    fn class_depends_on_directions(&self) -> bool {
+        (**self).class_depends_on_directions()
+    }
+    fn name(&self) -> &'static str {
+        (**self).name()
+    }
+}

@@ -7,7 +7,10 @@ pub mod builtin;
 pub mod env_furnace;
 pub mod pbrt;
 pub mod point_furnace;
+pub mod textured;
 pub mod zoo;
+
+pub use textured::{BsdfAt, TexturedKind, TexturedMaterial};
 
 use std::path::{Path, PathBuf};
 
@@ -18,7 +21,7 @@ use crate::camera::Camera;
 use crate::geometry::{shadow_ray, Bvh, Hit, Ray, Shape, SurfacePoint};
 use crate::light::{AreaLight, EnvLight, Lights, PointLight};
 use crate::material::texture::ImageTexture;
-use crate::material::{Bsdf, Diffuse};
+use crate::material::Bsdf;
 use crate::math::{Rgb, Vec2, Vec3};
 use crate::rng::{hash_key, hash_str};
 
@@ -188,47 +191,16 @@ pub struct Scene {
     pub warnings: Vec<String>,
     /// The analytic answer, when the scene has one (the furnace).
     pub analytic: Option<Furnace>,
-    /// Per material: the image texture of its diffuse reflectance, if any
-    /// (`materials[m]` is then a stand-in of the texture's mean; the BSDF
-    /// at a point is [`Scene::bsdf`]).
-    pub textures: Vec<Option<std::sync::Arc<ImageTexture>>>,
+    /// Per material: the image texture of its reflectance and the BSDF it
+    /// feeds, if any (`materials[m]` is then a stand-in of the texture's
+    /// mean; the BSDF at a point is [`Scene::bsdf`]).
+    pub textures: Vec<Option<TexturedMaterial>>,
     /// Per primitive: the (u, v) of its three vertices; empty when no
     /// material is textured (nothing looks them up).
     pub uvs: Vec<[Vec2; 3]>,
 }
 
-/// The BSDF at a surface point: the material's own, or a diffuse one with
-/// the texture's reflectance there.
-pub enum BsdfAt<'a> {
-    Shared(&'a (dyn Bsdf + 'static)),
-    Textured(Diffuse),
-}
-
-impl std::ops::Deref for BsdfAt<'_> {
-    type Target = dyn Bsdf;
-    #[inline]
-    fn deref(&self) -> &(dyn Bsdf + 'static) {
-        match self {
-            BsdfAt::Shared(b) => *b,
-            BsdfAt::Textured(d) => d,
-        }
-    }
-}
-
 impl Scene {
-    /// The BSDF of `material` at surface coordinates `uv` (only textured
-    /// materials depend on `uv`; their reflectance is clamped to [0, 1],
-    /// as pbrt-v4's diffuse material clamps its texture's value).
-    #[inline]
-    pub fn bsdf(&self, material: u32, uv: Vec2) -> BsdfAt<'_> {
-        match self.textures.get(material as usize) {
-            Some(Some(t)) => {
-                BsdfAt::Textured(Diffuse::new(t.lookup(uv).clamp(Rgb::ZERO, Rgb::ONE)))
-            }
-            _ => BsdfAt::Shared(self.materials[material as usize].as_ref()),
-        }
-    }
-
     /// The (u, v) at a hit: its primitive's vertex uvs blended with the
     /// hit's barycentrics (zero when the scene has no textures).
     #[inline]
@@ -341,7 +313,7 @@ pub struct SceneBuilder {
     env: Option<Rgb>,
     degenerate: usize,
     warnings: Vec<String>,
-    textures: Vec<Option<std::sync::Arc<ImageTexture>>>,
+    textures: Vec<Option<TexturedMaterial>>,
     uvs: Vec<[Vec2; 3]>,
 }
 
@@ -369,7 +341,19 @@ impl SceneBuilder {
 
     /// Adds a diffuse material whose reflectance is the image texture `t`.
     pub fn textured_material(&mut self, name: &str, t: std::sync::Arc<ImageTexture>) -> u32 {
-        let m = self.material(name, Box::new(Diffuse::new(t.mean())));
+        self.textured(
+            name,
+            TexturedMaterial {
+                texture: t,
+                kind: TexturedKind::Diffuse,
+            },
+        )
+    }
+
+    /// Adds a material whose reflectance is an image texture, of any
+    /// [`TexturedKind`].
+    pub fn textured(&mut self, name: &str, t: TexturedMaterial) -> u32 {
+        let m = self.material(name, t.stand_in());
         self.textures.resize(m as usize + 1, None);
         self.textures[m as usize] = Some(t);
         m

@@ -1,4 +1,4 @@
-//! Image textures for a diffuse reflectance (`Texture "spectrum"
+//! Image textures for a diffuse or coated-diffuse reflectance (`Texture "spectrum"
 //! "imagemap"`, `src/scene/pbrt/textures.rs`): decoding of a PNG (sRGB
 //! 8-bit, decoded to linear), an EXR and TGAs (uncompressed and RLE, both
 //! origins; linear by default, as pbrt-v4) written here, pbrt-v4's lookup
@@ -192,7 +192,10 @@ fn plymesh_uv_default_uv_and_refusals() {
         "{e}"
     );
     let e = err(&format!("{tex}Material \"conductor\" \"texture roughness\" \"t\" \"rgb eta\" [1 1 1] \"rgb k\" [1 1 1]\n{QUAD}"));
-    assert!(e.contains("only the reflectance of a diffuse"), "{e}");
+    assert!(
+        e.contains("only the reflectance of a diffuse or coateddiffuse"),
+        "{e}"
+    );
     let e = err(&format!(
         "Texture \"m\" \"spectrum\" \"imagemap\" \"string filename\" \"missing.png\"\n\
                           Material \"diffuse\" \"texture reflectance\" \"m\"\n{QUAD}"
@@ -211,10 +214,10 @@ fn plymesh_uv_default_uv_and_refusals() {
 
 /// The furnace-like check: a texture of constant value 0.5 renders
 /// bit-identically to `rgb reflectance` 0.5 (BDPT, balance heuristic,
-/// every strategy); one texel changed changes the image.
-#[test]
-fn constant_texture_renders_identically_to_constant_reflectance() {
-    let d = tmp("furnace");
+/// every strategy); one texel changed changes the image. `rest` are the
+/// material's other parameters.
+fn constant_texture_check(material: &str, rest: &str, name: &str) {
+    let d = tmp(name);
     let render_of = |s: &Scene| {
         let est = Estimator::parse("balance").unwrap();
         let out = render(s, &est, &RenderSettings::new(4, 5, 11), &|_| {});
@@ -223,18 +226,18 @@ fn constant_texture_renders_identically_to_constant_reflectance() {
     };
     let constant = scene(
         &d,
-        &format!("Material \"diffuse\" \"rgb reflectance\" [ 0.5 0.5 0.5 ]\n{QUAD}"),
+        &format!("Material \"{material}\" \"rgb reflectance\" [ 0.5 0.5 0.5 ] {rest}\n{QUAD}"),
     )
     .unwrap();
     let want = render_of(&constant);
     assert!(want.mean()[0] > 0.0);
-    let tex = |name: &str, texels: &[[f32; 3]]| {
-        write_exr_texels(&d.join(name), 2, 2, texels);
+    let tex = |file: &str, texels: &[[f32; 3]]| {
+        write_exr_texels(&d.join(file), 2, 2, texels);
         scene(
             &d,
             &format!(
-                "Texture \"t\" \"spectrum\" \"imagemap\" \"string filename\" \"{name}\"\n\
-                      Material \"diffuse\" \"texture reflectance\" \"t\"\n{QUAD}"
+                "Texture \"t\" \"spectrum\" \"imagemap\" \"string filename\" \"{file}\"\n\
+                      Material \"{material}\" \"texture reflectance\" \"t\" {rest}\n{QUAD}"
             ),
         )
         .unwrap()
@@ -243,16 +246,62 @@ fn constant_texture_renders_identically_to_constant_reflectance() {
     let got = render_of(&tex("c.exr", &half));
     assert!(
         got.data == want.data,
-        "constant texture differs from constant reflectance"
+        "{material}: constant texture differs from constant reflectance"
     );
     let mut one = half;
     one[0] = [0.9, 0.5, 0.5];
     let other = render_of(&tex("o.exr", &one));
     assert!(
         other.data != want.data,
-        "a changed texel did not change the image"
+        "{material}: a changed texel did not change the image"
     );
     assert!(other.mean()[0] > want.mean()[0]);
+}
+
+#[test]
+fn constant_texture_renders_identically_to_constant_reflectance() {
+    constant_texture_check("diffuse", "", "furnace");
+}
+
+/// The same for `coateddiffuse`'s two-lobe stand-in: the textured base
+/// reflectance gives the same BSDF (f, pdf, sampling) per vertex as the
+/// constant one; the coat's parameters stay constants, a texture on them
+/// is refused with the line, and the approximation warning is kept.
+#[test]
+fn coated_diffuse_takes_a_texture_reflectance() {
+    constant_texture_check(
+        "coateddiffuse",
+        "\"float roughness\" 0.2 \"float eta\" 1.4",
+        "coated",
+    );
+    let d = tmp("coated-refusals");
+    write_exr_texels(&d.join("t.exr"), 1, 1, &[[0.5, 0.5, 0.5]]);
+    let tex = "Texture \"t\" \"spectrum\" \"imagemap\" \"string filename\" \"t.exr\"\n";
+    let s = scene(
+        &d,
+        &format!("{tex}Material \"coateddiffuse\" \"texture reflectance\" \"t\"\n{QUAD}"),
+    )
+    .unwrap();
+    assert!(
+        s.warnings
+            .iter()
+            .any(|w| w.contains("scene.pbrt:9:1") && w.contains("coateddiffuse approximated")),
+        "{:?}",
+        s.warnings
+    );
+    match scene(
+        &d,
+        &format!("{tex}Material \"coateddiffuse\" \"texture roughness\" \"t\"\n{QUAD}"),
+    ) {
+        Ok(_) => panic!("a texture-valued coat roughness must be refused"),
+        Err(e) => {
+            let e = format!("{e:#}");
+            assert!(
+                e.contains("scene.pbrt:9:") && e.contains("texture roughness"),
+                "{e}"
+            );
+        }
+    }
 }
 
 /// A TGA header for a `w × h` image of type `ty`, `depth` bits, with the

@@ -488,7 +488,13 @@ impl Loader {
                     })?;
                     (kind.to_string(), ty.to_string())
                 };
-                let desc = match self.textured_material(&ty, p) {
+                let desc = match Loader::textured_material(
+                    &self.textures,
+                    &ty,
+                    p,
+                    &d.loc,
+                    &mut self.warnings,
+                ) {
                     Some(desc) => desc,
                     None => describe(&ty, p, &d.loc, &mut self.warnings)?,
                 };

@@ -49,12 +49,12 @@ use super::lexer::Loc;
 use super::parser::{Params, Values};
 use super::{named_spectra, spectral};
 use crate::material::coated_diffuse::{coated_diffuse, COAT_MIN_ALPHA};
-use crate::material::texture::ImageTexture;
 use crate::material::{
     Bsdf, Conductor, Dielectric, Diffuse, DiffuseTransmission, Microfacet, MicrofacetKind, Mirror,
     RoughDielectric,
 };
 use crate::math::Rgb;
+use crate::scene::TexturedMaterial;
 
 /// A validated material description.
 #[derive(Clone, Debug, PartialEq)]
@@ -85,9 +85,9 @@ pub enum MatDesc {
         alpha: f32,
         eta: f32,
     },
-    /// `diffuse` with an image-texture reflectance (`textures`); built by
-    /// `SceneBuilder::textured_material`.
-    TexturedDiffuse(std::sync::Arc<ImageTexture>),
+    /// `diffuse` or `coateddiffuse` with an image-texture reflectance
+    /// (`textures`); built by `SceneBuilder::textured`.
+    Textured(TexturedMaterial),
 }
 
 impl MatDesc {
@@ -111,7 +111,7 @@ impl MatDesc {
                 alpha,
                 eta,
             } => Box::new(coated_diffuse(reflectance, alpha, eta)),
-            MatDesc::TexturedDiffuse(ref t) => Box::new(Diffuse::new(t.mean())),
+            MatDesc::Textured(ref t) => t.stand_in(),
         }
     }
     /// Oriented materials (inside ≠ outside): the dielectrics.
@@ -405,6 +405,18 @@ fn coated_diffuse_desc(p: &Params, loc: &Loc, warnings: &mut Vec<String>) -> Res
     let r = p.rgb("reflectance")?.unwrap_or(Rgb::splat(0.5));
     let at = p.loc("reflectance").unwrap_or(loc);
     let reflectance = clamp_unit(r, at, "coateddiffuse reflectance", warnings)?;
+    let (alpha, eta) = coat(p, loc, warnings)?;
+    Ok(MatDesc::CoatedDiffuse {
+        reflectance,
+        alpha,
+        eta,
+    })
+}
+
+/// The coat of a `coateddiffuse` (constant or textured reflectance): its
+/// α (raised to [`COAT_MIN_ALPHA`]) and η, with the warning that the
+/// material is approximated.
+pub(super) fn coat(p: &Params, loc: &Loc, warnings: &mut Vec<String>) -> Result<(f32, f32)> {
     let eta = spectrum_or_float(p, "eta")?.unwrap_or(1.5);
     if !(eta as f32 > 0.0 && (eta as f32).is_finite()) {
         bail!("{loc}: coateddiffuse eta must be a positive number within f32 range, got {eta}");
@@ -426,11 +438,7 @@ fn coated_diffuse_desc(p: &Params, loc: &Loc, warnings: &mut Vec<String>) -> Res
             String::new()
         }
     ));
-    Ok(MatDesc::CoatedDiffuse {
-        reflectance,
-        alpha: alpha.max(COAT_MIN_ALPHA),
-        eta: eta as f32,
-    })
+    Ok((alpha.max(COAT_MIN_ALPHA), eta as f32))
 }
 
 /// A `float` parameter or a one-number `spectrum` (a constant); a tabulated

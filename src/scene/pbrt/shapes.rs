@@ -31,7 +31,7 @@ impl Loader {
         if e.index.is_none() {
             let name = e.name.clone();
             e.index = Some(match &desc {
-                MatDesc::TexturedDiffuse(t) => self.b.textured_material(&name, t.clone()),
+                MatDesc::Textured(t) => self.b.textured(&name, t.clone()),
                 d => self.b.material(&name, d.build()),
             });
         }
@@ -80,7 +80,7 @@ impl Loader {
                 let (mat, dielectric) = self.current_material(&d.loc)?;
                 if matches!(
                     self.materials[self.state.material].desc,
-                    Ok(MatDesc::TexturedDiffuse(_))
+                    Ok(MatDesc::Textured(_))
                 ) {
                     bail!("{}: a textured material on a sphere is not supported (mislab keeps no sphere object frame for pbrt's (phi, theta) texture coordinates); use a triangle mesh with uv", d.loc);
                 }

@@ -1,5 +1,6 @@
-//! `Texture` directives of the pbrt-v4 loader and the one material that
-//! may use a texture: `diffuse` with `"texture reflectance" "name"`.
+//! `Texture` directives of the pbrt-v4 loader and the materials that may
+//! use a texture: `diffuse` and `coateddiffuse` with `"texture
+//! reflectance" "name"` (the coat's roughness and η stay constants).
 //!
 //! - `Texture "name" "spectrum" "imagemap"`: `string filename` (.png,
 //!   .tga or .exr, resolved like every scene path), `string encoding`
@@ -16,8 +17,8 @@
 //!   per sample but has the same mean over a region (filtering averages
 //!   linear texels), so block means agree.
 //! - The looked-up reflectance is clamped to [0, 1] per channel, as
-//!   pbrt-v4's diffuse material clamps its texture's value
-//!   (`Scene::bsdf`).
+//!   pbrt-v4's diffuse and coated-diffuse materials clamp their texture's
+//!   value (`Scene::bsdf`).
 //! - Every other texture class or type (float textures, `checkerboard`,
 //!   `scale`, `mix`, other mappings, ...) is recorded as unsupported: an
 //!   error naming the texture's line when a material uses it.
@@ -37,10 +38,11 @@ use anyhow::{bail, Result};
 
 use super::build::Loader;
 use super::lexer::Loc;
-use super::materials::MatDesc;
+use super::materials::{coat, MatDesc};
 use super::parser::{Directive, Params};
 use super::resolve_scene_path;
 use crate::material::texture::{Encoding, ImageTexture, UvMapping, Wrap};
+use crate::scene::{TexturedKind, TexturedMaterial};
 
 /// A named texture: loaded, or why it cannot be used.
 pub(super) type TextureEntry = std::result::Result<Arc<ImageTexture>, String>;
@@ -137,14 +139,17 @@ impl Loader {
 
     /// The description of a material whose `reflectance` is a texture:
     /// None when it has none (the ordinary path, `describe`), else the
-    /// textured diffuse material or why it cannot be used.
+    /// textured `diffuse` or `coateddiffuse` material or why it cannot be
+    /// used (a `coateddiffuse` also gets its approximation warning).
     pub(super) fn textured_material(
-        &self,
+        textures: &std::collections::HashMap<String, TextureEntry>,
         ty: &str,
         p: &Params,
+        loc: &Loc,
+        warnings: &mut Vec<String>,
     ) -> Option<std::result::Result<MatDesc, String>> {
         let t = p.0.iter().find(|q| q.ty == "texture")?;
-        let textured_reflectance = ty == "diffuse"
+        let textured_reflectance = matches!(ty, "diffuse" | "coateddiffuse")
             && t.name == "reflectance"
             && !p.has("displacement")
             && !p.has("normalmap")
@@ -152,7 +157,7 @@ impl Loader {
         if !textured_reflectance {
             p.mark_all_used();
             return Some(Err(format!(
-                "{}: texture-valued \"{}\" is not supported (only the reflectance of a diffuse material may be a texture, without displacement or normal map)",
+                "{}: texture-valued \"{}\" is not supported (only the reflectance of a diffuse or coateddiffuse material may be a texture, without displacement or normal map)",
                 t.loc,
                 t.decl()
             )));
@@ -162,10 +167,21 @@ impl Loader {
             Ok(None) => unreachable!("found above"),
             Err(e) => return Some(Err(format!("{e}"))),
         };
-        Some(match self.textures.get(name) {
+        let kind = if ty == "coateddiffuse" {
+            match coat(p, loc, warnings) {
+                Ok((alpha, eta)) => TexturedKind::coated_diffuse(alpha, eta),
+                Err(e) => return Some(Err(format!("{e:#}"))),
+            }
+        } else {
+            TexturedKind::Diffuse
+        };
+        Some(match textures.get(name) {
             None => Err(format!("{}: unknown texture \"{name}\"", t.loc)),
             Some(Err(msg)) => Err(msg.clone()),
-            Some(Ok(tex)) => Ok(MatDesc::TexturedDiffuse(tex.clone())),
+            Some(Ok(tex)) => Ok(MatDesc::Textured(TexturedMaterial {
+                texture: tex.clone(),
+                kind,
+            })),
         })
     }
 }
