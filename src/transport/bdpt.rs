@@ -53,6 +53,20 @@ struct Densities {
     pixel: u32,
 }
 
+/// Which strategies of a pixel sample `sample_pixel_part` evaluates.
+#[derive(Clone, Copy, PartialEq, Eq, Debug)]
+pub enum Part {
+    /// Every needed strategy (`sample_pixel`).
+    All,
+    /// Only the splatted strategies C[i,0] and C[i,−1]: the light walk and
+    /// y_0, no eye walk. Its rays are the light walk's and C[i,0]'s.
+    Splats,
+    /// Every strategy but the splatted ones: both walks (the light walk
+    /// again, the same vertices from the same random numbers, its rays not
+    /// counted: `Splats` counted them).
+    Rest,
+}
+
 /// One pixel sample: both walks and all needed strategies. Returns the
 /// number of rays traced.
 pub fn sample_pixel(
@@ -62,6 +76,23 @@ pub fn sample_pixel(
     py: u32,
     sc: &mut Scratch,
     sink: &mut impl Sink,
+) -> u64 {
+    sample_pixel_part(plan, sampler, px, py, sc, sink, Part::All)
+}
+
+/// `sample_pixel` restricted to `part`. The light walk comes first and
+/// consumes the same random numbers in every part, and y_0 is sampled
+/// right after it, so `Splats` and `Rest` together make exactly the
+/// contributions of `All` (with the splats in the same order), and their
+/// rays add up to its rays.
+pub fn sample_pixel_part(
+    plan: &Plan,
+    sampler: &mut Sampler,
+    px: u32,
+    py: u32,
+    sc: &mut Scratch,
+    sink: &mut impl Sink,
+    part: Part,
 ) -> u64 {
     let scene = plan.scene;
     let camera = &scene.camera;
@@ -111,7 +142,10 @@ pub fn sample_pixel(
                     divide_by_rr: plan.divides_by_continuation(),
                     ratio_sums: plan.heuristic.map(|h| (h, true)),
                 };
-                rays += walk(scene, sampler, &mut sc.light, hits, dir, beta, &spec);
+                let walk_rays = walk(scene, sampler, &mut sc.light, hits, dir, beta, &spec);
+                if part != Part::Rest {
+                    rays += walk_rays;
+                }
             }
         }
     }
@@ -142,7 +176,7 @@ pub fn sample_pixel(
             ratio_sum: 0.0,
             uv: Vec2::ZERO,
         });
-        if plan.eye_len > 1 {
+        if plan.eye_len > 1 && part != Part::Splats {
             let spec = WalkSpec {
                 mode: Mode::Radiance,
                 max_len: plan.eye_len,
@@ -160,15 +194,22 @@ pub fn sample_pixel(
         }
     }
     // C_{i,−1}: the light walk crossed the lens.
-    for h in 0..sc.lens_hits.len() {
+    let lens_hits = if part == Part::Rest {
+        0
+    } else {
+        sc.lens_hits.len()
+    };
+    for h in 0..lens_hits {
         let hit = sc.lens_hits[h];
         if plan.needs(Strategy::new(hit.i as i32, -1)) {
             light_hits_lens(plan, sc, hit, sink);
         }
     }
     // C_{i,j}, i, j ≥ 0: one deterministic edge x_i — y_j.
+    // (`Splats`: the eye subpath is y_0 alone; `Rest`: from y_1 on.)
+    let j0 = usize::from(part == Part::Rest);
     for i in 0..sc.light.len() {
-        for j in 0..sc.eye.len() {
+        for j in j0..sc.eye.len() {
             if plan.needs(Strategy::new(i as i32, j as i32)) {
                 rays += connect(plan, sc, i, j, sink);
             }

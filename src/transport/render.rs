@@ -18,7 +18,9 @@
 //! after the pass every tile gathers, in parallel with the others, the
 //! sums and splats the pass sent it, visiting the source tiles in tile
 //! order: every pixel receives its additions in the same order at any
-//! thread count, so the result is bit-identical.
+//! thread count, so the result is bit-identical. The pyramid renders
+//! tile-major (`tile_major`) with the same order per pixel, hence the
+//! same bits.
 
 use rayon::prelude::*;
 
@@ -30,13 +32,14 @@ use crate::scene::Scene;
 
 #[cfg(feature = "negative-controls")]
 use super::bdpt::Defect;
-use super::bdpt::{sample_pixel, Plan, Scratch, Sink};
+use super::bdpt::{sample_pixel_part, Part, Plan, Scratch, Sink};
 use super::pilot::{self, PilotTables};
 use super::strategy::Strategy;
 use super::Estimator;
 
 mod classes;
 mod pyramid;
+mod tile_major;
 use classes::{ClassFilm, ClassSplat};
 use pyramid::{add_term, add_value, scaled, written_zeros, PyrSum, PyramidFilm, NO_SLOT};
 
@@ -126,6 +129,7 @@ pub fn pyramid_strategies(max_vertices: u32) -> Vec<Strategy> {
 /// is added (the same product, so the same bits), and with the pyramid
 /// these splats also carry the film's splats (24 bytes per splat instead
 /// of 32 + 16).
+#[derive(Clone, Copy)]
 struct PyrSplat {
     value: Rgb,
     weight: f32,
@@ -135,6 +139,7 @@ struct PyrSplat {
 
 /// A light-side strategy's second-moment term (`Sink::second_moment`):
 /// slot, pixel within the destination tile, term.
+#[derive(Clone, Copy)]
 struct OracleSplat {
     slot: u16,
     pixel: u32,
@@ -193,7 +198,9 @@ struct TileSink<'a> {
     /// Pixels per (full) tile: a splat to pixel p goes to tile
     /// p / tile_pixels.
     tile_pixels: usize,
-    /// The tile's pyramid sums (empty without the pyramid) and the slots.
+    /// With the pyramid: the tile's pyramid sums (empty in a `Part::Splats`
+    /// pass, which only splats) and the slots.
+    pyramid_on: bool,
     pyramid: &'a mut [PyrSum],
     slot_of: &'a [u16],
     slots: usize,
@@ -256,7 +263,7 @@ impl Sink for TileSink<'_> {
             self.acc.nonfinite += 1;
             return;
         }
-        debug_assert!(self.pyramid.is_empty());
+        debug_assert!(!self.pyramid_on);
         if weighted == Rgb::ZERO {
             return;
         }
@@ -283,7 +290,7 @@ impl Sink for TileSink<'_> {
             let p = p as usize;
             (p / self.tile_pixels, (p % self.tile_pixels) as u32)
         });
-        if !self.pyramid.is_empty() {
+        if self.pyramid_on {
             let slot = self.slot_of[st.index()];
             let v = [value, weighted];
             match dest {
@@ -406,6 +413,7 @@ struct RenderContext<'a> {
     slots: usize,
     stride: usize,
     classes: usize,
+    pyramid_on: bool,
 }
 
 impl RenderContext<'_> {
@@ -413,7 +421,14 @@ impl RenderContext<'_> {
     /// `work` and `pyramid` (the tile's pyramid sums), splats bucketed by
     /// destination. Not inlined, so that profiles name it.
     #[inline(never)]
-    fn render_tile(&self, pass: u32, t: usize, work: &mut TileWork, pyramid: &mut [PyrSum]) {
+    fn render_tile(
+        &self,
+        pass: u32,
+        t: usize,
+        work: &mut TileWork,
+        pyramid: &mut [PyrSum],
+        part: Part,
+    ) {
         let (w, h) = (self.w, self.h);
         let t = t as u32;
         let (y0, y1) = (t * TILE_ROWS, ((t + 1) * TILE_ROWS).min(h));
@@ -435,13 +450,15 @@ impl RenderContext<'_> {
                     acc: &mut *acc,
                     own_index,
                     tile_pixels: (TILE_ROWS * w) as usize,
+                    pyramid_on: self.pyramid_on,
                     pyramid: &mut *pyramid,
                     slot_of: self.slot_of,
                     slots: self.slots,
                     stride: self.stride,
                     classes: self.classes,
                 };
-                acc.rays += sample_pixel(self.plan, &mut sampler, px, py, scratch, &mut sink);
+                acc.rays +=
+                    sample_pixel_part(self.plan, &mut sampler, px, py, scratch, &mut sink, part);
             }
         }
     }
@@ -458,9 +475,20 @@ pub fn render(
     settings: &RenderSettings,
     progress: &(dyn Fn(u32) + Sync),
 ) -> RenderOutput {
+    render_with(scene, estimator, settings, progress, false)
+}
+
+/// `render`; `pass_major_only`: the pyramid too in the pass-major loop
+/// (tests: `tile_major` gives its bits).
+fn render_with(
+    scene: &Scene,
+    estimator: &Estimator,
+    settings: &RenderSettings,
+    progress: &(dyn Fn(u32) + Sync),
+    pass_major_only: bool,
+) -> RenderOutput {
     let cam = &scene.camera;
     let (w, h) = (cam.width, cam.height);
-    let npix = cam.pixel_count();
     let start = std::time::Instant::now();
     // The pilot first: its time is the estimator's.
     let tables = pilot::needs_pilot(estimator.rule()).then(|| {
@@ -490,25 +518,85 @@ pub fn render(
     } else {
         Vec::new()
     };
-    let mut film = written_zeros(npix, [0.0f64; 3]);
-    let (mut nonfinite, mut rays) = (0u64, 0u64);
-    let mut snapshots = Vec::new();
-    let ntiles = h.div_ceil(TILE_ROWS) as usize;
-    let tile_pixels = (TILE_ROWS * w) as usize;
-    let mut pyr = PyramidFilm::new(&plan, &strategies, w, h, plan.oracle);
-    let (slots, stride) = (pyr.slots, pyr.stride);
-    let mut class_film = ClassFilm::new(npix, plan.classes.map_or(0, |c| c.count()));
+    let classes = plan.classes.map_or(0, |c| c.count());
+    let layout = PyramidFilm::layout(&plan, &strategies, plan.oracle);
     let ctx = RenderContext {
         plan: &plan,
         seed: settings.seed,
         w,
         h,
-        ntiles,
-        slot_of: &pyr.slot_of.clone(),
-        slots,
-        stride,
-        classes: class_film.classes,
+        ntiles: h.div_ceil(TILE_ROWS) as usize,
+        slot_of: &layout.slot_of,
+        slots: layout.slots,
+        stride: layout.stride,
+        classes,
+        pyramid_on: settings.pyramid,
     };
+    // The pyramid renders tile-major (`tile_major`), path classes aside.
+    let mut out = if settings.pyramid && classes == 0 && !pass_major_only {
+        tile_major::render(&ctx, &strategies, settings, start, progress)
+    } else {
+        pass_major(&ctx, &strategies, settings, start, progress)
+    };
+    let mut notes = estimator.coverage_notes(
+        cam.is_pinhole(),
+        scene.has_delta_material(),
+        settings.max_vertices,
+    );
+    if let Some(t) = &tables {
+        out.nonfinite += t.nonfinite;
+    }
+    if out.nonfinite > 0 {
+        notes.push(format!(
+            "{} NaN/Inf contributions were dropped: this is a bug, please report it",
+            out.nonfinite
+        ));
+    }
+    RenderOutput {
+        image: out.image,
+        pyramid: out.pyramid,
+        oracle: out.oracle,
+        nonfinite: out.nonfinite,
+        notes,
+        rays: out.rays,
+        snapshots: out.snapshots,
+        classes: out.classes,
+        pilot: tables,
+    }
+}
+
+/// What a render loop produces (`RenderOutput` without the notes and the
+/// pilot).
+struct Rendered {
+    image: Image,
+    pyramid: Vec<(String, Image, Image)>,
+    oracle: Vec<Image>,
+    nonfinite: u64,
+    rays: u64,
+    snapshots: Vec<(u32, Image, f64)>,
+    classes: Vec<Image>,
+}
+
+/// The pass-major loop: every pass renders every tile, then every tile
+/// gathers what the pass sent it. With the pyramid (and path classes) its
+/// sums are full-frame (`PyramidFilm`).
+fn pass_major(
+    ctx: &RenderContext,
+    strategies: &[Strategy],
+    settings: &RenderSettings,
+    start: std::time::Instant,
+    progress: &(dyn Fn(u32) + Sync),
+) -> Rendered {
+    let (w, h) = (ctx.w, ctx.h);
+    let npix = (w * h) as usize;
+    let mut film = written_zeros(npix, [0.0f64; 3]);
+    let (mut nonfinite, mut rays) = (0u64, 0u64);
+    let mut snapshots = Vec::new();
+    let ntiles = ctx.ntiles;
+    let tile_pixels = (TILE_ROWS * w) as usize;
+    let mut pyr = PyramidFilm::new(ctx.plan, strategies, w, h, ctx.plan.oracle);
+    let (slots, stride) = (pyr.slots, pyr.stride);
+    let mut class_film = ClassFilm::new(npix, ctx.classes);
     let mut works: Vec<TileWork> = (0..ntiles).map(|_| TileWork::default()).collect();
 
     for pass in 0..settings.spp {
@@ -522,7 +610,7 @@ pub fn render(
             .zip(pyr.tiles.par_iter_mut())
             .enumerate()
             .with_max_len(1)
-            .for_each(|(t, (work, pyramid))| ctx.render_tile(pass, t, work, pyramid));
+            .for_each(|(t, (work, pyramid))| ctx.render_tile(pass, t, work, pyramid, Part::All));
         film.par_chunks_mut(tile_pixels)
             .zip(pyr.tiles.par_iter_mut())
             .enumerate()
@@ -546,30 +634,15 @@ pub fn render(
     drop(works);
 
     let scale = 1.0 / settings.spp.max(1) as f64;
-    let (pyramid, oracle) = pyr.into_images(&strategies, w, h, scale);
-    let mut notes = estimator.coverage_notes(
-        cam.is_pinhole(),
-        scene.has_delta_material(),
-        settings.max_vertices,
-    );
-    if let Some(t) = &tables {
-        nonfinite += t.nonfinite;
-    }
-    if nonfinite > 0 {
-        notes.push(format!(
-            "{nonfinite} NaN/Inf contributions were dropped: this is a bug, please report it"
-        ));
-    }
-    RenderOutput {
+    let (pyramid, oracle) = pyr.into_images(strategies, w, h, scale);
+    Rendered {
         image: to_image(w, h, &film, scale),
         pyramid,
         oracle,
         nonfinite,
-        notes,
         rays,
         snapshots,
         classes: class_film.images(w, h, scale),
-        pilot: tables,
     }
 }
 
@@ -605,6 +678,45 @@ mod tests {
             assert_eq!(a.snapshots[1].1, a.image);
             assert_ne!(a.snapshots[0].1, a.image);
         }
+    }
+
+    /// The tile-major pyramid (`tile_major`) against the pass-major loop:
+    /// the same bits for the image, every strategy, the oracle and the
+    /// snapshots, with the splatted C[i,0] and, with a lens, C[i,−1].
+    #[test]
+    fn tile_major_pyramid_has_the_bits_of_the_pass_major_loop() {
+        // The mirror spheres and the small bright light spread the
+        // contributions over enough binades for the f64 sums to round, so
+        // that an addition out of order shows (not so in the furnace).
+        let mut scene = crate::scene::builtin::builtin("smallvcm-mirror").unwrap();
+        scene.camera = scene.camera.with_resolution(16, 13);
+        scene.camera.lens_radius = 0.2;
+        let mut st = RenderSettings::new(6, 9, 5);
+        st.snapshots = vec![2, 1, 7];
+        st.pyramid = true;
+        st.oracle = true;
+        let est = Estimator::parse("balance").unwrap();
+        let a = render_with(&scene, &est, &st, &|_| {}, false);
+        let b = render_with(&scene, &est, &st, &|_| {}, true);
+        assert_eq!(a.image, b.image);
+        assert_eq!((a.rays, a.nonfinite), (b.rays, b.nonfinite));
+        assert_eq!(a.pyramid, b.pyramid);
+        assert_eq!(a.oracle, b.oracle);
+        let snaps = |o: &RenderOutput| -> Vec<(u32, Image)> {
+            o.snapshots.iter().map(|s| (s.0, s.1.clone())).collect()
+        };
+        assert_eq!(snaps(&a), snaps(&b));
+        assert_eq!(a.snapshots.len(), 2);
+        // Not vacuous: splats of both kinds and oracle terms arrived.
+        let nonzero = |img: &Image| img.data.iter().any(|p| p[0] != 0.0);
+        let any = |j: &str| {
+            (a.pyramid.iter().zip(&a.oracle))
+                .filter(|(p, _)| p.0.ends_with(j))
+                .any(|(p, m2)| nonzero(&p.1) && nonzero(m2))
+        };
+        assert!(any(",-1]") && any(",0]") && any(",1]"));
+        let plain = render(&scene, &est, &RenderSettings::new(6, 9, 5), &|_| {});
+        assert_eq!(plain.image, a.image);
     }
 
     #[test]

@@ -3,10 +3,12 @@
 //! row tile of the render, and their conversion to images.
 //!
 //! The sums are f64 ([`PyrSum`], 24 bytes per accumulator: 48 bytes per
-//! pixel per strategy, 72 with the oracle). f32 sums would halve that
-//! (balance+pyramid at 512², 11 vertices: 847 → 439 MB peak), but their
-//! rounding shows: the zero-variance strategies of `tests/it/furnace.rs`
-//! then miss their closed form by 1e-9 at t ≈ 12.
+//! pixel per strategy, 72 with the oracle). f32 sums would halve that, but
+//! their rounding shows: the zero-variance strategies of
+//! `tests/it/furnace.rs` then miss their closed form by 1e-9 at t ≈ 12.
+//! The tile-major render (`tile_major`) keeps them only for the tiles in
+//! flight; `PyramidFilm::new` (full frame) is for the pass-major loop,
+//! with path classes.
 
 use rayon::prelude::*;
 
@@ -52,8 +54,8 @@ pub(super) fn add_term(acc: &mut PyrSum, v: [f64; 3]) {
 pub(super) const NO_SLOT: u16 = u16::MAX;
 
 impl PyramidFilm {
-    /// Sums for the tiles of `TILE_ROWS` rows of a `w` × `h` image.
-    pub(super) fn new(plan: &Plan, strategies: &[Strategy], w: u32, h: u32, oracle: bool) -> Self {
+    /// The slots and the stride, no sums yet (`tiles` empty).
+    pub(super) fn layout(plan: &Plan, strategies: &[Strategy], oracle: bool) -> Self {
         let stride = if oracle { 3 } else { 2 };
         let mut slots = 0;
         let slot_of = strategies
@@ -67,57 +69,74 @@ impl PyramidFilm {
                 }
             })
             .collect();
-        let tiles = (0..h.div_ceil(TILE_ROWS))
-            .into_par_iter()
-            .with_max_len(1)
-            .map(|t| {
-                let rows = (h - t * TILE_ROWS).min(TILE_ROWS);
-                let len = if strategies.is_empty() {
-                    0
-                } else {
-                    (rows * w) as usize * slots * stride
-                };
-                written_zeros(len, [0.0f64; 3])
-            })
-            .collect();
         PyramidFilm {
             slot_of,
             slots,
             stride,
-            tiles,
+            tiles: Vec::new(),
         }
     }
 
-    /// Converts to (name, unweighted, weighted) images and the oracle
-    /// images (empty without the oracle), tiles in parallel, freeing each
-    /// tile's sums once copied (the peak memory stays that of the sums and
-    /// the images).
-    pub(super) fn into_images(
-        self,
+    /// Pixels × slots × stride: the length of the sums of a tile of
+    /// `pixels` pixels.
+    pub(super) fn tile_len(&self, pixels: usize) -> usize {
+        pixels * self.slots * self.stride
+    }
+
+    /// Sums for the tiles of `TILE_ROWS` rows of a `w` × `h` image.
+    pub(super) fn new(plan: &Plan, strategies: &[Strategy], w: u32, h: u32, oracle: bool) -> Self {
+        let mut film = Self::layout(plan, strategies, oracle);
+        film.tiles = (0..h.div_ceil(TILE_ROWS))
+            .into_par_iter()
+            .with_max_len(1)
+            .map(|t| {
+                let rows = (h - t * TILE_ROWS).min(TILE_ROWS);
+                written_zeros(film.tile_len((rows * w) as usize), [0.0f64; 3])
+            })
+            .collect();
+        film
+    }
+
+    /// The pyramid's (name, unweighted, weighted) images and the oracle
+    /// images (empty without the oracle), all zero: allocated, not yet
+    /// touched, so that a strategy without a slot costs no memory.
+    pub(super) fn images(
+        &self,
         strategies: &[Strategy],
         w: u32,
         h: u32,
-        scale: f64,
     ) -> (Vec<(String, Image, Image)>, Vec<Image>) {
-        let mut imgs: Vec<(String, Image, Image)> = strategies
+        let imgs = strategies
             .iter()
             .map(|st| (st.to_string(), Image::new(w, h), Image::new(w, h)))
             .collect();
-        let oracle = self.stride == 3;
-        let mut m2: Vec<Image> = if oracle {
+        let m2 = if self.stride == 3 {
             strategies.iter().map(|_| Image::new(w, h)).collect()
         } else {
             Vec::new()
         };
-        let tile_pixels = (TILE_ROWS * w) as usize;
-        let used: Vec<usize> = (self.slot_of.iter())
+        (imgs, m2)
+    }
+
+    /// The slots in strategy order (those that have one).
+    pub(super) fn used(&self) -> Vec<usize> {
+        (self.slot_of.iter())
             .filter(|&&slot| slot != NO_SLOT)
             .map(|&slot| slot as usize)
-            .collect();
-        // For each tile, its rows of every used strategy's images, one per
-        // accumulator k (unweighted, weighted, oracle).
-        let mut rows: Vec<Vec<Vec<&mut [[f32; 3]]>>> =
-            (0..self.tiles.len()).map(|_| Vec::new()).collect();
+            .collect()
+    }
+
+    /// For each tile of `TILE_ROWS` rows, its rows of every used
+    /// strategy's images (in `used` order), one per accumulator k
+    /// (unweighted, weighted, oracle): what `convert_tile` writes.
+    pub(super) fn tile_rows<'a>(
+        &self,
+        imgs: &'a mut [(String, Image, Image)],
+        m2: &'a mut [Image],
+        tile_pixels: usize,
+        ntiles: usize,
+    ) -> Vec<TileRows<'a>> {
+        let mut rows: Vec<TileRows> = (0..ntiles).map(|_| Vec::new()).collect();
         let mut m2s = m2.iter_mut().map(Some).collect::<Vec<_>>();
         m2s.resize_with(imgs.len(), || None);
         for (k, ((_, u, wt), m)) in imgs.iter_mut().zip(m2s).enumerate() {
@@ -133,6 +152,24 @@ impl PyramidFilm {
                 row.push(chunks.iter_mut().map(|c| c.next().unwrap()).collect());
             }
         }
+        rows
+    }
+
+    /// Converts to (name, unweighted, weighted) images and the oracle
+    /// images (empty without the oracle), tiles in parallel, freeing each
+    /// tile's sums once copied (the peak memory stays that of the sums and
+    /// the images).
+    pub(super) fn into_images(
+        self,
+        strategies: &[Strategy],
+        w: u32,
+        h: u32,
+        scale: f64,
+    ) -> (Vec<(String, Image, Image)>, Vec<Image>) {
+        let (mut imgs, mut m2) = self.images(strategies, w, h);
+        let used = self.used();
+        let tile_pixels = (TILE_ROWS * w) as usize;
+        let rows = self.tile_rows(&mut imgs, &mut m2, tile_pixels, self.tiles.len());
         let (slots, stride) = (self.slots.max(1), self.stride);
         rows.into_par_iter()
             .zip(self.tiles.into_par_iter())
@@ -142,11 +179,15 @@ impl PyramidFilm {
     }
 }
 
+/// One tile's rows of the pyramid images: per used slot, one row per
+/// accumulator.
+pub(super) type TileRows<'a> = Vec<Vec<&'a mut [[f32; 3]]>>;
+
 /// Copies one tile's pyramid sums, scaled, into its rows of the images
 /// (`out`: per slot of `used`, one row per accumulator). Not inlined, so
 /// that profiles name it.
 #[inline(never)]
-fn convert_tile(
+pub(super) fn convert_tile(
     out: &mut [Vec<&mut [[f32; 3]]>],
     sums: &[PyrSum],
     used: &[usize],
