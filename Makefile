@@ -23,14 +23,14 @@ check: build
 	$(MISLAB) check --suite regression --quiet
 
 ## Mutation testing (cargo-mutants, `cargo install cargo-mutants`) of the
-## transport, camera, lights, sampling and materials (2428 mutants), with the
+## transport, camera, lights, sampling and materials (3245 mutants on 2026-12-15), with the
 ## regression suite as the test (tests/it/regression.rs, the ignored test that
 ## runs `mislab check --suite regression`): in place, so that each mutant is
 ## an incremental rebuild of the release profile (it edits src/ while it
 ## runs: commit first), a timeout per mutant. Results in target/mutants/.
 ## Days in full on 2 cores; MUTANTS_ARGS narrows it, e.g.
 ## MUTANTS_ARGS="-f src/camera.rs --re importance" or "--shard 0/50".
-MUTANTS_FILES := -f 'src/transport/**' -f src/camera.rs -f src/light.rs -f src/sampling.rs -f 'src/material/**'
+MUTANTS_FILES := -f 'src/transport/**' -f src/camera.rs -f src/light.rs -f 'src/light/**' -f src/sampling.rs -f 'src/material/**'
 MUTANTS_ARGS ?= $(MUTANTS_FILES)
 mutants:
 	$(CARGO) mutants --in-place --no-shuffle --profile release --timeout 900 --build-timeout 1800 \

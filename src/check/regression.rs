@@ -9,7 +9,11 @@
 //! - `veach-mis`: glossy plates and four lights of very different power;
 //! - `cornell`: the Cornell box (diffuse, one area light);
 //! - `mirror-caustic`: delta materials (tests 1 and 3 only; strategies
-//!   cover different paths, so test 2 does not apply).
+//!   cover different paths, so test 2 does not apply);
+//! - `material-zoo`: the materials the others lack (GGX and Beckmann
+//!   conductors, rough glass, diffuse transmission, a `Sum`, a texture),
+//!   added when a mutation-testing sample showed that no scene of the
+//!   suite evaluated a rough conductor's pdf or Fresnel term.
 //!
 //! Besides each experiment's check, the suite states its power: for every
 //! strategy the best (smallest) detectable bias over the suite
@@ -24,7 +28,7 @@ use crate::experiment::Spec;
 use crate::transport::render::pyramid_strategies;
 
 /// The suite's specs: (file name, text).
-pub const REGRESSION: [(&str, &str); 4] = [
+pub const REGRESSION: [(&str, &str); 5] = [
     (
         "furnace.json",
         include_str!("../../experiments/regression/furnace.json"),
@@ -40,6 +44,10 @@ pub const REGRESSION: [(&str, &str); 4] = [
     (
         "mirror-caustic.json",
         include_str!("../../experiments/regression/mirror-caustic.json"),
+    ),
+    (
+        "material-zoo.json",
+        include_str!("../../experiments/regression/material-zoo.json"),
     ),
 ];
 
@@ -156,7 +164,8 @@ mod tests {
     #[test]
     fn specs_parse_and_best_takes_the_smallest() {
         let s = specs("regression").unwrap();
-        assert_eq!(s.len(), 4);
+        assert_eq!(s.len(), REGRESSION.len());
+        assert!(s.iter().any(|x| x.scene == "material-zoo"));
         assert!(specs("nope").is_err());
         let det = |name: &str, mdb: Option<f64>| Detectable {
             name: name.into(),

@@ -77,6 +77,11 @@ pub struct BenchArgs {
     /// every binary gets its own rows and ratios.
     #[arg(long)]
     pub smallvcm: Vec<std::path::PathBuf>,
+    /// The `+pyramid` renders' memory budget in MB (`render
+    /// --pyramid-memory`): 0 renders tile-major whenever that is estimated
+    /// smaller, a large value always pass-major.
+    #[arg(long, value_name = "MB")]
+    pub pyramid_memory: Option<u64>,
     /// `rays`: the BVH alone on rays from a file (`cli::rays`).
     #[command(subcommand)]
     pub mode: Option<super::rays::BenchMode>,
@@ -217,6 +222,9 @@ fn run_one(args: &BenchArgs) -> Result<Measurement> {
         .apply(&mut scene, Source::Cli)?;
     let mut settings = RenderSettings::new(effective.spp, effective.max_vertices, args.seed);
     settings.pyramid = pyramid;
+    if let Some(mb) = args.pyramid_memory {
+        settings.pyramid_memory = mb.saturating_mul(1 << 20);
+    }
     let pool = thread_pool(Some(threads), Source::Cli)?;
     let cpu0 = cpu_seconds();
     let start = Instant::now();
@@ -321,6 +329,10 @@ fn spawn_one(args: &BenchArgs, entry: &str, threads: usize) -> Result<Measuremen
         .args(["--seed", &args.seed.to_string()])
         .args(["--threads", &threads.to_string()])
         .arg(format!("--estimators={entry}"))
+        .args(
+            (args.pyramid_memory.iter())
+                .flat_map(|mb| ["--pyramid-memory".to_string(), mb.to_string()]),
+        )
         .output()
         .context("cannot run the benchmark child process")?;
     if !out.status.success() {

@@ -1,6 +1,7 @@
 //! Built-in scenes, defined in code from published numbers so that a fresh
-//! checkout renders without any file: `furnace`, `cornell`, `veach-mis`,
-//! `smallvcm-mirror`, `mirror-caustic` (each scene's doc names its source).
+//! checkout renders without any file: `furnace`, `point-furnace`, `cornell`,
+//! `veach-mis`, `smallvcm-mirror`, `mirror-caustic` (each scene's doc names
+//! its source), and the test fixture `material-zoo` (`super::zoo`).
 //!
 //! Conventions: world space is right-handed; every opaque material is
 //! two-sided (see `material`); emitters are one-sided (emitting on the side
@@ -32,11 +33,19 @@ use crate::camera::Camera;
 use crate::material::{Bsdf, Dielectric, Diffuse, Mirror, Phong, Sum};
 use crate::math::{Rgb, Vec3};
 
+pub use super::point_furnace::{
+    point_furnace_closed_form, point_furnace_with, DeltaFurnace, POINT_FURNACE_I,
+};
+
 /// (name, one-line description) of every built-in scene.
 pub const BUILTIN_SCENES: &[(&str, &str)] = &[
     (
         "furnace",
         "closed diffuse sphere, albedo a, emission Le, camera inside: radiance exactly Le/(1-a)",
+    ),
+    (
+        "point-furnace",
+        "closed diffuse sphere, albedo a, a point light of intensity I at its centre: radiance exactly a*I/(pi*R^2*(1-a))",
     ),
     (
         "cornell",
@@ -53,6 +62,10 @@ pub const BUILTIN_SCENES: &[(&str, &str)] = &[
     (
         "mirror-caustic",
         "SmallVCM box with a mirror sphere and a glass sphere (caustics)",
+    ),
+    (
+        "material-zoo",
+        "closed box with every other material: GGX/Beckmann conductors, rough glass, diffuse transmission, a Sum, a texture",
     ),
 ];
 
@@ -71,10 +84,12 @@ pub const VEACH_ROUGHNESS: [f32; 4] = [0.005, 0.02, 0.05, 0.1];
 pub fn builtin(name: &str) -> Result<Scene> {
     match name {
         "furnace" => furnace_with(FURNACE_ALBEDO, FURNACE_LE, 0.0),
+        "point-furnace" => point_furnace_with(FURNACE_ALBEDO, POINT_FURNACE_I, None, 0.0, 0.0),
         "cornell" => cornell(),
         "veach-mis" => veach_mis(),
         "smallvcm-mirror" => smallvcm(SmallVcmVariant::Mirror),
         "mirror-caustic" => smallvcm(SmallVcmVariant::Caustic),
+        "material-zoo" => super::zoo::material_zoo(),
         _ => {
             let names: Vec<&str> = BUILTIN_SCENES.iter().map(|(n, _)| *n).collect();
             bail!(

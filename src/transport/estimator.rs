@@ -69,6 +69,10 @@ pub const ESTIMATOR_FORMS: &[(&str, &str)] = &[
         "negative control: optimal MIS whose pilot is the run's own first passes (biased by construction)",
     ),
     (
+        "optimal:progressive",
+        "optimal MIS whose α is re-solved from the pilot and the run's earlier passes (after 1, 2, 4, ... passes; slightly biased)",
+    ),
+    (
         "variance-aware",
         "all strategies, variance-aware balance (Grittmann et al. 2019) from an independent pilot",
     ),
@@ -140,8 +144,18 @@ impl Estimator {
             "balance" | "bdpt" => Estimator::Combined(Combination::Balance),
             "power" => Estimator::Combined(Combination::Power(2.0)),
             "max" => Estimator::Combined(Combination::Maximum),
-            "optimal" => Estimator::Combined(Combination::Optimal { reused: false }),
-            "optimal:reused" => Estimator::Combined(Combination::Optimal { reused: true }),
+            "optimal" => Estimator::Combined(Combination::Optimal {
+                reused: false,
+                progressive: false,
+            }),
+            "optimal:reused" => Estimator::Combined(Combination::Optimal {
+                reused: true,
+                progressive: false,
+            }),
+            "optimal:progressive" => Estimator::Combined(Combination::Optimal {
+                reused: false,
+                progressive: true,
+            }),
             "variance-aware" => Estimator::Combined(Combination::VarianceAware),
             _ => {
                 if n.starts_with("C[") {
@@ -202,8 +216,13 @@ impl Estimator {
             Estimator::Combined(Combination::Power(b)) => format!("power:{b}"),
             Estimator::Combined(Combination::Maximum) => "max".into(),
             Estimator::Combined(Combination::Cutoff(a)) => format!("cutoff:{a}"),
-            Estimator::Combined(Combination::Optimal { reused: false }) => "optimal".into(),
-            Estimator::Combined(Combination::Optimal { reused: true }) => "optimal:reused".into(),
+            Estimator::Combined(Combination::Optimal {
+                progressive: true, ..
+            }) => "optimal:progressive".into(),
+            Estimator::Combined(Combination::Optimal { reused: false, .. }) => "optimal".into(),
+            Estimator::Combined(Combination::Optimal { reused: true, .. }) => {
+                "optimal:reused".into()
+            }
             Estimator::Combined(Combination::VarianceAware) => "variance-aware".into(),
         }
     }
@@ -240,20 +259,39 @@ impl Estimator {
         }
     }
 
-    /// What the estimator cannot produce in a scene with this lens and
-    /// these materials, up to `max_vertices`: one line each (empty when it
-    /// covers every path).
-    pub fn coverage_notes(&self, pinhole: bool, has_delta: bool, max_vertices: u32) -> Vec<String> {
+    /// What the estimator cannot produce in a scene with this lens, these
+    /// materials and (`delta_lights`) point or spot lights, up to
+    /// `max_vertices`: one line each (empty when it covers every path).
+    pub fn coverage_notes(
+        &self,
+        pinhole: bool,
+        has_delta: bool,
+        delta_lights: bool,
+        max_vertices: u32,
+    ) -> Vec<String> {
         let mut notes = Vec::new();
         if self.rule().is_some() {
             return notes;
         }
         let name = self.name();
-        if pinhole {
-            let missed: Vec<String> = (2..=max_vertices as usize)
-                .filter(|&n| self.chosen(n).is_some_and(|st| st.j() == -1))
+        // The path lengths whose chosen strategy satisfies `cannot`.
+        let missed_lengths = |cannot: fn(Strategy) -> bool| -> Vec<String> {
+            (2..=max_vertices as usize)
+                .filter(|&n| self.chosen(n).is_some_and(cannot))
                 .map(|n| n.to_string())
-                .collect();
+                .collect()
+        };
+        if delta_lights {
+            let missed = missed_lengths(|st| st.i() == -1);
+            if !missed.is_empty() {
+                notes.push(format!(
+                    "{name}: the scene has point/spot lights (delta positions), which no walk can hit: C[-1,j] cannot produce any path that starts on them; such paths of {} vertices are missed (light that arrives only from point/spot lights renders black; use nee, bdpt or another estimator with connections)",
+                    missed.join(", ")
+                ));
+            }
+        }
+        if pinhole {
+            let missed = missed_lengths(|st| st.j() == -1);
             if !missed.is_empty() {
                 notes.push(format!(
                     "{name}: with a pinhole camera C[i,-1] cannot produce any path; paths of {} vertices are missed (use --aperture > 0)",
@@ -303,6 +341,7 @@ mod tests {
             "cutoff:0.1",
             "optimal",
             "optimal:reused",
+            "optimal:progressive",
             "variance-aware",
         ] {
             let e = Estimator::parse(n).unwrap();

@@ -175,6 +175,7 @@ fn synthetic(dir: &Path, check: bool) -> Summary {
                 })
                 .collect(),
             pilot: None,
+            lengths: Vec::new(),
         });
     }
     let best = estimators.iter().map(|e| e.efficiency).fold(0.0, f64::max);
@@ -236,6 +237,7 @@ fn synthetic(dir: &Path, check: bool) -> Summary {
         scene_facts: mislab::scene::SceneFacts {
             has_delta: false,
             analytic: None,
+            delta_lights: false,
         },
         width: W,
         height: H,
@@ -263,6 +265,7 @@ fn synthetic(dir: &Path, check: bool) -> Summary {
         }),
         timings_note: "synthetic".into(),
         path_classes: Vec::new(),
+        optimum: None,
     };
     fs::write(
         dir.join("summary.json"),

@@ -7,8 +7,8 @@
 //! their rounding shows: the zero-variance strategies of
 //! `tests/it/furnace.rs` then miss their closed form by 1e-9 at t ≈ 12.
 //! The tile-major render (`tile_major`) keeps them only for the tiles in
-//! flight; `PyramidFilm::new` (full frame) is for the pass-major loop,
-//! with path classes.
+//! flight (`PyramidFilm::layout`); `PyramidFilm::new` (full frame) is for
+//! the pass-major loop.
 
 use rayon::prelude::*;
 
