@@ -54,7 +54,7 @@ pub struct RenderArgs {
     /// With --pyramid: the memory budget in MB of the pass-major loop's
     /// sums; above it the render is tile-major when that is estimated
     /// smaller (same bits, a second light walk per sample; README
-    /// "Pyramid memory") [default: 512, or $MISLAB_PYRAMID_MEMORY].
+    /// "Memory of the pyramid") [default: 512, or $MISLAB_PYRAMID_MEMORY].
     #[arg(long, value_name = "MB")]
     pub pyramid_memory: Option<u64>,
     /// Exposure of the PNG preview in stops (scale 2^stops).

@@ -22,7 +22,7 @@
 //!
 //! Two loops give these bits. `pass_major` keeps every sum full-frame; with
 //! the pyramid that is f64 sums per pixel × strategy (48 bytes, 72 with
-//! the oracle, README "Pyramid memory"). `tile_major` first traces every
+//! the oracle, README "Memory of the pyramid"). `tile_major` first traces every
 //! pass's light walks and keeps their splats by destination tile, then
 //! renders each tile's passes, so that its sums exist only for the tiles
 //! in flight, at the cost of a second light walk per sample. `memory`
@@ -141,7 +141,8 @@ pub struct RenderOutput {
     /// Rays traced (closest-hit and shadow).
     pub rays: u64,
     /// (passes, image after that many passes, seconds since the start),
-    /// for each requested snapshot.
+    /// for each requested snapshot (tile-major: when its last tile had
+    /// done that many passes).
     pub snapshots: Vec<(u32, Image, f64)>,
     /// With `RenderSettings::classes`: the image of each path class (K + 1,
     /// "other" last), whose sum is `image` to the last rounding; else empty.

@@ -1,4 +1,4 @@
-//! Which loop renders, by estimated memory (README "Pyramid memory").
+//! Which loop renders, by estimated memory (README "Memory of the pyramid").
 //!
 //! Bytes of state, for P pixels, S pyramid slots (strategies the plan
 //! evaluates), stride k = 2 (3 with the oracle), L = max_vertices − 1

@@ -2,7 +2,7 @@
 //! (and the covariance, class and per-length sums) exist only for the
 //! tiles in flight, so that the peak memory is about that of the f32
 //! images or of the kept splats, whichever is larger (`memory`, README
-//! "Pyramid memory").
+//! "Memory of the pyramid").
 //!
 //! A pixel's eye-side strategies (j ≥ 1 and C[−1,j]) receive additions
 //! only from its own samples, one pass after the other; its splatted ones
