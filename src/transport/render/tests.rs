@@ -145,3 +145,33 @@ fn tile_major_has_the_bits_of_the_pass_major_loop() {
     plain.snapshots = st.snapshots.clone();
     assert_eq!(render(&scene, &est, &plain, &|_| {}).image, a.image);
 }
+
+/// The same with the environment light (x_0 at infinity, C[0,j] by
+/// `env::connect_env`, eye walks escaping to it): tile-major at 2
+/// threads against pass-major, pyramid and oracle.
+#[test]
+fn tile_major_has_the_bits_of_the_pass_major_loop_with_an_environment() {
+    let mut scene = crate::scene::builtin::builtin("env-furnace").unwrap();
+    scene.camera = scene.camera.with_resolution(12, 9);
+    let mut st = RenderSettings::new(3, 5, 8);
+    st.pyramid = true;
+    st.oracle = true;
+    st.covariance = true;
+    let est = Estimator::parse("power:2").unwrap();
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(2)
+        .build()
+        .unwrap();
+    let at = |l| pool.install(|| render_with(&scene, &est, &st, &|_| {}, Some(l)));
+    let (a, b) = (at(Loop::PassMajor), at(Loop::TileMajor));
+    assert_eq!(a.image, b.image);
+    assert_eq!(a.pyramid, b.pyramid);
+    assert_eq!(a.oracle, b.oracle);
+    assert_eq!(a.covariance, b.covariance);
+    assert_eq!(a.rays, b.rays);
+    assert!(a.image.data.iter().any(|p| p[0] > 0.0));
+    let splatted = a.pyramid.iter().filter(|p| p.0.ends_with(",0]"));
+    assert!(splatted
+        .into_iter()
+        .any(|p| p.2.data.iter().any(|x| x[0] > 0.0)));
+}
