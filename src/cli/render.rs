@@ -51,6 +51,12 @@ pub struct RenderArgs {
     /// Also write every strategy C[i,j] (unweighted and weighted) to <stem>.pyramid/.
     #[arg(long)]
     pub pyramid: bool,
+    /// With --pyramid: the memory budget in MB of the pass-major loop's
+    /// sums; above it the render is tile-major when that is estimated
+    /// smaller (same bits, a second light walk per sample; README
+    /// "Memory of the pyramid") [default: 512, or $MISLAB_PYRAMID_MEMORY].
+    #[arg(long, value_name = "MB")]
+    pub pyramid_memory: Option<u64>,
     /// Exposure of the PNG preview in stops (scale 2^stops).
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     pub exposure: f32,
@@ -288,10 +294,13 @@ pub fn run(args: &RenderArgs) -> Result<()> {
     };
     let mut scene = source.load()?;
     let effective = overrides.apply(&mut scene, Source::Cli)?;
-    let settings = RenderSettings {
+    let mut settings = RenderSettings {
         pyramid: args.pyramid,
         ..RenderSettings::new(effective.spp, effective.max_vertices, args.seed)
     };
+    if let Some(mb) = args.pyramid_memory {
+        settings.pyramid_memory = mb.saturating_mul(1 << 20);
+    }
     if !args.quiet {
         for w in warning_lines(&scene) {
             eprintln!("{w}");

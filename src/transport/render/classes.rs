@@ -21,10 +21,11 @@ use crate::math::Rgb;
 
 /// A class contribution splatted to another pixel: pixel within the
 /// destination tile, class, weighted value.
+#[derive(Clone, Copy)]
 pub(super) struct ClassSplat {
-    pixel: u32,
-    class: u16,
-    value: Rgb,
+    pub(super) pixel: u32,
+    pub(super) class: u16,
+    pub(super) value: Rgb,
 }
 
 impl TileAcc {

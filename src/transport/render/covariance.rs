@@ -58,6 +58,46 @@ impl CovarianceFilm {
         h: u32,
         on: bool,
     ) -> CovarianceFilm {
+        let layout = CovLayout::new(pyr, strategies, on);
+        let tiles = (0..h.div_ceil(TILE_ROWS))
+            .map(|t| {
+                let rows = (h - t * TILE_ROWS).min(TILE_ROWS);
+                super::written_zeros(layout.tile_len((rows * w) as usize), [0.0f64; 3])
+            })
+            .collect();
+        CovarianceFilm { layout, tiles }
+    }
+
+    /// Per length n = 2..=max, the image of Ĉ_pass / N (module doc), from
+    /// the sums and the pyramid's weighted sums of `spp` = N passes;
+    /// `bessel` is N − 1 (the negative control changes it). Empty without
+    /// the covariance.
+    pub(super) fn images(
+        &self,
+        pyr: &PyramidFilm,
+        w: u32,
+        h: u32,
+        spp: u32,
+        bessel: f64,
+    ) -> Vec<Image> {
+        let mut out = self.layout.images(w, h);
+        let tile_pixels = (TILE_ROWS * w) as usize;
+        for (t, (cov, sums)) in self.tiles.iter().zip(&pyr.tiles).enumerate() {
+            let mut rows: Vec<&mut [[f32; 3]]> = (out.iter_mut())
+                .map(|img| &mut img.data[t * tile_pixels..])
+                .collect();
+            let (slots, stride) = (pyr.slots, pyr.stride);
+            self.layout
+                .convert_tile(&mut rows, cov, sums, slots, stride, spp, bessel);
+        }
+        out
+    }
+}
+
+impl CovLayout {
+    /// The layout of the pyramid `pyr` (of `strategies`); with `on`
+    /// false, no lengths (no covariance).
+    pub(super) fn new(pyr: &PyramidFilm, strategies: &[Strategy], on: bool) -> CovLayout {
         let mut layout = CovLayout::default();
         if on && !strategies.is_empty() {
             let lengths = strategies.iter().map(|s| s.n()).max().unwrap_or(1) - 1;
@@ -78,60 +118,63 @@ impl CovarianceFilm {
                 layout.slots_of_length[st.n() - 2].push(slot as usize);
             }
         }
-        let tiles = (0..h.div_ceil(TILE_ROWS))
-            .map(|t| {
-                let rows = (h - t * TILE_ROWS).min(TILE_ROWS);
-                let len = (rows * w) as usize * layout.lengths * SUMS;
-                super::written_zeros(len, [0.0f64; 3])
-            })
-            .collect();
-        CovarianceFilm { layout, tiles }
+        layout
     }
 
-    /// Per length n = 2..=max, the image of Ĉ_pass / N (module doc), from
-    /// the sums and the pyramid's weighted sums of `spp` = N passes;
-    /// `bessel` is N − 1 (the negative control changes it). Empty without
-    /// the covariance.
-    pub(super) fn images(
+    /// Lengths L (0: no covariance).
+    pub(super) fn lengths(&self) -> usize {
+        self.lengths
+    }
+
+    /// The sums' length for a tile of `pixels` pixels.
+    pub(super) fn tile_len(&self, pixels: usize) -> usize {
+        pixels * self.lengths * SUMS
+    }
+
+    /// The images, one per length, zero (empty without the covariance).
+    pub(super) fn images(&self, w: u32, h: u32) -> Vec<Image> {
+        (0..self.lengths).map(|_| Image::new(w, h)).collect()
+    }
+
+    /// Writes Ĉ_pass / N of one tile (module doc) into `out` (per length,
+    /// the tile's pixels from index 0), from its sums `cov` and its
+    /// pyramid sums `sums` (`slots`, `stride`) of `spp` = N passes;
+    /// `bessel` is N − 1.
+    #[allow(clippy::too_many_arguments)]
+    pub(super) fn convert_tile(
         &self,
-        pyr: &PyramidFilm,
-        w: u32,
-        h: u32,
+        out: &mut [&mut [[f32; 3]]],
+        cov: &[PyrSum],
+        sums: &[PyrSum],
+        slots: usize,
+        stride: usize,
         spp: u32,
         bessel: f64,
-    ) -> Vec<Image> {
-        let l_count = self.layout.lengths;
+    ) {
+        let l_count = self.lengths;
         if l_count == 0 {
-            return Vec::new();
+            return;
         }
         let n = spp as f64;
-        let mut out: Vec<Image> = (0..l_count).map(|_| Image::new(w, h)).collect();
-        let tile_pixels = (TILE_ROWS * w) as usize;
-        let (slots, stride) = (pyr.slots, pyr.stride);
-        for (t, (cov, sums)) in self.tiles.iter().zip(&pyr.tiles).enumerate() {
-            for q in 0..cov.len() / (l_count * SUMS) {
-                for (l, img) in out.iter_mut().enumerate() {
-                    let cross = cov[(q * l_count + l) * SUMS + 3];
-                    let mut px = [0.0f32; 3];
-                    for c in 0..3 {
-                        let (mut m, mut sq) = (0.0, 0.0);
-                        for &slot in &self.layout.slots_of_length[l] {
-                            let ms = sums[(q * slots + slot) * stride + 1][c] / n;
-                            m += ms;
-                            sq += ms * ms;
-                        }
-                        let pass = (cross[c] - n * (m * m - sq)) / bessel;
-                        px[c] = (pass / n) as f32;
+        for q in 0..cov.len() / (l_count * SUMS) {
+            for (l, img) in out.iter_mut().enumerate() {
+                let cross = cov[(q * l_count + l) * SUMS + 3];
+                let mut px = [0.0f32; 3];
+                for c in 0..3 {
+                    let (mut m, mut sq) = (0.0, 0.0);
+                    for &slot in &self.slots_of_length[l] {
+                        let ms = sums[(q * slots + slot) * stride + 1][c] / n;
+                        m += ms;
+                        sq += ms * ms;
                     }
-                    img.data[t * tile_pixels + q] = px;
+                    let pass = (cross[c] - n * (m * m - sq)) / bessel;
+                    px[c] = (pass / n) as f32;
                 }
+                img[q] = px;
             }
         }
-        out
     }
-}
 
-impl CovLayout {
     fn base(&self, pixel: usize, slot: u16) -> (usize, u8) {
         let (l, kind) = self.of_slot[slot as usize];
         ((pixel * self.lengths + l as usize) * SUMS, kind)
