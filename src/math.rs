@@ -41,6 +41,13 @@ pub struct Frame {
 }
 
 impl Frame {
+    /// The world axes (a placeholder where no shading frame is needed).
+    pub const IDENTITY: Frame = Frame {
+        s: Vec3::X,
+        t: Vec3::Y,
+        n: Vec3::Z,
+    };
+
     /// Frame around a unit normal (Duff et al. 2017, branchless ONB).
     #[inline]
     pub fn from_normal(n: Vec3) -> Frame {

@@ -82,10 +82,17 @@ pub fn power_cosine(u: Vec2, exponent: f32) -> Vec3 {
 pub fn power_cosine_pdf(cos_theta: f32, exponent: f32) -> f32 {
     if cos_theta > 0.0 {
         let n = exponent.max(0.0);
-        (n + 1.0) * INV_2PI * cos_theta.min(1.0).powf(n)
+        power_cosine_pdf_of(cos_theta.min(1.0).powf(n), n)
     } else {
         0.0
     }
+}
+
+/// [`power_cosine_pdf`] from cos^n θ already at hand (cos θ ∈ (0, 1],
+/// n ≥ 0): (n+1)/(2π) · `cos_n`.
+#[inline]
+pub fn power_cosine_pdf_of(cos_n: f32, exponent: f32) -> f32 {
+    (exponent + 1.0) * INV_2PI * cos_n
 }
 
 /// Uniform point on the unit disk (Shirley–Chiu concentric map); density 1/π.

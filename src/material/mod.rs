@@ -78,6 +78,21 @@ pub trait Bsdf: Send + Sync + std::fmt::Debug {
     /// Solid-angle density with which `sample(wo, …)` returns `wi`. Zero
     /// for delta materials.
     fn pdf(&self, wo: Vec3, wi: Vec3) -> f32;
+    /// `(eval(wo, wi, mode), pdf(wo, wi))` in one call, bit-identical to
+    /// the two calls: a connection needs both at its ends, and materials
+    /// whose value and density share work (Phong's cos^n α, a sum's lobe
+    /// albedos) override it.
+    #[inline]
+    fn eval_pdf(&self, wo: Vec3, wi: Vec3, mode: Mode) -> (Rgb, f32) {
+        (self.eval(wo, wi, mode), self.pdf(wo, wi))
+    }
+    /// `(pdf(wo, wi), albedo(wo))` in one call, bit-identical to the two
+    /// calls: a reverse density pdf← needs the density and P_j of the same
+    /// arrival direction (a sum shares its lobe albedos).
+    #[inline]
+    fn pdf_albedo(&self, wo: Vec3, wi: Vec3) -> (f32, Rgb) {
+        (self.pdf(wo, wi), self.albedo(wo))
+    }
     /// Sample `wi` given `wo`, from `uc ∈ [0,1)` (lobe choice) and
     /// `u ∈ [0,1)²`. `None` when no direction can be produced.
     fn sample(&self, wo: Vec3, uc: f32, u: Vec2, mode: Mode) -> Option<BsdfSample>;

@@ -11,7 +11,7 @@
 use super::mirror::reflect_z;
 use super::{Bsdf, BsdfSample, Mode, VertexClass};
 use crate::math::{Frame, Rgb, Vec2, Vec3};
-use crate::sampling::{power_cosine, power_cosine_pdf};
+use crate::sampling::{power_cosine, power_cosine_pdf, power_cosine_pdf_of};
 
 /// Entries of the albedo table, uniform in cos θo ∈ [0, 1].
 pub const ALBEDO_TABLE_SIZE: usize = 64;
@@ -144,6 +144,22 @@ impl Bsdf for Phong {
         }
     }
 
+    /// `eval` and `pdf` sharing cos^n α (the same operations, so the same
+    /// bits as the two calls).
+    #[inline]
+    fn eval_pdf(&self, wo: Vec3, wi: Vec3, _mode: Mode) -> (Rgb, f32) {
+        match Self::cos_alpha(wo, wi) {
+            Some(ca) if ca > 0.0 => {
+                let n = self.exponent;
+                let c = ca.powf(n);
+                let f = self.reflectance * ((n + 2.0) * 0.5 * crate::math::INV_PI * c);
+                (f, power_cosine_pdf_of(c, n))
+            }
+            // ca ≤ 0 or NaN: f = 0 and power_cosine_pdf = 0
+            _ => (Rgb::ZERO, 0.0),
+        }
+    }
+
     /// (n+1)/(2π) cos^n α on `wo`'s side of the surface, else zero.
     fn pdf(&self, wo: Vec3, wi: Vec3) -> f32 {
         match Self::cos_alpha(wo, wi) {
@@ -163,13 +179,13 @@ impl Bsdf for Phong {
         if wi.z * wo.z <= 0.0 {
             return None; // below the horizon: the lost mass
         }
-        let pdf = self.pdf(wo, wi);
+        let (f, pdf) = self.eval_pdf(wo, wi, mode);
         if pdf <= 0.0 || !pdf.is_finite() {
             return None;
         }
         Some(BsdfSample {
             wi,
-            f: self.eval(wo, wi, mode),
+            f,
             pdf,
             delta: false,
         })

@@ -30,53 +30,35 @@ impl Sum {
     /// Unnormalised selection weight of lobe `k`: max_channel(a_k(wo)),
     /// zero when not positive and finite.
     fn weight(&self, k: usize, wo: Vec3) -> f32 {
-        let a = max_channel(self.lobes[k].albedo(wo));
-        if a.is_finite() && a > 0.0 {
-            a
+        weight_of(self.lobes[k].albedo(wo))
+    }
+
+    /// Calls `f` with the selection weights of all lobes for `wo` (on the
+    /// stack for up to [`INLINE_LOBES`] lobes).
+    #[inline]
+    fn with_weights<R>(&self, wo: Vec3, f: impl FnOnce(&[f32]) -> R) -> R {
+        let n = self.lobes.len();
+        if n <= INLINE_LOBES {
+            let mut w = [0.0f32; INLINE_LOBES];
+            for (k, w) in w[..n].iter_mut().enumerate() {
+                *w = self.weight(k, wo);
+            }
+            f(&w[..n])
         } else {
-            0.0
+            f(&(0..n).map(|k| self.weight(k, wo)).collect::<Vec<_>>())
         }
     }
 
-    /// Lobe-selection probability q_k for `wo` given the weight total
-    /// (uniform when the total is zero).
-    fn prob(&self, k: usize, wo: Vec3, total: f32) -> f32 {
-        if total > 0.0 {
-            self.weight(k, wo) / total
-        } else {
-            1.0 / self.lobes.len() as f32
-        }
-    }
-
-    fn total_weight(&self, wo: Vec3) -> f32 {
-        (0..self.lobes.len()).map(|k| self.weight(k, wo)).sum()
-    }
-
-    /// Lobe-selection probabilities q_k for `wo`.
-    pub fn lobe_probabilities(&self, wo: Vec3) -> Vec<f32> {
-        let total = self.total_weight(wo);
-        (0..self.lobes.len())
-            .map(|k| self.prob(k, wo, total))
-            .collect()
-    }
-}
-
-impl Bsdf for Sum {
-    fn eval(&self, wo: Vec3, wi: Vec3, mode: Mode) -> Rgb {
-        self.lobes.iter().map(|l| l.eval(wo, wi, mode)).sum()
-    }
-
-    /// Mixture density Σ_k q_k p_k(wi), as (Σ_k a_k p_k(wi)) / Σ_k a_k with
-    /// the selection weights a_k = max_channel(albedo_k(wo)) evaluated once
-    /// (uniform Σ_k p_k(wi) / K when every a_k is zero).
-    fn pdf(&self, wo: Vec3, wi: Vec3) -> f32 {
+    /// The mixture density of `pdf` from the selection weights `w` and the
+    /// lobe densities `p(k)` (asked only for lobes of positive weight).
+    #[inline]
+    fn mixture_pdf(&self, w: &[f32], wo: Vec3, wi: Vec3, mut p: impl FnMut(usize) -> f32) -> f32 {
         let mut total = 0.0f32;
         let mut weighted = 0.0f32;
-        for k in 0..self.lobes.len() {
-            let a = self.weight(k, wo);
+        for (k, &a) in w.iter().enumerate() {
             if a > 0.0 {
                 total += a;
-                weighted += a * self.lobes[k].pdf(wo, wi);
+                weighted += a * p(k);
             }
         }
         if total > 0.0 {
@@ -87,18 +69,46 @@ impl Bsdf for Sum {
         }
     }
 
-    fn sample(&self, wo: Vec3, uc: f32, u: Vec2, mode: Mode) -> Option<BsdfSample> {
-        if self.lobes.is_empty() {
-            return None;
+    /// `eval` and `pdf` at once from the selection weights `w` for `wo`:
+    /// each lobe's value and density from one `eval_pdf` call.
+    fn eval_pdf_with(&self, w: &[f32], wo: Vec3, wi: Vec3, mode: Mode) -> (Rgb, f32) {
+        let n = self.lobes.len();
+        let mut f = Rgb::ZERO;
+        let mut p = [0.0f32; INLINE_LOBES];
+        if n > INLINE_LOBES {
+            return (
+                self.eval(wo, wi, mode),
+                self.mixture_pdf(w, wo, wi, |k| self.lobes[k].pdf(wo, wi)),
+            );
         }
-        let total = self.total_weight(wo);
+        for (k, l) in self.lobes.iter().enumerate() {
+            let (fk, pk) = l.eval_pdf(wo, wi, mode);
+            f += fk;
+            p[k] = pk;
+        }
+        (f, self.mixture_pdf(w, wo, wi, |k| p[k]))
+    }
+
+    /// Lobe-selection probability q_k of a lobe of selection weight `a`
+    /// given the weight total (uniform when the total is zero).
+    fn prob(&self, a: f32, total: f32) -> f32 {
+        if total > 0.0 {
+            a / total
+        } else {
+            1.0 / self.lobes.len() as f32
+        }
+    }
+
+    /// `sample` with the selection weights `w` for `wo` at hand.
+    fn sample_with(&self, w: &[f32], wo: Vec3, uc: f32, u: Vec2, mode: Mode) -> Option<BsdfSample> {
+        let total = w.iter().sum();
         let nl = self.lobes.len();
         // Choose lobe k by inverting the CDF of q; remap uc for the lobe.
         let mut acc = 0.0f32;
         let mut chosen = None;
         let mut last_positive = None;
         for k in 0..nl {
-            let qk = self.prob(k, wo, total);
+            let qk = self.prob(w[k], total);
             if qk > 0.0 {
                 last_positive = Some(k);
             }
@@ -114,16 +124,85 @@ impl Bsdf for Sum {
             None => (last_positive?, 0.5),
         };
         let s = self.lobes[k].sample(wo, uc_lobe, u, mode)?;
-        let pdf = self.pdf(wo, s.wi);
+        let (f, pdf) = self.eval_pdf_with(w, wo, s.wi, mode);
         if pdf <= 0.0 || !pdf.is_finite() {
             return None;
         }
         Some(BsdfSample {
             wi: s.wi,
-            f: self.eval(wo, s.wi, mode),
+            f,
             pdf,
             delta: false,
         })
+    }
+
+    /// Lobe-selection probabilities q_k for `wo`.
+    pub fn lobe_probabilities(&self, wo: Vec3) -> Vec<f32> {
+        self.with_weights(wo, |w| {
+            let total = w.iter().sum();
+            w.iter().map(|&a| self.prob(a, total)).collect()
+        })
+    }
+}
+
+/// Lobes whose selection weights `Sum` keeps on the stack.
+const INLINE_LOBES: usize = 4;
+
+/// The selection weight of a lobe of albedo `a`: max_channel(a), zero
+/// when not positive and finite.
+#[inline]
+fn weight_of(a: Rgb) -> f32 {
+    let a = max_channel(a);
+    if a.is_finite() && a > 0.0 {
+        a
+    } else {
+        0.0
+    }
+}
+
+impl Bsdf for Sum {
+    fn eval(&self, wo: Vec3, wi: Vec3, mode: Mode) -> Rgb {
+        self.lobes.iter().map(|l| l.eval(wo, wi, mode)).sum()
+    }
+
+    /// Mixture density Σ_k q_k p_k(wi), as (Σ_k a_k p_k(wi)) / Σ_k a_k with
+    /// the selection weights a_k = max_channel(albedo_k(wo)) evaluated once
+    /// (uniform Σ_k p_k(wi) / K when every a_k is zero).
+    fn pdf(&self, wo: Vec3, wi: Vec3) -> f32 {
+        self.with_weights(wo, |w| {
+            self.mixture_pdf(w, wo, wi, |k| self.lobes[k].pdf(wo, wi))
+        })
+    }
+
+    /// The lobe albedos once: their sum is the albedo, their max channels
+    /// the selection weights of the density.
+    fn pdf_albedo(&self, wo: Vec3, wi: Vec3) -> (f32, Rgb) {
+        let n = self.lobes.len();
+        if n > INLINE_LOBES {
+            return (self.pdf(wo, wi), self.albedo(wo));
+        }
+        let mut albedo = Rgb::ZERO;
+        let mut w = [0.0f32; INLINE_LOBES];
+        for (k, l) in self.lobes.iter().enumerate() {
+            let a = l.albedo(wo);
+            albedo += a;
+            w[k] = weight_of(a);
+        }
+        let pdf = self.mixture_pdf(&w[..n], wo, wi, |k| self.lobes[k].pdf(wo, wi));
+        (pdf, albedo)
+    }
+
+    /// The selection weights once, each lobe's value and density from one
+    /// call.
+    fn eval_pdf(&self, wo: Vec3, wi: Vec3, mode: Mode) -> (Rgb, f32) {
+        self.with_weights(wo, |w| self.eval_pdf_with(w, wo, wi, mode))
+    }
+
+    fn sample(&self, wo: Vec3, uc: f32, u: Vec2, mode: Mode) -> Option<BsdfSample> {
+        if self.lobes.is_empty() {
+            return None;
+        }
+        self.with_weights(wo, |w| self.sample_with(w, wo, uc, u, mode))
     }
 
     fn albedo(&self, wo: Vec3) -> Rgb {
@@ -132,6 +211,7 @@ impl Bsdf for Sum {
     fn is_delta(&self) -> bool {
         false
     }
+
     /// The class of the lobe with the largest value max_c f_k(wo, wi) for
     /// the path's own directions (the first such lobe on a tie; the first
     /// lobe when every value is zero). A function of the path alone, not of

@@ -30,7 +30,7 @@ use super::pilot;
 pub use super::plan::{Plan, Sink};
 use super::recursive::{self, step, Heuristic};
 use super::strategy::Strategy;
-use super::vertex::{cos_at, pdf_area, pdf_area_framed, pdf_area_own, Kind, Vertex};
+use super::vertex::{area_density, cos_at, pdf_area, pdf_area_local, pdf_area_own, Kind, Vertex};
 use super::walk::{shading_correction, walk, LensHit, WalkSpec};
 
 /// Reusable buffers of one worker.
@@ -85,6 +85,8 @@ pub fn sample_pixel(
             ng: n,
             ns: n,
             wo: Vec3::ZERO,
+            frame: Frame::IDENTITY,
+            wo_local: Vec3::ZERO,
             beta: Rgb::splat(1.0 / ls.pdf_area),
             light: ls.light,
             delta: false,
@@ -136,6 +138,8 @@ pub fn sample_pixel(
             ng: camera.forward,
             ns: camera.forward,
             wo: Vec3::ZERO,
+            frame: Frame::IDENTITY,
+            wo_local: Vec3::ZERO,
             // 1/p(y_0) = A_pe: with W_e cos/p_ω = 1/A_pe the eye walk then
             // starts with throughput exactly 1 at y_1.
             beta: Rgb::splat(1.0 / camera.lens_pdf_area()),
@@ -506,13 +510,15 @@ fn connect(plan: &Plan, sc: &mut Scratch, i: usize, j: usize, sink: &mut impl Si
     let w = d / d2.sqrt(); // from x_i towards y_j
 
     // The eye end: f at a surface y_j, or W_e at the lens y_0 (splatted).
-    // `ly`, `lx`: a surface end's shading frame and local wo, wi (reused
-    // below).
+    // `ly`, `lx`: a surface end's local wi and its density of the edge
+    // (`Bsdf::eval_pdf`: the value and density of the same directions that
+    // `pdf_area` would evaluate again, reused below).
     let (fy, cos_y, splat, ly) = if let Kind::Surface { material } = y.kind {
-        let frame = Frame::from_normal(y.ns);
-        let (wo, wi) = (frame.to_local(y.wo), frame.to_local(-w));
-        let f = scene.bsdf(material, y.uv).eval(wo, wi, Mode::Radiance);
-        (f, wi.z.abs(), None, Some((frame, wo, wi)))
+        let wi = y.frame.to_local(-w);
+        let (f, pd) = scene
+            .bsdf(material, y.uv)
+            .eval_pdf(y.wo_local, wi, Mode::Radiance);
+        (f, wi.z.abs(), None, Some((wi, pd)))
     } else {
         let Some(r) = camera.raster_of(y.p, -w) else {
             return 0;
@@ -528,13 +534,14 @@ fn connect(plan: &Plan, sc: &mut Scratch, i: usize, j: usize, sink: &mut impl Si
     // The light end: f at a surface x_i (with the adjoint correction), or
     // L_e at x_0 (a delta light: I, `Lights::emission`).
     let (fx, cos_x, lx) = if let Kind::Surface { material } = x.kind {
-        let frame = Frame::from_normal(x.ns);
-        let (wo, wi) = (frame.to_local(x.wo), frame.to_local(w));
-        let f = scene.bsdf(material, x.uv).eval(wo, wi, Mode::Importance);
+        let wi = x.frame.to_local(w);
+        let (f, pd) = scene
+            .bsdf(material, x.uv)
+            .eval_pdf(x.wo_local, wi, Mode::Importance);
         (
             f * shading_correction(x.ng, x.ns, x.wo, w),
             wi.z.abs(),
-            Some((frame, wo, wi)),
+            Some((wi, pd)),
         )
     } else {
         let (le, cos) = scene.lights.emission(x.light, x.ng, w);
@@ -551,23 +558,25 @@ fn connect(plan: &Plan, sc: &mut Scratch, i: usize, j: usize, sink: &mut impl Si
     // Densities the new edge changes (`pdf_area` / `pdf_area_own` with the
     // frames at hand): p←(x_i) from y_j, p←(x_{i−1}) from x_i (i ≥ 1),
     // p→(y_j) from x_i, p→(y_{j−1}) from y_j (j ≥ 1).
-    let rev_x = match &ly {
-        Some((frame, wo, _)) => pdf_area_framed(scene, y, frame, *wo, Some(y.cont), x.p, x.ng),
+    // (`area_density` of the ends' own densities: what `pdf_area_own`
+    // gives, as x and y are not delta.)
+    let rev_x = match ly {
+        Some((_, pd)) => area_density(pd as f64 * y.cont as f64, x.ng, -w, d2),
         None => pdf_area_own(scene, y, x.p, x.ng),
     };
-    let (rev_x1, fwd_y) = match &lx {
-        Some((frame, wo, wi)) => {
+    let (rev_x1, fwd_y) = match lx {
+        Some((wi, pd)) => {
             let xp = &sc.light[i - 1];
             (
-                Some(pdf_area_framed(scene, x, frame, *wi, None, xp.p, xp.ng)),
-                pdf_area_framed(scene, x, frame, *wo, Some(x.cont), y.p, y.ng),
+                Some(pdf_area_local(scene, x, wi, xp.p, xp.ng)),
+                area_density(pd as f64 * x.cont as f64, y.ng, w, d2),
             )
         }
         None => (None, pdf_area_own(scene, x, y.p, y.ng)),
     };
-    let fwd_y1 = ly.as_ref().map(|(frame, _, wi)| {
+    let fwd_y1 = ly.map(|(wi, _)| {
         let yp = &sc.eye[j - 1];
-        pdf_area_framed(scene, y, frame, *wi, None, yp.p, yp.ng)
+        pdf_area_local(scene, y, wi, yp.p, yp.ng)
     });
     let delta_light = scene.lights.is_delta(sc.light[0].light);
     let rec = plan.heuristic.map(|h| {

@@ -34,6 +34,12 @@ pub struct Vertex {
     pub ns: Vec3,
     /// Unit direction towards the previous vertex of its own subpath.
     pub wo: Vec3,
+    /// Surface vertices: the shading frame `Frame::from_normal(ns)` and
+    /// `wo` in it, computed once by the walk (every density and
+    /// connection at this vertex uses the same numbers); unused
+    /// (`Frame::IDENTITY`, zero) for Lens and Light vertices.
+    pub frame: Frame,
+    pub wo_local: Vec3,
     /// Subpath weight: the product of f·cos/(p·P) up to this vertex, with
     /// the endpoint factor (1/p(y) for x_0; 1 for the eye side, see
     /// `camera`).
@@ -64,7 +70,13 @@ pub struct Vertex {
 /// The lecture's continuation probability P_j = min(1, max_c albedo_c(wo)).
 #[inline]
 pub fn continuation(bsdf: &dyn Bsdf, wo_local: Vec3) -> f32 {
-    max_channel(bsdf.albedo(wo_local)).clamp(0.0, 1.0)
+    continuation_of(bsdf.albedo(wo_local))
+}
+
+/// P_j from the directional albedo.
+#[inline]
+fn continuation_of(albedo: Rgb) -> f32 {
+    max_channel(albedo).clamp(0.0, 1.0)
 }
 
 /// |cos| at a vertex for area conversions: geometric normal (`forward`
@@ -84,10 +96,7 @@ pub fn pdf_area(scene: &Scene, v: &Vertex, arrival: Vec3, target: Vec3, target_n
     pdf_area_with(
         scene,
         v,
-        || {
-            let frame = Frame::from_normal(v.ns);
-            (frame, frame.to_local(arrival))
-        },
+        || (v.frame, v.frame.to_local(arrival)),
         None,
         target,
         target_ng,
@@ -102,36 +111,28 @@ pub fn pdf_area_own(scene: &Scene, v: &Vertex, target: Vec3, target_ng: Vec3) ->
     pdf_area_with(
         scene,
         v,
-        || {
-            let frame = Frame::from_normal(v.ns);
-            (frame, frame.to_local(v.wo))
-        },
+        || (v.frame, v.wo_local),
         Some(v.cont),
         target,
         target_ng,
     )
 }
 
-/// [`pdf_area`] (`cont` = None) or [`pdf_area_own`] (`cont` = `Some(v.cont)`)
-/// with the shading frame `frame` = `Frame::from_normal(v.ns)` and the
-/// local arrival direction `arrival_local` = `frame.to_local(arrival)`
-/// already at hand (bit-identical results; both unused unless `v` is a
-/// Surface vertex).
+/// [`pdf_area`] with the arrival direction already in `v`'s shading frame
+/// (`arrival_local` = `v.frame.to_local(arrival)`; bit-identical).
 #[inline]
-pub fn pdf_area_framed(
+pub fn pdf_area_local(
     scene: &Scene,
     v: &Vertex,
-    frame: &Frame,
     arrival_local: Vec3,
-    cont: Option<f32>,
     target: Vec3,
     target_ng: Vec3,
 ) -> f64 {
     pdf_area_with(
         scene,
         v,
-        || (*frame, arrival_local),
-        cont,
+        || (v.frame, arrival_local),
+        None,
         target,
         target_ng,
     )
@@ -158,15 +159,28 @@ fn pdf_area_with(
         Kind::Surface { material } => {
             let bsdf = &*scene.bsdf(material, v.uv);
             let (frame, a) = local();
-            let pd = if v.delta {
-                v.delta_prob
-            } else {
-                bsdf.pdf(a, frame.to_local(w))
+            let (pd, p_cont) = match (v.delta, cont) {
+                (true, c) => (v.delta_prob, c.unwrap_or_else(|| continuation(bsdf, a))),
+                (false, Some(c)) => (bsdf.pdf(a, frame.to_local(w)), c),
+                // the density and P_j of one arrival direction in one call
+                (false, None) => {
+                    let (pd, albedo) = bsdf.pdf_albedo(a, frame.to_local(w));
+                    (pd, continuation_of(albedo))
+                }
             };
-            let p_cont = cont.unwrap_or_else(|| continuation(bsdf, a));
             pd as f64 * p_cont as f64
         }
     };
+    area_density(pdf_dir, target_ng, w, d2)
+}
+
+/// The last step of [`pdf_area`]: a direction density `pdf_dir` (P_j
+/// included) towards a target at squared distance `d2` along unit `w`
+/// with normal `target_ng`, as an area density pdf_dir·|cos θ_target|/d².
+/// A connection that already has its end's density uses it directly
+/// (the same operations, so the same bits as `pdf_area`).
+#[inline(always)]
+pub fn area_density(pdf_dir: f64, target_ng: Vec3, w: Vec3, d2: f32) -> f64 {
     pdf_dir * cos_at(target_ng, w) as f64 / d2 as f64
 }
 

@@ -9,7 +9,7 @@ use crate::rng::Sampler;
 use crate::scene::Scene;
 
 use super::recursive::{step, Heuristic};
-use super::vertex::{continuation, pdf_area, pdf_area_framed, pdf_area_own, Kind, Vertex};
+use super::vertex::{continuation, pdf_area, pdf_area_own, Kind, Vertex};
 
 /// A light-walk ray that crossed the lens: C_{i,−1} with x_i = `p`.
 #[derive(Clone, Copy, Debug)]
@@ -49,9 +49,6 @@ pub(super) fn walk(
 ) -> u64 {
     let (mode, max_len) = (spec.mode, spec.max_len);
     let mut rays = 0;
-    // Shading frame and local wo of the previous vertex when it is a
-    // surface vertex (to reuse in its densities).
-    let mut prev_local: Option<(Frame, Vec3)> = None;
     while path.len() < max_len {
         let prev = path.last().expect("walk starts from an endpoint");
         // The lens is no surface: an offset there would move the eye
@@ -85,10 +82,7 @@ pub(super) fn walk(
         let frame = Frame::from_normal(sp.ns);
         let wo_local = frame.to_local(wo);
         let p_cont = continuation(bsdf, wo_local);
-        let pdf_fwd = match &prev_local {
-            Some((f, wo)) => pdf_area_framed(scene, prev, f, *wo, Some(prev.cont), sp.p, sp.ng),
-            None => pdf_area_own(scene, prev, sp.p, sp.ng),
-        } as f32;
+        let pdf_fwd = pdf_area_own(scene, prev, sp.p, sp.ng) as f32;
         path.push(Vertex {
             kind: Kind::Surface {
                 material: prim.material,
@@ -97,6 +91,8 @@ pub(super) fn walk(
             ng: sp.ng,
             ns: sp.ns,
             wo,
+            frame,
+            wo_local,
             beta,
             light: prim.light,
             delta: bsdf.is_delta(),
@@ -112,10 +108,7 @@ pub(super) fn walk(
             // The density with which a walk coming the other way (from
             // this vertex, through path[k-1]) samples path[k-2].
             let (a, b) = (&path[k - 2], &path[k - 1]);
-            let rev = match &prev_local {
-                Some((f, _)) => pdf_area_framed(scene, b, f, f.to_local(-wo), None, a.p, a.ng),
-                None => pdf_area(scene, b, -wo, a.p, a.ng),
-            } as f32;
+            let rev = pdf_area(scene, b, -wo, a.p, a.ng) as f32;
             path[k - 2].pdf_rev = rev;
             // With p←(v_{k−2}) final: S_{k−1} = q(v_{k−2})·(valid_{k−2} + S_{k−2}).
             if let Some((h, valid_0)) = spec.ratio_sums {
@@ -154,7 +147,6 @@ pub(super) fn walk(
             path[k].delta_prob = bs.pdf;
         }
         dir = wi;
-        prev_local = Some((frame, wo_local));
         if !(beta.max_element() > 0.0) || !beta.is_finite() {
             break;
         }
