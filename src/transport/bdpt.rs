@@ -30,7 +30,9 @@ use super::pilot;
 pub use super::plan::{Plan, Sink};
 use super::recursive::{self, step, Heuristic};
 use super::strategy::Strategy;
-use super::vertex::{area_density, cos_at, pdf_area, pdf_area_local, pdf_area_own, Kind, Vertex};
+use super::vertex::{
+    area_density, cos_at, pdf_area, pdf_area_back, pdf_area_own, BackEdge, Kind, Vertex,
+};
 use super::walk::{shading_correction, walk, LensHit, WalkSpec};
 
 /// Reusable buffers of one worker.
@@ -87,6 +89,7 @@ pub fn sample_pixel(
             wo: Vec3::ZERO,
             frame: Frame::IDENTITY,
             wo_local: Vec3::ZERO,
+            back: BackEdge::default(),
             beta: Rgb::splat(1.0 / ls.pdf_area),
             light: ls.light,
             delta: false,
@@ -140,6 +143,7 @@ pub fn sample_pixel(
             wo: Vec3::ZERO,
             frame: Frame::IDENTITY,
             wo_local: Vec3::ZERO,
+            back: BackEdge::default(),
             // 1/p(y_0) = A_pe: with W_e cos/p_ω = 1/A_pe the eye walk then
             // starts with throughput exactly 1 at y_1.
             beta: Rgb::splat(1.0 / camera.lens_pdf_area()),
@@ -455,10 +459,7 @@ fn light_hits_lens(plan: &Plan, sc: &mut Scratch, hit: LensHit, sink: &mut impl 
     let fwd_i = pdf_area_own(scene, &prev, hit.p, camera.forward);
     let rev_i = camera.lens_pdf_area() as f64;
     let rev_1 = pdf_area(scene, &lens, Vec3::ZERO, prev.p, prev.ng);
-    let rev_2 = (i >= 2).then(|| {
-        let pp = &sc.light[i - 2];
-        pdf_area(scene, &prev, -to_prev, pp.p, pp.ng)
-    });
+    let rev_2 = (i >= 2).then(|| pdf_area_back(scene, &prev, prev.frame.to_local(-to_prev)));
     let delta_light = scene.lights.is_delta(sc.light[0].light);
     let rec = plan.heuristic.map(|h| {
         let light = &sc.light;
@@ -561,23 +562,17 @@ fn connect(plan: &Plan, sc: &mut Scratch, i: usize, j: usize, sink: &mut impl Si
     // (`area_density` of the ends' own densities: what `pdf_area_own`
     // gives, as x and y are not delta.)
     let rev_x = match ly {
-        Some((_, pd)) => area_density(pd as f64 * y.cont as f64, x.ng, -w, d2),
+        Some((_, pd)) => area_density(pd as f64 * y.cont as f64, cos_at(x.ng, -w), d2),
         None => pdf_area_own(scene, y, x.p, x.ng),
     };
     let (rev_x1, fwd_y) = match lx {
-        Some((wi, pd)) => {
-            let xp = &sc.light[i - 1];
-            (
-                Some(pdf_area_local(scene, x, wi, xp.p, xp.ng)),
-                area_density(pd as f64 * x.cont as f64, y.ng, w, d2),
-            )
-        }
+        Some((wi, pd)) => (
+            Some(pdf_area_back(scene, x, wi)),
+            area_density(pd as f64 * x.cont as f64, cos_at(y.ng, w), d2),
+        ),
         None => (None, pdf_area_own(scene, x, y.p, y.ng)),
     };
-    let fwd_y1 = ly.map(|(wi, _)| {
-        let yp = &sc.eye[j - 1];
-        pdf_area_local(scene, y, wi, yp.p, yp.ng)
-    });
+    let fwd_y1 = ly.map(|(wi, _)| pdf_area_back(scene, y, wi));
     let delta_light = scene.lights.is_delta(sc.light[0].light);
     let rec = plan.heuristic.map(|h| {
         let (light, eye) = (&sc.light, &sc.eye);

@@ -40,6 +40,9 @@ pub struct Vertex {
     /// (`Frame::IDENTITY`, zero) for Lens and Light vertices.
     pub frame: Frame,
     pub wo_local: Vec3,
+    /// Surface vertices: the edge back to the previous vertex of its own
+    /// subpath ([`BackEdge`]).
+    pub back: BackEdge,
     /// Subpath weight: the product of f·cos/(p·P) up to this vertex, with
     /// the endpoint factor (1/p(y) for x_0; 1 for the eye side, see
     /// `camera`).
@@ -93,14 +96,11 @@ pub fn cos_at(v_ng: Vec3, w: Vec3) -> f32 {
 /// |cos θ_target| / d². For a Light vertex the emission density, for the
 /// Lens the (whole-image) camera direction density; `arrival` is then unused.
 pub fn pdf_area(scene: &Scene, v: &Vertex, arrival: Vec3, target: Vec3, target_ng: Vec3) -> f64 {
-    pdf_area_with(
-        scene,
-        v,
-        || (v.frame, v.frame.to_local(arrival)),
-        None,
-        target,
-        target_ng,
-    )
+    let Some((w, d2)) = edge(v.p, target) else {
+        return 0.0;
+    };
+    let pdf = pdf_dir(scene, v, || v.frame.to_local(arrival), None, w);
+    area_density(pdf, cos_at(target_ng, w), d2)
 }
 
 /// [`pdf_area`] for the walk's own arrival direction `v.wo`, with the
@@ -108,80 +108,131 @@ pub fn pdf_area(scene: &Scene, v: &Vertex, arrival: Vec3, target: Vec3, target_n
 /// walk computed from the same inputs, so the result is bit-identical).
 #[inline]
 pub fn pdf_area_own(scene: &Scene, v: &Vertex, target: Vec3, target_ng: Vec3) -> f64 {
-    pdf_area_with(
-        scene,
-        v,
-        || (v.frame, v.wo_local),
-        Some(v.cont),
-        target,
-        target_ng,
-    )
+    let Some((w, d2)) = edge(v.p, target) else {
+        return 0.0;
+    };
+    let pdf = pdf_dir(scene, v, || v.wo_local, Some(v.cont), w);
+    area_density(pdf, cos_at(target_ng, w), d2)
 }
 
-/// [`pdf_area`] with the arrival direction already in `v`'s shading frame
-/// (`arrival_local` = `v.frame.to_local(arrival)`; bit-identical).
+/// The edge from a Surface vertex back to the previous vertex of its own
+/// subpath, as [`pdf_area`] computes it from the two positions: the unit
+/// direction in the vertex's shading frame, |cos| at the previous vertex
+/// and the squared distance. The walk stores it with the vertex
+/// ([`forward_edge`]), so that the densities towards the previous vertex
+/// (pdf← of that vertex, for every connection and the walk's next step)
+/// do not normalise the same edge again. Zero for the endpoints.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct BackEdge {
+    pub local: Vec3,
+    pub cos: f32,
+    pub d2: f32,
+}
+
+/// `pdf_area(scene, v, arrival, prev.p, prev.ng)` for the previous vertex
+/// `prev` of `v`'s own subpath, from `v.back` (bit-identical), with the
+/// arrival direction in `v`'s shading frame. Only for Surface vertices.
 #[inline]
-pub fn pdf_area_local(
-    scene: &Scene,
-    v: &Vertex,
-    arrival_local: Vec3,
-    target: Vec3,
-    target_ng: Vec3,
-) -> f64 {
-    pdf_area_with(
-        scene,
-        v,
-        || (v.frame, arrival_local),
-        None,
-        target,
-        target_ng,
-    )
-}
-
-#[inline(always)]
-fn pdf_area_with(
-    scene: &Scene,
-    v: &Vertex,
-    local: impl FnOnce() -> (Frame, Vec3),
-    cont: Option<f32>,
-    target: Vec3,
-    target_ng: Vec3,
-) -> f64 {
-    let d = target - v.p;
-    let d2 = d.length_squared();
-    if d2 <= 0.0 {
+pub fn pdf_area_back(scene: &Scene, v: &Vertex, arrival_local: Vec3) -> f64 {
+    let Kind::Surface { material } = v.kind else {
+        unreachable!("only surface vertices have a back edge to weigh");
+    };
+    let b = &v.back;
+    if b.d2 <= 0.0 {
         return 0.0;
     }
-    let w = d / d2.sqrt();
-    let pdf_dir = match v.kind {
+    let bsdf = &*scene.bsdf(material, v.uv);
+    let pdf = surface_pdf_dir(bsdf, v, arrival_local, None, || b.local);
+    area_density(pdf, b.cos, b.d2)
+}
+
+/// The walk's step from `v` to a new vertex at `target` (normal
+/// `target_ng`, shading frame `frame`): `pdf_area_own(scene, v, target,
+/// target_ng)` and the new vertex's [`BackEdge`] towards `v`, from one
+/// direction (the reverse edge's direction is exactly its negation).
+#[inline]
+pub fn forward_edge(
+    scene: &Scene,
+    v: &Vertex,
+    target: Vec3,
+    target_ng: Vec3,
+    frame: &Frame,
+) -> (f64, BackEdge) {
+    let Some((w, d2)) = edge(v.p, target) else {
+        return (0.0, BackEdge::default());
+    };
+    let pdf = pdf_dir(scene, v, || v.wo_local, Some(v.cont), w);
+    let back = BackEdge {
+        local: frame.to_local(-w),
+        cos: cos_at(v.ng, -w),
+        d2,
+    };
+    (area_density(pdf, cos_at(target_ng, w), d2), back)
+}
+
+/// The unit direction d/|d| from `from` to `to` and |d|², or None when
+/// |d|² ≤ 0.
+#[inline(always)]
+fn edge(from: Vec3, to: Vec3) -> Option<(Vec3, f32)> {
+    let d = to - from;
+    let d2 = d.length_squared();
+    if d2 <= 0.0 {
+        return None;
+    }
+    Some((d / d2.sqrt(), d2))
+}
+
+/// The solid-angle density (P_j included) with which `v`, arrived at
+/// along `arrival_local()` (Surface vertices, in its shading frame; P_j
+/// from `cont` when given), samples the unit direction `w`.
+#[inline(always)]
+fn pdf_dir(
+    scene: &Scene,
+    v: &Vertex,
+    arrival_local: impl FnOnce() -> Vec3,
+    cont: Option<f32>,
+    w: Vec3,
+) -> f64 {
+    match v.kind {
         Kind::Lens => lens_pdf_dir(&scene.camera, v.ng, w),
         Kind::Light => scene.lights.pdf_direction(v.light, v.ng, w) as f64,
         Kind::Surface { material } => {
             let bsdf = &*scene.bsdf(material, v.uv);
-            let (frame, a) = local();
-            let (pd, p_cont) = match (v.delta, cont) {
-                (true, c) => (v.delta_prob, c.unwrap_or_else(|| continuation(bsdf, a))),
-                (false, Some(c)) => (bsdf.pdf(a, frame.to_local(w)), c),
-                // the density and P_j of one arrival direction in one call
-                (false, None) => {
-                    let (pd, albedo) = bsdf.pdf_albedo(a, frame.to_local(w));
-                    (pd, continuation_of(albedo))
-                }
-            };
-            pd as f64 * p_cont as f64
+            surface_pdf_dir(bsdf, v, arrival_local(), cont, || v.frame.to_local(w))
+        }
+    }
+}
+
+/// [`pdf_dir`] of a Surface vertex: p_j(a → w)·P_j(a) (a delta vertex: its
+/// lobe's probability), with `w` in the shading frame.
+#[inline(always)]
+fn surface_pdf_dir(
+    bsdf: &dyn Bsdf,
+    v: &Vertex,
+    a: Vec3,
+    cont: Option<f32>,
+    w_local: impl FnOnce() -> Vec3,
+) -> f64 {
+    let (pd, p_cont) = match (v.delta, cont) {
+        (true, c) => (v.delta_prob, c.unwrap_or_else(|| continuation(bsdf, a))),
+        (false, Some(c)) => (bsdf.pdf(a, w_local()), c),
+        // the density and P_j of one arrival direction in one call
+        (false, None) => {
+            let (pd, albedo) = bsdf.pdf_albedo(a, w_local());
+            (pd, continuation_of(albedo))
         }
     };
-    area_density(pdf_dir, target_ng, w, d2)
+    pd as f64 * p_cont as f64
 }
 
 /// The last step of [`pdf_area`]: a direction density `pdf_dir` (P_j
-/// included) towards a target at squared distance `d2` along unit `w`
-/// with normal `target_ng`, as an area density pdf_dir·|cos θ_target|/d².
-/// A connection that already has its end's density uses it directly
-/// (the same operations, so the same bits as `pdf_area`).
+/// included) towards a target at squared distance `d2` with |cos θ_target|
+/// = `cos`, as an area density pdf_dir·|cos θ_target|/d². A connection
+/// that already has its end's density uses it directly (the same
+/// operations, so the same bits as `pdf_area`).
 #[inline(always)]
-pub fn area_density(pdf_dir: f64, target_ng: Vec3, w: Vec3, d2: f32) -> f64 {
-    pdf_dir * cos_at(target_ng, w) as f64 / d2 as f64
+pub fn area_density(pdf_dir: f64, cos: f32, d2: f32) -> f64 {
+    pdf_dir * cos as f64 / d2 as f64
 }
 
 fn lens_pdf_dir(camera: &Camera, forward: Vec3, w: Vec3) -> f64 {

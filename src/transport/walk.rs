@@ -9,7 +9,7 @@ use crate::rng::Sampler;
 use crate::scene::Scene;
 
 use super::recursive::{step, Heuristic};
-use super::vertex::{continuation, pdf_area, pdf_area_own, Kind, Vertex};
+use super::vertex::{continuation, forward_edge, pdf_area_back, Kind, Vertex};
 
 /// A light-walk ray that crossed the lens: C_{i,−1} with x_i = `p`.
 #[derive(Clone, Copy, Debug)]
@@ -82,7 +82,7 @@ pub(super) fn walk(
         let frame = Frame::from_normal(sp.ns);
         let wo_local = frame.to_local(wo);
         let p_cont = continuation(bsdf, wo_local);
-        let pdf_fwd = pdf_area_own(scene, prev, sp.p, sp.ng) as f32;
+        let (pdf_fwd, back) = forward_edge(scene, prev, sp.p, sp.ng, &frame);
         path.push(Vertex {
             kind: Kind::Surface {
                 material: prim.material,
@@ -93,11 +93,12 @@ pub(super) fn walk(
             wo,
             frame,
             wo_local,
+            back,
             beta,
             light: prim.light,
             delta: bsdf.is_delta(),
             delta_prob: 0.0,
-            pdf_fwd,
+            pdf_fwd: pdf_fwd as f32,
             pdf_rev: 0.0,
             cont: p_cont,
             ratio_sum: 0.0,
@@ -107,8 +108,8 @@ pub(super) fn walk(
         if k >= 2 {
             // The density with which a walk coming the other way (from
             // this vertex, through path[k-1]) samples path[k-2].
-            let (a, b) = (&path[k - 2], &path[k - 1]);
-            let rev = pdf_area(scene, b, -wo, a.p, a.ng) as f32;
+            let b = &path[k - 1];
+            let rev = pdf_area_back(scene, b, b.frame.to_local(-wo)) as f32;
             path[k - 2].pdf_rev = rev;
             // With p←(v_{k−2}) final: S_{k−1} = q(v_{k−2})·(valid_{k−2} + S_{k−2}).
             if let Some((h, valid_0)) = spec.ratio_sums {
