@@ -31,7 +31,8 @@ pub use super::plan::{Plan, Sink};
 use super::recursive::{self, step, Heuristic};
 use super::strategy::Strategy;
 use super::vertex::{
-    area_density, cos_at, pdf_area, pdf_area_back, pdf_area_own, BackEdge, Kind, Vertex,
+    area_density, cos_at, pdf_area, pdf_area_back, pdf_area_own, pdf_dir_own, BackEdge, Kind,
+    Vertex,
 };
 use super::walk::{shading_correction, walk, LensHit, WalkSpec};
 
@@ -559,18 +560,21 @@ fn connect(plan: &Plan, sc: &mut Scratch, i: usize, j: usize, sink: &mut impl Si
     // Densities the new edge changes (`pdf_area` / `pdf_area_own` with the
     // frames at hand): p←(x_i) from y_j, p←(x_{i−1}) from x_i (i ≥ 1),
     // p→(y_j) from x_i, p→(y_{j−1}) from y_j (j ≥ 1).
-    // (`area_density` of the ends' own densities: what `pdf_area_own`
-    // gives, as x and y are not delta.)
+    // (`area_density` of the ends' own densities along ±w: what
+    // `pdf_area_own` gives from the positions, as x and y are not delta.)
     let rev_x = match ly {
         Some((_, pd)) => area_density(pd as f64 * y.cont as f64, cos_at(x.ng, -w), d2),
-        None => pdf_area_own(scene, y, x.p, x.ng),
+        None => area_density(pdf_dir_own(scene, y, -w), cos_at(x.ng, -w), d2),
     };
     let (rev_x1, fwd_y) = match lx {
         Some((wi, pd)) => (
             Some(pdf_area_back(scene, x, wi)),
             area_density(pd as f64 * x.cont as f64, cos_at(y.ng, w), d2),
         ),
-        None => (None, pdf_area_own(scene, x, y.p, y.ng)),
+        None => (
+            None,
+            area_density(pdf_dir_own(scene, x, w), cos_at(y.ng, w), d2),
+        ),
     };
     let fwd_y1 = ly.map(|(wi, _)| pdf_area_back(scene, y, wi));
     let delta_light = scene.lights.is_delta(sc.light[0].light);

@@ -111,8 +111,15 @@ pub fn pdf_area_own(scene: &Scene, v: &Vertex, target: Vec3, target_ng: Vec3) ->
     let Some((w, d2)) = edge(v.p, target) else {
         return 0.0;
     };
-    let pdf = pdf_dir(scene, v, || v.wo_local, Some(v.cont), w);
-    area_density(pdf, cos_at(target_ng, w), d2)
+    area_density(pdf_dir_own(scene, v, w), cos_at(target_ng, w), d2)
+}
+
+/// The direction density part of [`pdf_area_own`]: the solid-angle
+/// density (P_j included) with which `v` samples the unit direction `w`,
+/// for a connection that has the edge's direction at hand.
+#[inline]
+pub fn pdf_dir_own(scene: &Scene, v: &Vertex, w: Vec3) -> f64 {
+    pdf_dir(scene, v, || v.wo_local, Some(v.cont), w)
 }
 
 /// The edge from a Surface vertex back to the previous vertex of its own
