@@ -446,3 +446,52 @@ fn dielectric_fresnel_snell_and_energy() {
     assert_eq!(d.pdf(Vec3::Z, -Vec3::Z), 0.0);
     assert!(d.sample(Vec3::X, 0.5, Vec2::ZERO, Mode::Radiance).is_none());
 }
+
+/// `eval_pdf` and `pdf_albedo` are the separate calls to the bit (the
+/// connections and walks use them instead of `eval`, `pdf`, `albedo`), for
+/// every material of every built-in scene and of this file, on random
+/// direction pairs of both sides, both modes. Negative control: a pair of
+/// different directions is caught by the same comparison.
+#[test]
+fn fused_calls_are_the_separate_calls_bit_for_bit() {
+    let mut mats: Vec<(String, Box<dyn Bsdf>)> = glossy_materials()
+        .into_iter()
+        .map(|(n, m)| (n.to_string(), m))
+        .collect();
+    for (scene_name, _) in mislab::scene::builtin::BUILTIN_SCENES {
+        let scene = mislab::scene::builtin::builtin(scene_name).unwrap();
+        for (k, m) in scene.materials.into_iter().enumerate() {
+            mats.push((format!("{scene_name} #{k} {}", m.name()), m));
+        }
+    }
+    let bits = |f: Rgb, p: f32| [f.x.to_bits(), f.y.to_bits(), f.z.to_bits(), p.to_bits()];
+    let mut r = Sampler::new(&[77]);
+    let mut dir = || {
+        let (u, v) = (r.next_2d(), r.next_f32());
+        let z = 2.0 * u.x - 1.0;
+        let s = (1.0 - z * z).max(0.0).sqrt();
+        let phi = 2.0 * std::f32::consts::PI * u.y;
+        // a few exactly grazing directions too
+        let z = if v < 0.02 { 0.0 } else { z };
+        Vec3::new(s * phi.cos(), s * phi.sin(), z).normalize()
+    };
+    let (mut checked, mut caught) = (0, 0);
+    for (name, m) in &mats {
+        for _ in 0..3000 {
+            let (wo, wi) = (dir(), dir());
+            for mode in [Mode::Radiance, Mode::Importance] {
+                let (f, p) = m.eval_pdf(wo, wi, mode);
+                let want = bits(m.eval(wo, wi, mode), m.pdf(wo, wi));
+                assert_eq!(bits(f, p), want, "{name}: eval_pdf at {wo}, {wi}");
+                checked += 1;
+                let other = bits(m.eval(wo, -wi, mode), m.pdf(wo, -wi));
+                caught += (other != bits(f, p)) as usize;
+            }
+            let (p, a) = m.pdf_albedo(wo, wi);
+            let want = bits(m.albedo(wo), m.pdf(wo, wi));
+            assert_eq!(bits(a, p), want, "{name}: pdf_albedo at {wo}, {wi}");
+        }
+    }
+    assert!(mats.len() >= 20, "{} materials", mats.len());
+    assert!(caught > checked / 4, "control: {caught} of {checked}");
+}
