@@ -10,6 +10,7 @@
 //! that sampled it (docs/notation.md#path-densities).
 
 use crate::camera::Camera;
+use crate::light::infinite::EnvLight;
 use crate::material::Bsdf;
 use crate::math::{max_channel, Frame, Rgb, Vec2, Vec3};
 use crate::scene::Scene;
@@ -18,7 +19,11 @@ use crate::scene::Scene;
 pub enum Kind {
     /// y_0, a point on the lens.
     Lens,
-    /// x_0, a point sampled on emitter `Vertex::light` with p(y) = L(y)/L.
+    /// x_0, a point sampled on emitter `Vertex::light` with p(y) = L(y)/L;
+    /// for the environment light (`light::infinite`) the vertex at
+    /// infinity, `ng` = `ns` = its direction d (from the scene towards the
+    /// light): x_0 of a light walk, or the last vertex of an eye walk that
+    /// escaped.
     Light,
     /// A scattering vertex on a surface of material `material`.
     Surface { material: u32 },
@@ -96,11 +101,14 @@ pub fn cos_at(v_ng: Vec3, w: Vec3) -> f32 {
 /// |cos θ_target| / d². For a Light vertex the emission density, for the
 /// Lens the (whole-image) camera direction density; `arrival` is then unused.
 pub fn pdf_area(scene: &Scene, v: &Vertex, arrival: Vec3, target: Vec3, target_ng: Vec3) -> f64 {
-    let Some((w, d2)) = edge(v.p, target) else {
-        return 0.0;
-    };
-    let pdf = pdf_dir(scene, v, || v.frame.to_local(arrival), None, w);
-    area_density(pdf, cos_at(target_ng, w), d2)
+    pdf_area_with(
+        scene,
+        v,
+        || (v.frame, v.frame.to_local(arrival)),
+        None,
+        target,
+        target_ng,
+    )
 }
 
 /// [`pdf_area`] for the walk's own arrival direction `v.wo`, with the
@@ -108,10 +116,38 @@ pub fn pdf_area(scene: &Scene, v: &Vertex, arrival: Vec3, target: Vec3, target_n
 /// walk computed from the same inputs, so the result is bit-identical).
 #[inline]
 pub fn pdf_area_own(scene: &Scene, v: &Vertex, target: Vec3, target_ng: Vec3) -> f64 {
-    let Some((w, d2)) = edge(v.p, target) else {
-        return 0.0;
-    };
-    area_density(pdf_dir_own(scene, v, w), cos_at(target_ng, w), d2)
+    pdf_area_with(
+        scene,
+        v,
+        || (v.frame, v.wo_local),
+        Some(v.cont),
+        target,
+        target_ng,
+    )
+}
+
+/// [`pdf_area`] (`cont` = None) or [`pdf_area_own`] (`cont` = `Some(v.cont)`)
+/// with the shading frame `frame` (= `v.frame`) and the local arrival
+/// direction `arrival_local` = `frame.to_local(arrival)` at hand
+/// (bit-identical results; both unused unless `v` is a Surface vertex).
+#[inline]
+pub fn pdf_area_framed(
+    scene: &Scene,
+    v: &Vertex,
+    frame: &Frame,
+    arrival_local: Vec3,
+    cont: Option<f32>,
+    target: Vec3,
+    target_ng: Vec3,
+) -> f64 {
+    pdf_area_with(
+        scene,
+        v,
+        || (*frame, arrival_local),
+        cont,
+        target,
+        target_ng,
+    )
 }
 
 /// The direction density part of [`pdf_area_own`]: the solid-angle
@@ -119,16 +155,19 @@ pub fn pdf_area_own(scene: &Scene, v: &Vertex, target: Vec3, target_ng: Vec3) ->
 /// for a connection that has the edge's direction at hand.
 #[inline]
 pub fn pdf_dir_own(scene: &Scene, v: &Vertex, w: Vec3) -> f64 {
-    pdf_dir(scene, v, || v.wo_local, Some(v.cont), w)
+    pdf_dir_with(scene, v, || (v.frame, v.wo_local), Some(v.cont), w)
 }
 
 /// The edge from a Surface vertex back to the previous vertex of its own
 /// subpath, as [`pdf_area`] computes it from the two positions: the unit
 /// direction in the vertex's shading frame, |cos| at the previous vertex
-/// and the squared distance. The walk stores it with the vertex
-/// ([`forward_edge`]), so that the densities towards the previous vertex
-/// (pdf← of that vertex, for every connection and the walk's next step)
-/// do not normalise the same edge again. Zero for the endpoints.
+/// and the squared distance; for a previous vertex at infinity (the
+/// environment) its direction d with |cos| = d² = 1, as
+/// [`pdf_to_infinity`] has no geometric factor. The walk stores it with
+/// the vertex ([`forward_edge`]), so that the densities towards the
+/// previous vertex (pdf← of that vertex, for every connection and the
+/// walk's next step) do not normalise the same edge again. Zero for the
+/// endpoints.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct BackEdge {
     pub local: Vec3,
@@ -136,9 +175,9 @@ pub struct BackEdge {
     pub d2: f32,
 }
 
-/// `pdf_area(scene, v, arrival, prev.p, prev.ng)` for the previous vertex
-/// `prev` of `v`'s own subpath, from `v.back` (bit-identical), with the
-/// arrival direction in `v`'s shading frame. Only for Surface vertices.
+/// `pdf_towards(scene, v, arrival, prev)` for the previous vertex `prev`
+/// of `v`'s own subpath, from `v.back` (bit-identical), with the arrival
+/// direction in `v`'s shading frame. Only for Surface vertices.
 #[inline]
 pub fn pdf_area_back(scene: &Scene, v: &Vertex, arrival_local: Vec3) -> f64 {
     let Kind::Surface { material } = v.kind else {
@@ -165,16 +204,34 @@ pub fn forward_edge(
     target_ng: Vec3,
     frame: &Frame,
 ) -> (f64, BackEdge) {
+    if let Some(e) = env_at(scene, v) {
+        let back = BackEdge {
+            local: frame.to_local(v.ng),
+            cos: 1.0,
+            d2: 1.0,
+        };
+        return (e.pdf_first_hit(target_ng, v.ng), back);
+    }
     let Some((w, d2)) = edge(v.p, target) else {
         return (0.0, BackEdge::default());
     };
-    let pdf = pdf_dir(scene, v, || v.wo_local, Some(v.cont), w);
+    let pdf = pdf_dir_own(scene, v, w);
     let back = BackEdge {
         local: frame.to_local(-w),
         cos: cos_at(v.ng, -w),
         d2,
     };
     (area_density(pdf, cos_at(target_ng, w), d2), back)
+}
+
+/// The environment light of `v` when `v` is its vertex at infinity.
+#[inline(always)]
+fn env_at<'a>(scene: &'a Scene, v: &Vertex) -> Option<&'a EnvLight> {
+    if v.kind == Kind::Light {
+        scene.lights.env_of(v.light)
+    } else {
+        None
+    }
 }
 
 /// The unit direction d/|d| from `from` to `to` and |d|², or None when
@@ -189,14 +246,35 @@ fn edge(from: Vec3, to: Vec3) -> Option<(Vec3, f32)> {
     Some((d / d2.sqrt(), d2))
 }
 
-/// The solid-angle density (P_j included) with which `v`, arrived at
-/// along `arrival_local()` (Surface vertices, in its shading frame; P_j
-/// from `cont` when given), samples the unit direction `w`.
 #[inline(always)]
-fn pdf_dir(
+fn pdf_area_with(
     scene: &Scene,
     v: &Vertex,
-    arrival_local: impl FnOnce() -> Vec3,
+    local: impl FnOnce() -> (Frame, Vec3),
+    cont: Option<f32>,
+    target: Vec3,
+    target_ng: Vec3,
+) -> f64 {
+    if let Some(e) = env_at(scene, v) {
+        // parallel rays from the disc: |cos θ|/(πr²), no 1/d²
+        return e.pdf_first_hit(target_ng, v.ng);
+    }
+    let Some((w, d2)) = edge(v.p, target) else {
+        return 0.0;
+    };
+    let pdf_dir = pdf_dir_with(scene, v, local, cont, w);
+    area_density(pdf_dir, cos_at(target_ng, w), d2)
+}
+
+/// The solid-angle density (times P_j at a Surface vertex) with which `v`
+/// samples the unit direction `w`; `local()` gives the shading frame and
+/// the local arrival direction (Surface vertices; P_j from `cont` when
+/// given).
+#[inline(always)]
+fn pdf_dir_with(
+    scene: &Scene,
+    v: &Vertex,
+    local: impl FnOnce() -> (Frame, Vec3),
     cont: Option<f32>,
     w: Vec3,
 ) -> f64 {
@@ -205,13 +283,14 @@ fn pdf_dir(
         Kind::Light => scene.lights.pdf_direction(v.light, v.ng, w) as f64,
         Kind::Surface { material } => {
             let bsdf = &*scene.bsdf(material, v.uv);
-            surface_pdf_dir(bsdf, v, arrival_local(), cont, || v.frame.to_local(w))
+            let (frame, a) = local();
+            surface_pdf_dir(bsdf, v, a, cont, || frame.to_local(w))
         }
     }
 }
 
-/// [`pdf_dir`] of a Surface vertex: p_j(a → w)·P_j(a) (a delta vertex: its
-/// lobe's probability), with `w` in the shading frame.
+/// [`pdf_dir_with`] of a Surface vertex: p_j(a → w)·P_j(a) (a delta
+/// vertex: its lobe's probability), with `w` in the shading frame.
 #[inline(always)]
 fn surface_pdf_dir(
     bsdf: &dyn Bsdf,
@@ -240,6 +319,46 @@ fn surface_pdf_dir(
 #[inline(always)]
 pub fn area_density(pdf_dir: f64, cos: f32, d2: f32) -> f64 {
     pdf_dir * cos as f64 / d2 as f64
+}
+
+/// Is `v` the vertex at infinity of the environment light (`light::infinite`)?
+#[inline]
+pub fn at_infinity(scene: &Scene, v: &Vertex) -> bool {
+    v.kind == Kind::Light && scene.lights.is_infinite(v.light)
+}
+
+/// The density with which `v`, reached along `arrival`, samples the
+/// environment's vertex at infinity in direction `d` (unit, from `v`
+/// towards the light): the solid-angle density of d times P_j, without
+/// a geometric factor (docs/notation.md#the-environment-light). For the
+/// lens the camera's direction density.
+pub fn pdf_to_infinity(scene: &Scene, v: &Vertex, arrival: Vec3, d: Vec3) -> f64 {
+    pdf_dir_with(scene, v, || (v.frame, v.frame.to_local(arrival)), None, d)
+}
+
+/// [`pdf_to_infinity`] with the frame and local arrival at hand and P_j
+/// `cont` (as [`pdf_area_framed`]).
+#[inline]
+pub fn pdf_to_infinity_framed(
+    scene: &Scene,
+    v: &Vertex,
+    frame: &Frame,
+    arrival_local: Vec3,
+    cont: Option<f32>,
+    d: Vec3,
+) -> f64 {
+    pdf_dir_with(scene, v, || (*frame, arrival_local), cont, d)
+}
+
+/// The density with which `v`, reached along `arrival`, samples vertex
+/// `target`: [`pdf_area`], or [`pdf_to_infinity`] when `target` is the
+/// environment's vertex at infinity (its `ng` is its direction).
+pub fn pdf_towards(scene: &Scene, v: &Vertex, arrival: Vec3, target: &Vertex) -> f64 {
+    if at_infinity(scene, target) {
+        pdf_to_infinity(scene, v, arrival, target.ng)
+    } else {
+        pdf_area(scene, v, arrival, target.p, target.ng)
+    }
 }
 
 fn lens_pdf_dir(camera: &Camera, forward: Vec3, w: Vec3) -> f64 {
