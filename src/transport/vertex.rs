@@ -10,6 +10,7 @@
 //! that sampled it (docs/notation.md#path-densities).
 
 use crate::camera::Camera;
+use crate::light::infinite::EnvLight;
 use crate::material::Bsdf;
 use crate::math::{max_channel, Frame, Rgb, Vec2, Vec3};
 use crate::scene::Scene;
@@ -38,6 +39,15 @@ pub struct Vertex {
     pub ns: Vec3,
     /// Unit direction towards the previous vertex of its own subpath.
     pub wo: Vec3,
+    /// Surface vertices: the shading frame `Frame::from_normal(ns)` and
+    /// `wo` in it, computed once by the walk (every density and
+    /// connection at this vertex uses the same numbers); unused
+    /// (`Frame::IDENTITY`, zero) for Lens and Light vertices.
+    pub frame: Frame,
+    pub wo_local: Vec3,
+    /// Surface vertices: the edge back to the previous vertex of its own
+    /// subpath ([`BackEdge`]).
+    pub back: BackEdge,
     /// Subpath weight: the product of f·cos/(p·P) up to this vertex, with
     /// the endpoint factor (1/p(y) for x_0; 1 for the eye side, see
     /// `camera`).
@@ -68,7 +78,13 @@ pub struct Vertex {
 /// The lecture's continuation probability P_j = min(1, max_c albedo_c(wo)).
 #[inline]
 pub fn continuation(bsdf: &dyn Bsdf, wo_local: Vec3) -> f32 {
-    max_channel(bsdf.albedo(wo_local)).clamp(0.0, 1.0)
+    continuation_of(bsdf.albedo(wo_local))
+}
+
+/// P_j from the directional albedo.
+#[inline]
+fn continuation_of(albedo: Rgb) -> f32 {
+    max_channel(albedo).clamp(0.0, 1.0)
 }
 
 /// |cos| at a vertex for area conversions: geometric normal (`forward`
@@ -88,10 +104,7 @@ pub fn pdf_area(scene: &Scene, v: &Vertex, arrival: Vec3, target: Vec3, target_n
     pdf_area_with(
         scene,
         v,
-        || {
-            let frame = Frame::from_normal(v.ns);
-            (frame, frame.to_local(arrival))
-        },
+        || (v.frame, v.frame.to_local(arrival)),
         None,
         target,
         target_ng,
@@ -106,10 +119,7 @@ pub fn pdf_area_own(scene: &Scene, v: &Vertex, target: Vec3, target_ng: Vec3) ->
     pdf_area_with(
         scene,
         v,
-        || {
-            let frame = Frame::from_normal(v.ns);
-            (frame, frame.to_local(v.wo))
-        },
+        || (v.frame, v.wo_local),
         Some(v.cont),
         target,
         target_ng,
@@ -117,10 +127,9 @@ pub fn pdf_area_own(scene: &Scene, v: &Vertex, target: Vec3, target_ng: Vec3) ->
 }
 
 /// [`pdf_area`] (`cont` = None) or [`pdf_area_own`] (`cont` = `Some(v.cont)`)
-/// with the shading frame `frame` = `Frame::from_normal(v.ns)` and the
-/// local arrival direction `arrival_local` = `frame.to_local(arrival)`
-/// already at hand (bit-identical results; both unused unless `v` is a
-/// Surface vertex).
+/// with the shading frame `frame` (= `v.frame`) and the local arrival
+/// direction `arrival_local` = `frame.to_local(arrival)` at hand
+/// (bit-identical results; both unused unless `v` is a Surface vertex).
 #[inline]
 pub fn pdf_area_framed(
     scene: &Scene,
@@ -141,6 +150,102 @@ pub fn pdf_area_framed(
     )
 }
 
+/// The direction density part of [`pdf_area_own`]: the solid-angle
+/// density (P_j included) with which `v` samples the unit direction `w`,
+/// for a connection that has the edge's direction at hand.
+#[inline]
+pub fn pdf_dir_own(scene: &Scene, v: &Vertex, w: Vec3) -> f64 {
+    pdf_dir_with(scene, v, || (v.frame, v.wo_local), Some(v.cont), w)
+}
+
+/// The edge from a Surface vertex back to the previous vertex of its own
+/// subpath, as [`pdf_area`] computes it from the two positions: the unit
+/// direction in the vertex's shading frame, |cos| at the previous vertex
+/// and the squared distance; for a previous vertex at infinity (the
+/// environment) its direction d with |cos| = d² = 1, as
+/// [`pdf_to_infinity`] has no geometric factor. The walk stores it with
+/// the vertex ([`forward_edge`]), so that the densities towards the
+/// previous vertex (pdf← of that vertex, for every connection and the
+/// walk's next step) do not normalise the same edge again. Zero for the
+/// endpoints.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct BackEdge {
+    pub local: Vec3,
+    pub cos: f32,
+    pub d2: f32,
+}
+
+/// `pdf_towards(scene, v, arrival, prev)` for the previous vertex `prev`
+/// of `v`'s own subpath, from `v.back` (bit-identical), with the arrival
+/// direction in `v`'s shading frame. Only for Surface vertices.
+#[inline]
+pub fn pdf_area_back(scene: &Scene, v: &Vertex, arrival_local: Vec3) -> f64 {
+    let Kind::Surface { material } = v.kind else {
+        unreachable!("only surface vertices have a back edge to weigh");
+    };
+    let b = &v.back;
+    if b.d2 <= 0.0 {
+        return 0.0;
+    }
+    let bsdf = &*scene.bsdf(material, v.uv);
+    let pdf = surface_pdf_dir(bsdf, v, arrival_local, None, || b.local);
+    area_density(pdf, b.cos, b.d2)
+}
+
+/// The walk's step from `v` to a new vertex at `target` (normal
+/// `target_ng`, shading frame `frame`): `pdf_area_own(scene, v, target,
+/// target_ng)` and the new vertex's [`BackEdge`] towards `v`, from one
+/// direction (the reverse edge's direction is exactly its negation).
+#[inline]
+pub fn forward_edge(
+    scene: &Scene,
+    v: &Vertex,
+    target: Vec3,
+    target_ng: Vec3,
+    frame: &Frame,
+) -> (f64, BackEdge) {
+    if let Some(e) = env_at(scene, v) {
+        let back = BackEdge {
+            local: frame.to_local(v.ng),
+            cos: 1.0,
+            d2: 1.0,
+        };
+        return (e.pdf_first_hit(target_ng, v.ng), back);
+    }
+    let Some((w, d2)) = edge(v.p, target) else {
+        return (0.0, BackEdge::default());
+    };
+    let pdf = pdf_dir_own(scene, v, w);
+    let back = BackEdge {
+        local: frame.to_local(-w),
+        cos: cos_at(v.ng, -w),
+        d2,
+    };
+    (area_density(pdf, cos_at(target_ng, w), d2), back)
+}
+
+/// The environment light of `v` when `v` is its vertex at infinity.
+#[inline(always)]
+fn env_at<'a>(scene: &'a Scene, v: &Vertex) -> Option<&'a EnvLight> {
+    if v.kind == Kind::Light {
+        scene.lights.env_of(v.light)
+    } else {
+        None
+    }
+}
+
+/// The unit direction d/|d| from `from` to `to` and |d|², or None when
+/// |d|² ≤ 0.
+#[inline(always)]
+fn edge(from: Vec3, to: Vec3) -> Option<(Vec3, f32)> {
+    let d = to - from;
+    let d2 = d.length_squared();
+    if d2 <= 0.0 {
+        return None;
+    }
+    Some((d / d2.sqrt(), d2))
+}
+
 #[inline(always)]
 fn pdf_area_with(
     scene: &Scene,
@@ -150,24 +255,21 @@ fn pdf_area_with(
     target: Vec3,
     target_ng: Vec3,
 ) -> f64 {
-    if v.kind == Kind::Light {
-        if let Some(e) = scene.lights.env_of(v.light) {
-            // parallel rays from the disc: |cos θ|/(πr²), no 1/d²
-            return e.pdf_first_hit(target_ng, v.ng);
-        }
+    if let Some(e) = env_at(scene, v) {
+        // parallel rays from the disc: |cos θ|/(πr²), no 1/d²
+        return e.pdf_first_hit(target_ng, v.ng);
     }
-    let d = target - v.p;
-    let d2 = d.length_squared();
-    if d2 <= 0.0 {
+    let Some((w, d2)) = edge(v.p, target) else {
         return 0.0;
-    }
-    let w = d / d2.sqrt();
+    };
     let pdf_dir = pdf_dir_with(scene, v, local, cont, w);
-    pdf_dir * cos_at(target_ng, w) as f64 / d2 as f64
+    area_density(pdf_dir, cos_at(target_ng, w), d2)
 }
 
 /// The solid-angle density (times P_j at a Surface vertex) with which `v`
-/// samples the unit direction `w`.
+/// samples the unit direction `w`; `local()` gives the shading frame and
+/// the local arrival direction (Surface vertices; P_j from `cont` when
+/// given).
 #[inline(always)]
 fn pdf_dir_with(
     scene: &Scene,
@@ -182,15 +284,41 @@ fn pdf_dir_with(
         Kind::Surface { material } => {
             let bsdf = &*scene.bsdf(material, v.uv);
             let (frame, a) = local();
-            let pd = if v.delta {
-                v.delta_prob
-            } else {
-                bsdf.pdf(a, frame.to_local(w))
-            };
-            let p_cont = cont.unwrap_or_else(|| continuation(bsdf, a));
-            pd as f64 * p_cont as f64
+            surface_pdf_dir(bsdf, v, a, cont, || frame.to_local(w))
         }
     }
+}
+
+/// [`pdf_dir_with`] of a Surface vertex: p_j(a → w)·P_j(a) (a delta
+/// vertex: its lobe's probability), with `w` in the shading frame.
+#[inline(always)]
+fn surface_pdf_dir(
+    bsdf: &dyn Bsdf,
+    v: &Vertex,
+    a: Vec3,
+    cont: Option<f32>,
+    w_local: impl FnOnce() -> Vec3,
+) -> f64 {
+    let (pd, p_cont) = match (v.delta, cont) {
+        (true, c) => (v.delta_prob, c.unwrap_or_else(|| continuation(bsdf, a))),
+        (false, Some(c)) => (bsdf.pdf(a, w_local()), c),
+        // the density and P_j of one arrival direction in one call
+        (false, None) => {
+            let (pd, albedo) = bsdf.pdf_albedo(a, w_local());
+            (pd, continuation_of(albedo))
+        }
+    };
+    pd as f64 * p_cont as f64
+}
+
+/// The last step of [`pdf_area`]: a direction density `pdf_dir` (P_j
+/// included) towards a target at squared distance `d2` with |cos θ_target|
+/// = `cos`, as an area density pdf_dir·|cos θ_target|/d². A connection
+/// that already has its end's density uses it directly (the same
+/// operations, so the same bits as `pdf_area`).
+#[inline(always)]
+pub fn area_density(pdf_dir: f64, cos: f32, d2: f32) -> f64 {
+    pdf_dir * cos as f64 / d2 as f64
 }
 
 /// Is `v` the vertex at infinity of the environment light (`light::infinite`)?
@@ -205,16 +333,7 @@ pub fn at_infinity(scene: &Scene, v: &Vertex) -> bool {
 /// a geometric factor (docs/notation.md#the-environment-light). For the
 /// lens the camera's direction density.
 pub fn pdf_to_infinity(scene: &Scene, v: &Vertex, arrival: Vec3, d: Vec3) -> f64 {
-    pdf_dir_with(
-        scene,
-        v,
-        || {
-            let frame = Frame::from_normal(v.ns);
-            (frame, frame.to_local(arrival))
-        },
-        None,
-        d,
-    )
+    pdf_dir_with(scene, v, || (v.frame, v.frame.to_local(arrival)), None, d)
 }
 
 /// [`pdf_to_infinity`] with the frame and local arrival at hand and P_j

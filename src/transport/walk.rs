@@ -10,8 +10,7 @@ use crate::scene::Scene;
 
 use super::recursive::{step, Heuristic};
 use super::vertex::{
-    at_infinity, continuation, pdf_area, pdf_area_framed, pdf_area_own, pdf_to_infinity,
-    pdf_to_infinity_framed, Kind, Vertex,
+    at_infinity, continuation, forward_edge, pdf_area_back, pdf_dir_own, BackEdge, Kind, Vertex,
 };
 
 /// A light-walk ray that crossed the lens: C_{i,−1} with x_i = `p`.
@@ -55,9 +54,6 @@ pub(super) fn walk(
 ) -> u64 {
     let (mode, max_len) = (spec.mode, spec.max_len);
     let mut rays = 0;
-    // Shading frame and local wo of the previous vertex when it is a
-    // surface vertex (to reuse in its densities).
-    let mut prev_local: Option<(Frame, Vec3)> = None;
     while path.len() < max_len {
         let prev = path.last().expect("walk starts from an endpoint");
         // The lens is no surface: an offset there would move the eye
@@ -85,7 +81,7 @@ pub(super) fn walk(
         }
         let Some((h, sp)) = hit else {
             if let Some(light) = spec.escape {
-                escape(scene, path, &prev_local, light, dir, beta, spec);
+                escape(scene, path, light, dir, beta, spec);
             }
             break;
         };
@@ -102,10 +98,7 @@ pub(super) fn walk(
         let frame = Frame::from_normal(sp.ns);
         let wo_local = frame.to_local(wo);
         let p_cont = continuation(bsdf, wo_local);
-        let pdf_fwd = match &prev_local {
-            Some((f, wo)) => pdf_area_framed(scene, prev, f, *wo, Some(prev.cont), sp.p, sp.ng),
-            None => pdf_area_own(scene, prev, sp.p, sp.ng),
-        } as f32;
+        let (pdf_fwd, back) = forward_edge(scene, prev, sp.p, sp.ng, &frame);
         path.push(Vertex {
             kind: Kind::Surface {
                 material: prim.material,
@@ -114,18 +107,21 @@ pub(super) fn walk(
             ng: sp.ng,
             ns: sp.ns,
             wo,
+            frame,
+            wo_local,
+            back,
             beta,
             light: prim.light,
             delta: bsdf.is_delta(),
             delta_prob: 0.0,
-            pdf_fwd,
+            pdf_fwd: pdf_fwd as f32,
             pdf_rev: 0.0,
             cont: p_cont,
             ratio_sum: 0.0,
             uv,
         });
         let k = path.len() - 1;
-        close_reverse(scene, path, &prev_local, wo, spec);
+        close_reverse(scene, path, wo, spec);
         if path.len() >= max_len {
             break;
         }
@@ -151,7 +147,6 @@ pub(super) fn walk(
             path[k].delta_prob = bs.pdf;
         }
         dir = wi;
-        prev_local = Some((frame, wo_local));
         if !(beta.max_element() > 0.0) || !beta.is_finite() {
             break;
         }
@@ -163,33 +158,16 @@ pub(super) fn walk(
 /// towards v_{k−1}), k ≥ 2: the density p←(v_{k−2}) with which a walk
 /// coming the other way (from v_k, through v_{k−1}) samples v_{k−2}, and
 /// S_{k−1} = q(v_{k−2})·(valid_{k−2} + S_{k−2}) of v_k (`recursive`).
-/// `prev_local`: the shading frame and local wo of v_{k−1} when it is a
-/// surface vertex. A light walk's x_0 at infinity (the environment) is
-/// sampled in solid angle (`vertex::pdf_to_infinity`).
+/// The edge v_{k−1} → v_{k−2} is v_{k−1}'s [`BackEdge`] (a light walk's
+/// x_0 at infinity, the environment, is sampled in solid angle there).
 #[inline(always)]
-fn close_reverse(
-    scene: &Scene,
-    path: &mut [Vertex],
-    prev_local: &Option<(Frame, Vec3)>,
-    wo: Vec3,
-    spec: &WalkSpec,
-) {
+fn close_reverse(scene: &Scene, path: &mut [Vertex], wo: Vec3, spec: &WalkSpec) {
     let k = path.len() - 1;
     if k < 2 {
         return;
     }
-    let (a, b) = (&path[k - 2], &path[k - 1]);
-    let rev = if k == 2 && at_infinity(scene, a) {
-        match prev_local {
-            Some((f, _)) => pdf_to_infinity_framed(scene, b, f, f.to_local(-wo), None, a.ng),
-            None => pdf_to_infinity(scene, b, -wo, a.ng),
-        }
-    } else {
-        match prev_local {
-            Some((f, _)) => pdf_area_framed(scene, b, f, f.to_local(-wo), None, a.p, a.ng),
-            None => pdf_area(scene, b, -wo, a.p, a.ng),
-        }
-    } as f32;
+    let b = &path[k - 1];
+    let rev = pdf_area_back(scene, b, b.frame.to_local(-wo)) as f32;
     path[k - 2].pdf_rev = rev;
     // With p←(v_{k−2}) final: S_{k−1} = q(v_{k−2})·(valid_{k−2} + S_{k−2}).
     if let Some((h, valid_0)) = spec.ratio_sums {
@@ -212,7 +190,6 @@ fn close_reverse(
 fn escape(
     scene: &Scene,
     path: &mut Vec<Vertex>,
-    prev_local: &Option<(Frame, Vec3)>,
     light: u32,
     dir: Vec3,
     beta: Rgb,
@@ -224,10 +201,8 @@ fn escape(
         .env
         .as_ref()
         .map_or(1.0, |e| 2.0 * e.radius + (prev.p - e.center).length());
-    let pdf_fwd = match prev_local {
-        Some((f, wo)) => pdf_to_infinity_framed(scene, prev, f, *wo, Some(prev.cont), dir),
-        None => pdf_to_infinity(scene, prev, prev.wo, dir),
-    } as f32;
+    // (a surface prev: its frame and local wo; the lens: no arrival)
+    let pdf_fwd = pdf_dir_own(scene, prev, dir) as f32;
     let p = prev.p + dir * far;
     path.push(Vertex {
         kind: Kind::Light,
@@ -235,6 +210,9 @@ fn escape(
         ng: dir,
         ns: dir,
         wo: -dir,
+        frame: Frame::IDENTITY,
+        wo_local: Vec3::ZERO,
+        back: BackEdge::default(),
         beta,
         light,
         delta: false,
@@ -245,7 +223,7 @@ fn escape(
         ratio_sum: 0.0,
         uv: crate::math::Vec2::ZERO,
     });
-    close_reverse(scene, path, prev_local, -dir, spec);
+    close_reverse(scene, path, -dir, spec);
 }
 
 /// The adjoint correction for shading normals on the light side
