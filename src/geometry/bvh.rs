@@ -117,6 +117,27 @@ impl Bvh {
         }
     }
 
+    /// Asks the cache for the node or first leaf block of `c` (a child
+    /// pushed for later: its fetch overlaps the nearer subtree's work).
+    #[inline(always)]
+    fn prefetch(&self, c: ChildRef) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
+            let p = if c & LEAF_BIT == 0 {
+                self.nodes.as_ptr().wrapping_add(c as usize) as *const i8
+            } else {
+                self.blocks.as_ptr().wrapping_add(leaf_blocks(c).0) as *const i8
+            };
+            // SAFETY: prefetching has no effect on memory; any address is allowed.
+            unsafe {
+                _mm_prefetch::<_MM_HINT_T0>(p);
+                _mm_prefetch::<_MM_HINT_T0>(p.wrapping_add(64));
+                _mm_prefetch::<_MM_HINT_T0>(p.wrapping_add(128));
+            }
+        }
+    }
+
     /// The traversal loop; `ANY` returns at the first hit found. `N` >
     /// three times the number of 4-wide levels bounds the stack.
     #[inline(always)]
@@ -170,6 +191,7 @@ impl Bvh {
                         n += 1;
                     }
                     for &(t, c) in &order[..n - 1] {
+                        self.prefetch(c);
                         stack[sp] = (c, t);
                         sp += 1;
                     }
