@@ -41,6 +41,13 @@ static double now_s(void) {
     return ts.tv_sec + 1e-9 * ts.tv_nsec;
 }
 
+/* CPU time of this thread (unaffected by time spent descheduled). */
+static double cpu_s(void) {
+    struct timespec ts;
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+    return ts.tv_sec + 1e-9 * ts.tv_nsec;
+}
+
 int main(int argc, char **argv) {
     if (argc < 3) {
         fprintf(stderr, "usage: %s TRIANGLES RAYS [HITS_OUT] [ROUNDS] [low|medium|high]\n", argv[0]);
@@ -79,9 +86,9 @@ int main(int argc, char **argv) {
 
     float *t_hit = malloc(n_ray * sizeof(float));
     uint32_t *prim = malloc(n_ray * sizeof(uint32_t));
-    double best = INFINITY;
+    double best = INFINITY, best_cpu = INFINITY;
     for (int r = 0; r < rounds; r++) {
-        double start = now_s();
+        double start = now_s(), cpu = cpu_s();
         struct RTCIntersectContext ctx;
         rtcInitIntersectContext(&ctx);
         for (uint64_t k = 0; k < n_ray; k++) {
@@ -102,8 +109,9 @@ int main(int argc, char **argv) {
             t_hit[k] = hit ? rh.ray.tfar : INFINITY;
             prim[k] = hit ? rh.hit.primID : 0xFFFFFFFFu;
         }
-        double s = now_s() - start;
+        double s = now_s() - start, c = cpu_s() - cpu;
         if (s < best) best = s;
+        if (c < best_cpu) best_cpu = c;
     }
     uint64_t n_hit = 0, id_sum = 0;
     double t_sum = 0.0;
@@ -113,9 +121,9 @@ int main(int argc, char **argv) {
     printf("embree   %s: %llu triangles, build %.2f s (quality %s)\n", argv[1],
            (unsigned long long)n_tri, build_s,
            quality == RTC_BUILD_QUALITY_HIGH ? "high" : quality == RTC_BUILD_QUALITY_LOW ? "low" : "medium");
-    printf("traced   %llu rays on 1 thread: %.3f M rays/s (%.3f s, fastest of %d); %llu hits, sum t %.6e, sum ids %llu\n",
+    printf("traced   %llu rays on 1 thread: %.3f M rays/s (%.3f s, fastest of %d); %llu hits, sum t %.6e, sum ids %llu; %.3f M rays per CPU second\n",
            (unsigned long long)n_ray, n_ray / best * 1e-6, best, rounds,
-           (unsigned long long)n_hit, t_sum, (unsigned long long)id_sum);
+           (unsigned long long)n_hit, t_sum, (unsigned long long)id_sum, n_ray / best_cpu * 1e-6);
     if (hits_out) {
         FILE *f = fopen(hits_out, "wb");
         if (!f) { fprintf(stderr, "cannot create %s\n", hits_out); return 1; }

@@ -170,20 +170,34 @@ pub fn compare(a: &[HitRecord], b: &[HitRecord]) -> Agreement {
     g
 }
 
+/// CPU time of the calling thread in seconds (unaffected by time spent
+/// descheduled on a loaded machine).
+fn thread_cpu_s() -> f64 {
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: `ts` is a valid timespec to write to.
+    unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+    ts.tv_sec as f64 + 1e-9 * ts.tv_nsec as f64
+}
+
 pub fn run(args: &RaysArgs) -> Result<()> {
     let (shapes, bvh, build_s) = load_shapes(&args.scene)?;
     let spheres = shapes
         .iter()
         .filter(|s| matches!(s, Shape::Sphere { .. }))
         .count();
-    let (nodes4, blocks, bytes) = bvh.wide_stats();
+    let (nodes, blocks, bytes) = bvh.wide_stats();
     println!(
-        "rays     {}: {} shapes ({spheres} spheres), BVH {nodes4} 4-wide nodes, {blocks} leaf blocks, {:.1} MB (binary tree {} nodes, depth {}), load+build {build_s:.2} s",
+        "rays     {}: {} shapes ({spheres} spheres), BVH {nodes} {}-wide nodes, {blocks} leaf blocks, {:.1} MB (binary tree {} nodes, depth {}), {} traversal, load+build {build_s:.2} s",
         args.scene,
         shapes.len(),
+        mislab::geometry::bvh::WIDTH,
         bytes as f64 / 1e6,
         bvh.node_count(),
-        bvh.depth()
+        bvh.depth(),
+        bvh.simd()
     );
     if let Some(path) = &args.triangles {
         if spheres > 0 {
@@ -218,8 +232,10 @@ pub fn run(args: &RaysArgs) -> Result<()> {
     let rays = rayfile::read_rays(rays_path)?;
     let mut hits = vec![HitRecord::NONE; rays.len()];
     let mut best_s = f64::INFINITY;
+    let mut best_cpu = f64::INFINITY;
     for _ in 0..args.rounds.max(1) {
         let start = Instant::now();
+        let cpu = thread_cpu_s();
         for (h, r) in hits.iter_mut().zip(&rays) {
             *h = match bvh.intersect(&shapes, r) {
                 Some(x) => HitRecord {
@@ -230,6 +246,7 @@ pub fn run(args: &RaysArgs) -> Result<()> {
             };
         }
         best_s = best_s.min(start.elapsed().as_secs_f64());
+        best_cpu = best_cpu.min(thread_cpu_s() - cpu);
     }
     let n_hit = hits.iter().filter(|h| h.prim != MISS).count();
     let t_sum: f64 = hits
@@ -243,10 +260,11 @@ pub fn run(args: &RaysArgs) -> Result<()> {
         .map(|h| h.prim as u64)
         .sum();
     println!(
-        "traced   {} rays on 1 thread: {:.3} M rays/s ({best_s:.3} s, fastest of {}); {n_hit} hits, sum t {t_sum:.6e}, sum ids {id_sum}",
+        "traced   {} rays on 1 thread: {:.3} M rays/s ({best_s:.3} s, fastest of {}); {n_hit} hits, sum t {t_sum:.6e}, sum ids {id_sum}; {:.3} M rays per CPU second",
         rays.len(),
         rays.len() as f64 / best_s.max(1e-12) * 1e-6,
-        args.rounds.max(1)
+        args.rounds.max(1),
+        rays.len() as f64 / best_cpu.max(1e-12) * 1e-6,
     );
     if let Some(out) = &args.out {
         rayfile::write_hits(out, &hits)?;

@@ -1,7 +1,9 @@
 //! Bounding volume hierarchy over the scene's shapes: a binary SAH build
-//! (`build`) collapsed into a 4-wide tree with leaf blocks of four
+//! (`build`) collapsed into an 8-wide tree with leaf blocks of four
 //! primitives (`wide`); closest-hit and any-hit (shadow) queries with
-//! SIMD box and triangle tests.
+//! SIMD box (`slab`) and triangle tests. The traversal is compiled twice:
+//! portable (SSE2) and for AVX2 + FMA, chosen at run time
+//! ([`Bvh::use_avx2`]); both give the same bits.
 //!
 //! Results: the closest hit with `t ∈ (0, t_max)`, and among hits at
 //! exactly the same distance the one of lowest shape index, which makes
@@ -9,13 +11,11 @@
 //! the tree and the traversal order): bit for bit that of testing every
 //! shape in order, keeping only strictly nearer hits.
 //!
-//! Box test, four children at once: slab distances of both bounds per
-//! axis with a precomputed reciprocal direction (zero components
-//! replaced by ±`f32::MAX`, so no `0·∞` NaN arises), the far end of every
-//! slab interval widened by `1 + 2γ₃` (pbrt's conservative bound) so that
-//! flat boxes (axis-aligned triangles) are never missed. The children hit
-//! are visited nearest first; the others are pushed with their entry
-//! distance and skipped on pop when a strictly closer hit has been found.
+//! Box test, all eight children at once (`slab`): conservative slab
+//! distances, so flat boxes are never missed. The children hit are
+//! visited nearest first; the others are pushed with their entry
+//! distance (and their node or leaf block prefetched) and skipped on pop
+//! when a strictly closer hit has been found.
 //!
 //! Triangle test, four triangles at once: the watertight test of
 //! `shape::intersect_triangle` in SIMD lanes with the same operations in
@@ -24,34 +24,40 @@
 //! decides it. Spheres are tested one lane at a time.
 
 mod build;
+mod slab;
 mod wide;
 
 use glam::{BVec4A, Vec4};
 
 use super::shape::{intersect_sphere, intersect_triangle, TriRay};
 use super::{Hit, Ray, Shape};
-pub use build::{BINS, COST_TRAVERSAL, MAX_LEAF, MEDIAN_DEPTH};
-use wide::{leaf_blocks, Block, ChildRef, Node4, WideTree, EMPTY, LEAF_BIT, SPHERE_BIT};
+pub use build::{
+    BINS, COST_TRAVERSAL, COST_TRAVERSAL_LARGE, LARGE, MAX_LEAF, MAX_LEAF_LARGE, MEDIAN_DEPTH,
+};
+use slab::SlabRay;
+pub use wide::WIDTH;
+use wide::{leaf_blocks, Block, ChildRef, Node, WideTree, EMPTY, LEAF_BIT, SPHERE_BIT};
 
-/// Traversal stack for trees of at most `STACK_SMALL / 3` 4-wide levels
-/// (at most three children are pushed per level); deeper trees use `STACK`.
+/// Traversal stack for trees of fewer than `STACK_SMALL / (WIDTH − 1)`
+/// wide levels (at most `WIDTH − 1` children are pushed per level);
+/// deeper trees use `STACK`.
 const STACK_SMALL: usize = 64;
-const STACK: usize = 3 * 100;
-/// `1 + 2γ₃` with `γₙ = nε/(1 − nε)`, `ε = 2⁻²⁴`.
-const SLAB_WIDEN: f32 = 1.0 + 2.0 * (3.0 * f32::EPSILON * 0.5) / (1.0 - 3.0 * f32::EPSILON * 0.5);
+const STACK: usize = (WIDTH - 1) * 100;
 
 pub struct Bvh {
-    nodes: Vec<Node4>,
+    nodes: Vec<Node>,
     blocks: Vec<Block>,
     root: ChildRef,
     /// Shapes the tree was built over (0: empty, nothing to traverse).
     prims: usize,
     /// Deepest leaf of the binary SAH tree (root = 0).
     depth: usize,
-    /// 4-wide levels of interior nodes.
+    /// Wide levels of interior nodes.
     levels: usize,
     /// Nodes of the binary SAH tree.
     binary_nodes: usize,
+    /// Traverse with the AVX2 box test (the CPU has it, see [`Bvh::use_avx2`]).
+    avx2: bool,
 }
 
 impl Bvh {
@@ -62,7 +68,7 @@ impl Bvh {
         );
         let tree = build::BinaryTree::build(shapes);
         let wide = WideTree::collapse(&tree, shapes);
-        Bvh {
+        let mut bvh = Bvh {
             nodes: wide.nodes,
             blocks: wide.blocks,
             root: wide.root,
@@ -70,22 +76,49 @@ impl Bvh {
             depth: tree.depth,
             levels: wide.levels,
             binary_nodes: tree.nodes.len(),
+            avx2: false,
+        };
+        bvh.use_avx2(std::env::var_os("MISLAB_BVH_PORTABLE").is_none());
+        bvh
+    }
+
+    /// Chooses the traversal: with `on`, the AVX2 one if this CPU has AVX2
+    /// and FMA (detected at run time), else the portable SSE2 one. Both
+    /// give the same bits. Returns whether AVX2 is now used. `Bvh::build`
+    /// turns it on unless the environment variable `MISLAB_BVH_PORTABLE`
+    /// is set.
+    pub fn use_avx2(&mut self, on: bool) -> bool {
+        #[cfg(target_arch = "x86_64")]
+        {
+            self.avx2 = on
+                && std::arch::is_x86_feature_detected!("avx2")
+                && std::arch::is_x86_feature_detected!("fma");
+        }
+        self.avx2
+    }
+
+    /// The traversal in use: `"avx2"` or `"sse2"` (portable).
+    pub fn simd(&self) -> &'static str {
+        if self.avx2 {
+            "avx2"
+        } else {
+            "sse2"
         }
     }
 
-    /// Number of nodes of the binary SAH tree the 4-wide tree was
+    /// Number of nodes of the binary SAH tree the wide tree was
     /// collapsed from (0 for an empty scene, 1 for a single leaf).
     pub fn node_count(&self) -> usize {
         self.binary_nodes
     }
 
-    /// Number of 4-wide interior nodes and of leaf blocks, and the
+    /// Number of wide interior nodes and of leaf blocks, and the
     /// memory of both in bytes.
     pub fn wide_stats(&self) -> (usize, usize, usize) {
         (
             self.nodes.len(),
             self.blocks.len(),
-            self.nodes.len() * std::mem::size_of::<Node4>()
+            self.nodes.len() * std::mem::size_of::<Node>()
                 + self.blocks.len() * std::mem::size_of::<Block>(),
         )
     }
@@ -99,21 +132,45 @@ impl Bvh {
     #[inline]
     pub fn intersect(&self, shapes: &[Shape], ray: &Ray) -> Option<Hit> {
         debug_assert_eq!(shapes.len(), self.prims, "BVH built over other shapes");
-        if 3 * self.levels < STACK_SMALL {
-            self.traverse::<false, STACK_SMALL>(ray)
-        } else {
-            self.traverse::<false, STACK>(ray)
-        }
+        self.query::<false>(ray)
     }
 
     /// Any hit with `t ∈ (0, ray.t_max)`.
     #[inline]
     pub fn occluded(&self, shapes: &[Shape], ray: &Ray) -> bool {
         debug_assert_eq!(shapes.len(), self.prims, "BVH built over other shapes");
-        if 3 * self.levels < STACK_SMALL {
-            self.traverse::<true, STACK_SMALL>(ray).is_some()
+        self.query::<true>(ray).is_some()
+    }
+
+    #[inline(always)]
+    fn query<const ANY: bool>(&self, ray: &Ray) -> Option<Hit> {
+        #[cfg(target_arch = "x86_64")]
+        if self.avx2 {
+            // SAFETY: `avx2` is only set when the CPU has AVX2 and FMA.
+            return unsafe { self.query_avx2::<ANY>(ray) };
+        }
+        self.query_with::<ANY, false>(ray)
+    }
+
+    /// The traversal compiled for AVX2 and FMA (`AVX`: the 8-lane box
+    /// test). Rust never fuses a multiply and an add on its own, so the
+    /// triangle test's arithmetic, and its bits, stay those of the
+    /// portable build.
+    ///
+    /// # Safety
+    /// The CPU must support AVX2 and FMA.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn query_avx2<const ANY: bool>(&self, ray: &Ray) -> Option<Hit> {
+        self.query_with::<ANY, true>(ray)
+    }
+
+    #[inline(always)]
+    fn query_with<const ANY: bool, const AVX: bool>(&self, ray: &Ray) -> Option<Hit> {
+        if (WIDTH - 1) * self.levels < STACK_SMALL {
+            self.traverse::<ANY, AVX, STACK_SMALL>(ray)
         } else {
-            self.traverse::<true, STACK>(ray).is_some()
+            self.traverse::<ANY, AVX, STACK>(ray)
         }
     }
 
@@ -124,24 +181,28 @@ impl Bvh {
         #[cfg(target_arch = "x86_64")]
         {
             use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
-            let p = if c & LEAF_BIT == 0 {
-                self.nodes.as_ptr().wrapping_add(c as usize) as *const i8
+            let (p, bytes) = if c & LEAF_BIT == 0 {
+                let p = self.nodes.as_ptr().wrapping_add(c as usize);
+                (p as *const i8, std::mem::size_of::<Node>())
             } else {
-                self.blocks.as_ptr().wrapping_add(leaf_blocks(c).0) as *const i8
+                let p = self.blocks.as_ptr().wrapping_add(leaf_blocks(c).0);
+                (p as *const i8, std::mem::size_of::<Block>())
             };
-            // SAFETY: prefetching has no effect on memory; any address is allowed.
-            unsafe {
-                _mm_prefetch::<_MM_HINT_T0>(p);
-                _mm_prefetch::<_MM_HINT_T0>(p.wrapping_add(64));
-                _mm_prefetch::<_MM_HINT_T0>(p.wrapping_add(128));
+            // Every cache line the node or block touches (a block of 160
+            // bytes, 16-aligned, touches three).
+            for line in 0..bytes.div_ceil(64) {
+                // SAFETY: prefetching has no effect on memory; any address
+                // is allowed.
+                unsafe { _mm_prefetch::<_MM_HINT_T0>(p.wrapping_add(64 * line)) };
             }
         }
     }
 
-    /// The traversal loop; `ANY` returns at the first hit found. `N` >
-    /// three times the number of 4-wide levels bounds the stack.
+    /// The traversal loop; `ANY` returns at the first hit found; `AVX`:
+    /// the box test with AVX (only in [`Bvh::query_avx2`]). `N` > `WIDTH
+    /// − 1` times the number of wide levels bounds the stack.
     #[inline(always)]
-    fn traverse<const ANY: bool, const N: usize>(&self, ray: &Ray) -> Option<Hit> {
+    fn traverse<const ANY: bool, const AVX: bool, const N: usize>(&self, ray: &Ray) -> Option<Hit> {
         if self.prims == 0 || !(ray.t_max > 0.0) {
             return None;
         }
@@ -166,17 +227,24 @@ impl Bvh {
         loop {
             if cur & LEAF_BIT == 0 {
                 let node = &self.nodes[cur as usize];
-                let (t_enter, mask) = q.enter4(node, best.t);
-                let mut hits = mask.bitmask() & node.used;
+                #[cfg(target_arch = "x86_64")]
+                // SAFETY: `AVX` is only set inside `query_avx2`.
+                let (te, mask) = if AVX {
+                    unsafe { q.enter_avx(node, best.t) }
+                } else {
+                    q.enter(node, best.t)
+                };
+                #[cfg(not(target_arch = "x86_64"))]
+                let (te, mask) = q.enter(node, best.t);
+                let mut hits = mask & node.used;
                 if hits != 0 {
-                    let te = t_enter.to_array();
                     if hits & (hits - 1) == 0 {
                         cur = node.child[hits.trailing_zeros() as usize];
                         continue;
                     }
-                    // Two to four children: sort by entry distance (far
+                    // Two or more children: sort by entry distance (far
                     // first), push all but the nearest, visit it.
-                    let mut order = [(0.0f32, 0u32); 4];
+                    let mut order = [(0.0f32, 0u32); WIDTH];
                     let mut n = 0;
                     while hits != 0 {
                         let l = hits.trailing_zeros() as usize;
@@ -382,51 +450,4 @@ fn sphere_block(b: &Block, ray: &Ray, best: &mut Best, any: bool) -> bool {
         }
     }
     found
-}
-
-/// Per-ray slab-test constants as SIMD splats: origin and reciprocal
-/// direction per axis.
-struct SlabRay {
-    o: [Vec4; 3],
-    inv: [Vec4; 3],
-}
-
-impl SlabRay {
-    #[inline(always)]
-    fn new(ray: &Ray) -> SlabRay {
-        let rcp = |d: f32| {
-            let r = 1.0 / d;
-            if r.is_finite() {
-                r
-            } else {
-                f32::MAX.copysign(d)
-            }
-        };
-        let (o, d) = (ray.origin, ray.dir);
-        SlabRay {
-            o: [Vec4::splat(o.x), Vec4::splat(o.y), Vec4::splat(o.z)],
-            inv: [
-                Vec4::splat(rcp(d.x)),
-                Vec4::splat(rcp(d.y)),
-                Vec4::splat(rcp(d.z)),
-            ],
-        }
-    }
-
-    /// Entry distances into the four child boxes and the lanes the ray
-    /// meets within `[0, t_max]`. Per axis the slab distances of both
-    /// bounds; the nearer is the entry, the farther (times `1 + 2γ₃`)
-    /// the exit. No NaN can arise: `inv` is finite.
-    #[inline(always)]
-    fn enter4(&self, n: &Node4, t_max: f32) -> (Vec4, BVec4A) {
-        let mut t0 = Vec4::ZERO;
-        let mut t1 = Vec4::splat(t_max);
-        for a in 0..3 {
-            let lo = (n.lo[a] - self.o[a]) * self.inv[a];
-            let hi = (n.hi[a] - self.o[a]) * self.inv[a];
-            t0 = t0.max(lo.min(hi));
-            t1 = t1.min(lo.max(hi) * Vec4::splat(SLAB_WIDEN));
-        }
-        (t0, t0.cmple(t1))
-    }
 }

@@ -115,44 +115,60 @@ fn same_hit(a: &Option<Hit>, b: &Option<Hit>) -> bool {
     }
 }
 
+/// Both traversals (AVX2 where the CPU has it, and the portable one
+/// forced) against brute force, on small scenes and on one of at least
+/// `bvh::LARGE` primitives (the large-scene leaf parameters).
 #[test]
 fn bvh_matches_brute_force() {
     let mut total_hits = 0;
-    for (seed, n_tri, n_sph) in [
-        (1u64, 1500usize, 40usize),
-        (2, 300, 0),
-        (3, 0, 60),
-        (4, 3000, 5),
+    for (seed, n_tri, n_sph, n_rays) in [
+        (1u64, 1500usize, 40usize, 3000usize),
+        (2, 300, 0, 3000),
+        (3, 0, 60, 3000),
+        (4, 3000, 5, 3000),
+        (5, mislab::geometry::bvh::LARGE + 500, 300, 200),
     ] {
         let shapes = random_scene(seed, n_tri, n_sph);
         let bvh = Bvh::build(&shapes);
+        let mut portable = Bvh::build(&shapes);
+        assert!(!portable.use_avx2(false));
+        assert_eq!(portable.simd(), "sse2");
+        let paths = [&bvh, &portable];
         let mut s = Sampler::new(&[seed, 99]);
         let (mut hits, mut occl) = (0, 0);
-        for i in 0..3000 {
+        for i in 0..n_rays {
             let ray = random_ray(&mut s, i);
-            let a = bvh.intersect(&shapes, &ray);
             let b = brute_force(&shapes, &ray);
-            assert!(
-                same_hit(&a, &b),
-                "seed {seed} ray {i}: bvh {a:?} vs brute force {b:?} ({ray:?})"
-            );
-            // Bit for bit: the same closest distance, barycentrics and, on
-            // an exact tie, the lowest shape index, whatever the tree.
-            assert_eq!(a, b, "seed {seed} ray {i}: not bit-identical");
-            let o = bvh.occluded(&shapes, &ray);
             let ob = shapes.iter().any(|sh| sh.intersect(&ray).is_some());
-            assert_eq!(o, ob, "seed {seed} ray {i}: occluded");
-            hits += a.is_some() as usize;
-            occl += o as usize;
+            for t in paths {
+                let a = t.intersect(&shapes, &ray);
+                let simd = t.simd();
+                assert!(
+                    same_hit(&a, &b),
+                    "seed {seed} ray {i} ({simd}): bvh {a:?} vs brute force {b:?} ({ray:?})"
+                );
+                // Bit for bit: the same closest distance, barycentrics and,
+                // on an exact tie, the lowest shape index, whatever the tree.
+                assert_eq!(a, b, "seed {seed} ray {i} ({simd}): not bit-identical");
+                let o = t.occluded(&shapes, &ray);
+                assert_eq!(o, ob, "seed {seed} ray {i} ({simd}): occluded");
+            }
+            hits += b.is_some() as usize;
+            occl += ob as usize;
         }
         println!(
-            "seed {seed}: {} shapes, {} nodes, depth {}, {hits}/3000 hits, {occl} occluded",
+            "seed {seed}: {} shapes, {} nodes, depth {}, {hits}/{n_rays} hits, {occl} occluded, traversals {} and {}",
             shapes.len(),
             bvh.node_count(),
-            bvh.depth()
+            bvh.depth(),
+            bvh.simd(),
+            portable.simd()
         );
         // The scenes must exercise both outcomes.
-        assert!(hits > 300 && hits < 2700, "seed {seed}: {hits} hits");
+        assert!(
+            hits > n_rays / 10 && hits < n_rays * 9 / 10,
+            "seed {seed}: {hits} hits"
+        );
         total_hits += hits;
     }
     assert!(total_hits > 0);

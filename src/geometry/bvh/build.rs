@@ -1,11 +1,14 @@
-//! The binary SAH builder behind the 4-wide BVH: top-down, [`BINS`]
+//! The binary SAH builder behind the wide (8-wide) BVH: top-down, [`BINS`]
 //! centroid bins on each of the three axes, SAH cost
 //! `C_T + Σ_side A(side)/A(node)·N(side)` (intersection cost: one per block of
-//! four primitives, `⌈N/4⌉`; traversal cost [`COST_TRAVERSAL`]) against
-//! the leaf cost `⌈N/4⌉`; leaves hold at most
-//! [`MAX_LEAF`] primitives. Below depth [`MEDIAN_DEPTH`] splits fall back
-//! to the object median, so the depth (and the traversal stack) stays
-//! bounded. The binary tree is then collapsed into 4-wide nodes
+//! four primitives, `⌈N/4⌉`; traversal cost `C_T`) against the leaf cost
+//! `⌈N/4⌉`. Small scenes use `C_T` = [`COST_TRAVERSAL`] and leaves of at
+//! most [`MAX_LEAF`] primitives; scenes of at least [`LARGE`] primitives,
+//! whose tree outgrows the L2 cache so that a node visit is mostly a cache
+//! miss, use [`COST_TRAVERSAL_LARGE`] and [`MAX_LEAF_LARGE`] (fewer
+//! levels, larger leaves; measured in the README's `bench rays`
+//! section). Below depth [`MEDIAN_DEPTH`] splits fall back to the object
+//! median, so the depth (and the traversal stack) stays bounded. The binary tree is then collapsed into wide nodes
 //! (`super::wide`).
 
 use crate::geometry::{Aabb, Shape};
@@ -13,11 +16,20 @@ use crate::math::Vec3;
 
 /// Number of centroid bins per axis.
 pub const BINS: usize = 32;
-/// Largest leaf.
+/// Largest leaf (scenes of fewer than [`LARGE`] primitives).
 pub const MAX_LEAF: usize = 4;
+/// Largest leaf in scenes of at least [`LARGE`] primitives (with spheres
+/// and triangles mixed at most 7 blocks: within `wide::MAX_BLOCKS`).
+pub const MAX_LEAF_LARGE: usize = 24;
+/// Primitives from which the large-scene parameters apply.
+pub const LARGE: usize = 1 << 16;
+/// Traversal cost relative to one block test in scenes of at least [`LARGE`]
+/// primitives.
+pub const COST_TRAVERSAL_LARGE: f32 = 4.0;
 /// Primitives tested at once (one leaf block).
 const LANES: u32 = 4;
-/// Traversal cost relative to one primitive test.
+/// Traversal cost relative to one block test (scenes of fewer than
+/// [`LARGE`] primitives).
 pub const COST_TRAVERSAL: f32 = 1.0;
 /// Depth from which nodes are split at the object median.
 pub const MEDIAN_DEPTH: usize = 48;
@@ -39,6 +51,29 @@ pub(super) struct BinaryTree {
     pub(super) nodes: Vec<BinNode>,
     pub(super) order: Vec<u32>,
     pub(super) depth: usize,
+}
+
+/// Leaf-size limit and traversal cost of one build.
+#[derive(Clone, Copy)]
+struct Params {
+    max_leaf: usize,
+    cost_traversal: f32,
+}
+
+impl Params {
+    fn for_size(n: usize) -> Params {
+        if n >= LARGE {
+            Params {
+                max_leaf: MAX_LEAF_LARGE,
+                cost_traversal: COST_TRAVERSAL_LARGE,
+            }
+        } else {
+            Params {
+                max_leaf: MAX_LEAF,
+                cost_traversal: COST_TRAVERSAL,
+            }
+        }
+    }
 }
 
 struct BuildPrim {
@@ -78,7 +113,7 @@ impl BinaryTree {
         };
         if !shapes.is_empty() {
             let mut refs = std::mem::take(&mut tree.order);
-            tree.build_node(&info, &mut refs, 0, 0);
+            tree.build_node(&info, Params::for_size(shapes.len()), &mut refs, 0, 0);
             tree.order = refs;
         }
         tree
@@ -89,6 +124,7 @@ impl BinaryTree {
     fn build_node(
         &mut self,
         info: &[BuildPrim],
+        par: Params,
         refs: &mut [u32],
         first: usize,
         depth: usize,
@@ -107,7 +143,7 @@ impl BinaryTree {
         });
         self.depth = self.depth.max(depth);
 
-        let mid = match choose_split(info, refs, &bounds, &cbounds, depth) {
+        let mid = match choose_split(info, par, refs, &bounds, &cbounds, depth) {
             Split::Leaf => return index as u32,
             Split::Bin { axis, bin } => {
                 let (lo, ext) = (cbounds.min[axis], cbounds.max[axis] - cbounds.min[axis]);
@@ -128,8 +164,8 @@ impl BinaryTree {
             }
         };
         let (left, right) = refs.split_at_mut(mid);
-        self.build_node(info, left, first, depth + 1);
-        let r = self.build_node(info, right, first + mid, depth + 1);
+        self.build_node(info, par, left, first, depth + 1);
+        let r = self.build_node(info, par, right, first + mid, depth + 1);
         self.nodes[index].offset = r;
         self.nodes[index].count = 0;
         index as u32
@@ -163,7 +199,14 @@ fn partition(refs: &mut [u32], pred: impl Fn(u32) -> bool) -> usize {
 }
 
 /// SAH split choice over `BINS` centroid bins on all three axes.
-fn choose_split(info: &[BuildPrim], refs: &[u32], bounds: &Aabb, cb: &Aabb, depth: usize) -> Split {
+fn choose_split(
+    info: &[BuildPrim],
+    par: Params,
+    refs: &[u32],
+    bounds: &Aabb,
+    cb: &Aabb,
+    depth: usize,
+) -> Split {
     let n = refs.len();
     if n == 1 {
         return Split::Leaf;
@@ -178,13 +221,13 @@ fn choose_split(info: &[BuildPrim], refs: &[u32], bounds: &Aabb, cb: &Aabb, dept
     };
     if !(ext[widest] > 0.0) {
         // All centroids coincide: no spatial split exists.
-        return if n <= MAX_LEAF {
+        return if n <= par.max_leaf {
             Split::Leaf
         } else {
             Split::Median { axis: widest }
         };
     }
-    if depth >= MEDIAN_DEPTH && n > MAX_LEAF {
+    if depth >= MEDIAN_DEPTH && n > par.max_leaf {
         return Split::Median { axis: widest };
     }
 
@@ -236,16 +279,16 @@ fn choose_split(info: &[BuildPrim], refs: &[u32], bounds: &Aabb, cb: &Aabb, dept
         }
     }
     let Some((axis, bin)) = best else {
-        return if n <= MAX_LEAF {
+        return if n <= par.max_leaf {
             Split::Leaf
         } else {
             Split::Median { axis: widest }
         };
     };
-    if n <= MAX_LEAF {
+    if n <= par.max_leaf {
         let area = bounds.surface_area();
         let split_cost = if area > 0.0 {
-            COST_TRAVERSAL + best_cost / area
+            par.cost_traversal + best_cost / area
         } else {
             f32::INFINITY
         };

@@ -1,12 +1,13 @@
-//! The 4-wide layout of the BVH and the collapse of the binary SAH tree
+//! The 8-wide layout of the BVH and the collapse of the binary SAH tree
 //! into it.
 //!
-//! A [`Node4`] holds the boxes of up to four children in SIMD lanes (one
-//! `Vec4` per axis and bound, 128 bytes, two cache lines) and one
-//! [`ChildRef`] word per child. Collapse: starting from a binary node's
-//! two children, the interior child of largest surface area is replaced
-//! by its own two children until four children are reached or all are
-//! leaves.
+//! A [`Node`] holds the boxes of up to [`WIDTH`] = 8 children in SIMD
+//! lanes (two `Vec4` per axis and bound, one AVX register; 256 bytes,
+//! four cache lines) and one [`ChildRef`] word per child. Collapse:
+//! starting from a binary node's two children, the interior child of
+//! largest surface area is replaced by its own two children until eight
+//! children are reached or all are leaves. (Measured against 4-wide
+//! nodes: fewer levels, so fewer dependent cache misses per ray.)
 //!
 //! Leaves: the primitives of a binary leaf, in blocks of four lanes
 //! ([`Block`], 160 bytes): triangles as three vertices per lane (SoA), or
@@ -28,6 +29,8 @@ pub(super) const LEAF_BIT: u32 = 1 << 31;
 const BLOCK_BITS: u32 = 28;
 /// Most blocks in one leaf (the 3 bits above `BLOCK_BITS`).
 const MAX_BLOCKS: usize = 8;
+// A leaf of triangles and spheres takes at most ⌈N/4⌉ + 1 blocks.
+const _: () = assert!(super::build::MAX_LEAF_LARGE.div_ceil(4) + 1 <= MAX_BLOCKS);
 
 /// A child: an interior node index, or `LEAF_BIT | (blocks − 1) << 28 |
 /// first block`.
@@ -41,16 +44,21 @@ pub(super) fn leaf_blocks(c: ChildRef) -> (usize, usize) {
     (first, count)
 }
 
-/// Four children's boxes, lanes = children: `lo[axis]`, `hi[axis]`;
-/// lanes `n ..` are unused (zero boxes, masked out by the traversal).
-/// Aligned to 128 bytes: one node is one pair of cache lines, which the
-/// CPU's adjacent-line prefetcher brings in together.
+/// SIMD groups of four children per node.
+pub(super) const HALVES: usize = 2;
+/// Children per node.
+pub const WIDTH: usize = 4 * HALVES;
+
+/// Up to [`WIDTH`] children's boxes, lanes = children: child `l`'s bound
+/// on `axis` in `lo[axis][l / 4]` lane `l % 4` (and `hi`); lanes `n ..`
+/// are unused (zero boxes, masked out by the traversal). Aligned to 64
+/// bytes (a cache line; 8 children: 256 bytes, four lines).
 #[derive(Clone, Copy, Debug)]
-#[repr(C, align(128))]
-pub(super) struct Node4 {
-    pub(super) lo: [Vec4; 3],
-    pub(super) hi: [Vec4; 3],
-    pub(super) child: [ChildRef; 4],
+#[repr(C, align(64))]
+pub(super) struct Node {
+    pub(super) lo: [[Vec4; HALVES]; 3],
+    pub(super) hi: [[Vec4; HALVES]; 3],
+    pub(super) child: [ChildRef; WIDTH],
     /// Lane mask of the used children (bit k: child k).
     pub(super) used: u32,
 }
@@ -107,10 +115,10 @@ impl Block {
     }
 }
 
-/// The 4-wide tree: interior nodes (root = 0 unless the root is a leaf),
-/// leaf blocks, the root reference and the number of 4-wide levels.
+/// The wide tree: interior nodes (root = 0 unless the root is a leaf),
+/// leaf blocks, the root reference and the number of wide levels.
 pub(super) struct WideTree {
-    pub(super) nodes: Vec<Node4>,
+    pub(super) nodes: Vec<Node>,
     pub(super) blocks: Vec<Block>,
     pub(super) root: ChildRef,
     pub(super) levels: usize,
@@ -130,31 +138,31 @@ impl WideTree {
         w
     }
 
-    /// The reference of binary node `b` (at 4-wide level `level`), built.
+    /// The reference of binary node `b` (at wide level `level`), built.
     fn child(&mut self, tree: &BinaryTree, shapes: &[Shape], b: usize, level: usize) -> ChildRef {
         let node = &tree.nodes[b];
         if node.count > 0 {
             return self.leaf(tree, shapes, node.offset as usize, node.count as usize);
         }
         let index = self.nodes.len();
-        self.nodes.push(Node4 {
-            lo: [Vec4::ZERO; 3],
-            hi: [Vec4::ZERO; 3],
-            child: [0; 4],
+        self.nodes.push(Node {
+            lo: [[Vec4::ZERO; HALVES]; 3],
+            hi: [[Vec4::ZERO; HALVES]; 3],
+            child: [0; WIDTH],
             used: 0,
         });
         self.fill(tree, shapes, b, index, level);
         index as u32
     }
 
-    /// Fills node `index` with the (up to four) children that binary node
+    /// Fills node `index` with the (up to [`WIDTH`]) children that binary node
     /// `b` collapses to. The nodes and leaf blocks of all children are
     /// allocated before any grandchild, so that siblings, which one
     /// traversal step tests and visits in turn, lie side by side.
     fn fill(&mut self, tree: &BinaryTree, shapes: &[Shape], b: usize, index: usize, level: usize) {
         self.levels = self.levels.max(level);
         let mut kids = vec![b + 1, tree.nodes[b].offset as usize];
-        while kids.len() < 4 {
+        while kids.len() < WIDTH {
             let widest = (0..kids.len())
                 .filter(|&k| tree.nodes[kids[k]].count == 0)
                 .max_by(|&x, &y| {
@@ -179,8 +187,8 @@ impl WideTree {
             let n = &mut self.nodes[index];
             n.child[l] = c;
             for a in 0..3 {
-                n.lo[a][l] = kid.bounds.min[a];
-                n.hi[a][l] = kid.bounds.max[a];
+                n.lo[a][l / 4][l % 4] = kid.bounds.min[a];
+                n.hi[a][l / 4][l % 4] = kid.bounds.max[a];
             }
         }
         self.nodes[index].used = (1 << kids.len()) - 1;
