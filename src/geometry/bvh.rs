@@ -185,11 +185,12 @@ impl Bvh {
                 let p = self.nodes.as_ptr().wrapping_add(c as usize);
                 (p as *const i8, std::mem::size_of::<Node>())
             } else {
-                let p = self.blocks.as_ptr().wrapping_add(leaf_blocks(c).0);
-                (p as *const i8, std::mem::size_of::<Block>())
+                let (first, count) = leaf_blocks(c);
+                let p = self.blocks.as_ptr().wrapping_add(first);
+                (p as *const i8, count.min(3) * std::mem::size_of::<Block>())
             };
-            // Every cache line the node or block touches (a block of 160
-            // bytes, 16-aligned, touches three).
+            // Every cache line the node or the leaf's first three blocks
+            // touch (a block of 160 bytes, 16-aligned, touches three).
             for line in 0..bytes.div_ceil(64) {
                 // SAFETY: prefetching has no effect on memory; any address
                 // is allowed.
