@@ -78,7 +78,7 @@ pub(crate) struct TriRay {
 
 impl TriRay {
     /// `None` for a zero or non-finite direction or origin (no hit possible).
-    #[inline]
+    #[inline(always)]
     pub(crate) fn new(ray: &Ray) -> Option<TriRay> {
         let d = ray.dir;
         if !d.is_finite() || !ray.origin.is_finite() {
