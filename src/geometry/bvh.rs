@@ -94,10 +94,13 @@ impl Bvh {
                 && std::arch::is_x86_feature_detected!("avx2")
                 && std::arch::is_x86_feature_detected!("fma");
         }
+        #[cfg(not(target_arch = "x86_64"))]
+        let _ = on;
         self.avx2
     }
 
-    /// The traversal in use: `"avx2"` or `"sse2"` (portable).
+    /// The traversal in use: `"avx2"` or `"sse2"` (portable; on other
+    /// architectures glam's own SIMD or scalar code).
     pub fn simd(&self) -> &'static str {
         if self.avx2 {
             "avx2"
