@@ -130,6 +130,12 @@ impl<B: Bsdf + ?Sized> Bsdf for std::sync::Arc<B> {
     fn pdf(&self, wo: Vec3, wi: Vec3) -> f32 {
         (**self).pdf(wo, wi)
     }
+    fn eval_pdf(&self, wo: Vec3, wi: Vec3, mode: Mode) -> (Rgb, f32) {
+        (**self).eval_pdf(wo, wi, mode)
+    }
+    fn pdf_albedo(&self, wo: Vec3, wi: Vec3) -> (f32, Rgb) {
+        (**self).pdf_albedo(wo, wi)
+    }
     fn sample(&self, wo: Vec3, uc: f32, u: Vec2, mode: Mode) -> Option<BsdfSample> {
         (**self).sample(wo, uc, u, mode)
     }
