@@ -295,6 +295,26 @@ fn ratio_step(h: Heuristic, sum: f64, path: &[Vertex], c: usize, other: f64, val
     step(sum, h.ratio(other, path[c].pdf_fwd as f64), valid)
 }
 
+/// E of the recursive weight (`recursive`) of a strategy whose eye
+/// subpath ends at y_j: the last two steps of the eye side, with the
+/// connection's densities p→(y_{j−1}) (`fwd_y1`, none when j = 0) and
+/// p→(y_j) (`fwd_y`).
+#[inline(always)]
+fn eye_side(
+    plan: &Plan,
+    h: Heuristic,
+    eye: &[Vertex],
+    j: usize,
+    fwd_y1: Option<f64>,
+    fwd_y: f64,
+) -> f64 {
+    let s = match fwd_y1 {
+        Some(f) => ratio_step(h, eye[j].ratio_sum, eye, j - 1, f, plan.lens_hittable),
+        None => 0.0,
+    };
+    ratio_step(h, s, eye, j, fwd_y, plan.lens_hittable)
+}
+
 /// C_{−1,j}: y_j lies on an emitter; the path is z_k = y_{j−k}, n = j + 1.
 fn eye_hits_light(plan: &Plan, sc: &mut Scratch, j: usize, sink: &mut impl Sink) {
     let scene = plan.scene;
@@ -499,12 +519,7 @@ fn connect(plan: &Plan, sc: &mut Scratch, i: usize, j: usize, sink: &mut impl Si
             None => 0.0,
         };
         let l = ratio_step(h, s, light, i, rev_x, !delta_light);
-        let s = match fwd_y1 {
-            Some(f) => ratio_step(h, y.ratio_sum, eye, j - 1, f, plan.lens_hittable),
-            None => 0.0,
-        };
-        let e = ratio_step(h, s, eye, j, fwd_y, plan.lens_hittable);
-        recursive::weight(l, e)
+        recursive::weight(l, eye_side(plan, h, eye, j, fwd_y1, fwd_y))
     });
     let d = &mut sc.mis;
     if plan.needs_densities() {

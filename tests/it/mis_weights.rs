@@ -385,6 +385,24 @@ fn audit_scene(seed: u64, lens: f32, lens_factor: f64, est: &str, defect: Defect
     )
 }
 
+/// Asserts that an audit found no density mismatch, no weight failure
+/// and no rule mismatch (the first five of each in the message).
+fn assert_clean(r: &Report, est: &str, seed: u64, lens: f32) {
+    assert_eq!(
+        r.density_mismatches, 0,
+        "{est} seed {seed} lens {lens}: worst {}",
+        r.worst_density
+    );
+    let f = &r.weight_failures;
+    assert!(
+        f.is_empty(),
+        "{est} seed {seed} lens {lens}: {}",
+        f[..f.len().min(5)].join("\n")
+    );
+    let m = &r.rule_mismatches;
+    assert!(m.is_empty(), "{est}: {}", m[..m.len().min(5)].join("\n"));
+}
+
 fn audit_in(scene: Scene, seed: u64, lens_factor: f64, est: &str, defect: Defect) -> Report {
     audit_full(scene, seed, lens_factor, 1.0, est, defect)
 }
@@ -527,19 +545,7 @@ fn delta_lights_keep_densities_and_weights_exact() {
                     delta_paths + r.delta_light_paths,
                     weights + r.rule_weights,
                 );
-                assert_eq!(
-                    r.density_mismatches, 0,
-                    "{est} seed {seed} lens {lens}: worst {}",
-                    r.worst_density
-                );
-                let f = &r.weight_failures;
-                assert!(
-                    f.is_empty(),
-                    "{est} seed {seed} lens {lens}: {}",
-                    f[..f.len().min(5)].join("\n")
-                );
-                let m = &r.rule_mismatches;
-                assert!(m.is_empty(), "{est}: {}", m[..m.len().min(5)].join("\n"));
+                assert_clean(&r, est, seed, lens);
             }
         }
         println!("{est}: {paths} paths, {delta_paths} from point/spot lights, {weights} renderer weights");
@@ -574,19 +580,7 @@ fn environment_light_keeps_densities_and_weights_exact() {
                 for k in 0..3 {
                     env[k] += r.env_paths[k];
                 }
-                assert_eq!(
-                    r.density_mismatches, 0,
-                    "{est} seed {seed} lens {lens}: worst {}",
-                    r.worst_density
-                );
-                let f = &r.weight_failures;
-                assert!(
-                    f.is_empty(),
-                    "{est} seed {seed} lens {lens}: {}",
-                    f[..f.len().min(5)].join("\n")
-                );
-                let m = &r.rule_mismatches;
-                assert!(m.is_empty(), "{est}: {}", m[..m.len().min(5)].join("\n"));
+                assert_clean(&r, est, seed, lens);
             }
         }
         println!(

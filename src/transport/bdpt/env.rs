@@ -14,7 +14,7 @@ use crate::math::{Frame, Rgb};
 use super::super::recursive::{self};
 use super::super::strategy::Strategy;
 use super::super::vertex::{pdf_area_framed, pdf_to_infinity, pdf_to_infinity_framed, Kind};
-use super::{copy_subpaths, emit, ratio_step, reset, Contribution, Plan, Scratch, Sink};
+use super::{copy_subpaths, emit, eye_side, ratio_step, reset, Contribution, Plan, Scratch, Sink};
 
 /// C_{0,j} with x_0 the environment's vertex at infinity. Returns the
 /// number of rays traced.
@@ -74,12 +74,7 @@ pub(super) fn connect_env(plan: &Plan, sc: &mut Scratch, j: usize, sink: &mut im
         let (light, eye) = (&sc.light, &sc.eye);
         // x_0 can be hit by the eye walk (an escape): valid_0
         let l = ratio_step(h, 0.0, light, 0, rev_x, true);
-        let s = match fwd_y1 {
-            Some(f) => ratio_step(h, y.ratio_sum, eye, j - 1, f, plan.lens_hittable),
-            None => 0.0,
-        };
-        let e = ratio_step(h, s, eye, j, fwd_y, plan.lens_hittable);
-        recursive::weight(l, e)
+        recursive::weight(l, eye_side(plan, h, eye, j, fwd_y1, fwd_y))
     });
     let dens = &mut sc.mis;
     if plan.needs_densities() {
