@@ -119,7 +119,7 @@ impl Lights {
     /// Is emitter `light` the environment light (its vertex at infinity)?
     #[inline]
     pub fn is_infinite(&self, light: u32) -> bool {
-        self.env.is_some() && light as usize == self.lights.len() + self.points.len()
+        self.env_index() == Some(light)
     }
 
     /// The environment light if `light` is its index.
@@ -290,7 +290,6 @@ impl Lights {
     /// `EnvLight::pdf_first_hit`).
     pub fn pdf_direction(&self, light: u32, n: Vec3, w: Vec3) -> f32 {
         if let Some(e) = self.env_of(light) {
-            let _ = (n, w);
             return e.disc_pdf();
         }
         if let Some(d) = self.delta(light) {
