@@ -275,6 +275,36 @@ fn coated_diffuse_takes_a_texture_reflectance() {
         "coated",
     );
     let d = tmp("coated-refusals");
+    // Looked up per point, not the texture's mean: a 2 × 1 texture (0.2
+    // left, 0.8 right, clamped) gives at each point the albedo of the
+    // constant coated material of that texel's reflectance.
+    write_exr_texels(&d.join("lr.exr"), 2, 1, &[[0.2; 3], [0.8; 3]]);
+    let albedo_at = |s: &Scene, x: f32| {
+        let ray = Ray::new(Vec3::new(x, 0.0, 0.0), Vec3::Z);
+        let (hit, _) = s.intersect(&ray).expect("quad hit");
+        let m = s.prims[hit.prim as usize].material;
+        s.bsdf(m, s.uv_at(&hit))
+            .albedo(Vec3::new(0.3, 0.0, 0.954).normalize())
+    };
+    let textured = scene(
+        &d,
+        &format!("Texture \"t\" \"spectrum\" \"imagemap\" \"string filename\" \"lr.exr\" \"string wrap\" \"clamp\"\n\
+                  Material \"coateddiffuse\" \"texture reflectance\" \"t\" \"float roughness\" 0.2\n{QUAD}"),
+    )
+    .unwrap();
+    for (x, r) in [(-1.5f32, 0.2f32), (1.5, 0.8)] {
+        let constant = scene(
+            &d,
+            &format!("Material \"coateddiffuse\" \"rgb reflectance\" [ {r} {r} {r} ] \"float roughness\" 0.2\n{QUAD}"),
+        )
+        .unwrap();
+        let (got, want) = (albedo_at(&textured, x), albedo_at(&constant, x));
+        assert!(
+            got == want,
+            "coated texture at x = {x}: albedo {got:?}, constant {r}: {want:?}"
+        );
+    }
+    assert!(albedo_at(&textured, 1.5).x > albedo_at(&textured, -1.5).x);
     write_exr_texels(&d.join("t.exr"), 1, 1, &[[0.5, 0.5, 0.5]]);
     let tex = "Texture \"t\" \"spectrum\" \"imagemap\" \"string filename\" \"t.exr\"\n";
     let s = scene(
