@@ -437,17 +437,22 @@ fn used_lanes(b: &Block) -> BVec4A {
     )
 }
 
-/// The spheres of a sphere block, one lane at a time.
+/// The spheres of a sphere block, one lane at a time. Kept out of line
+/// (the traversal loop stays small), with the f64 sphere test inlined
+/// into it. Used lanes are a prefix of the block (`Block::new`), so the
+/// loop stops at the first unused one and loads only the lanes it tests
+/// (a scene's few spheres often share a block with three empty lanes).
 #[inline(never)]
 fn sphere_block(b: &Block, ray: &Ray, best: &mut Best, any: bool) -> bool {
     let mut found = false;
     for l in 0..4 {
-        if b.ids[l] == EMPTY {
-            continue;
+        let id = b.ids[l];
+        if id == EMPTY {
+            break;
         }
         let c = crate::math::Vec3::new(b.v[0][0][l], b.v[0][1][l], b.v[0][2][l]);
         if let Some(t) = intersect_sphere(c, b.v[1][0][l], ray, ray.t_max) {
-            found |= best.offer(t, b.ids[l], 0.0, 0.0);
+            found |= best.offer(t, id, 0.0, 0.0);
             if any && found {
                 return true;
             }

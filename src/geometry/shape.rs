@@ -153,7 +153,9 @@ pub(crate) fn intersect_triangle(r: &TriRay, p: &[Vec3; 3], t_max: f32) -> Optio
 /// `a = d·d`, `b = f·d`, `c = f·f − r²`, the discriminant
 /// `Δ = a(r² − |f − (b/a) d|²)` and the roots `c/q`, `q/a`,
 /// `q = −(b + sign(b)√Δ)`. Returns the smallest root in `(0, t_max)`.
-#[inline]
+/// Always inlined: the BVH's sphere blocks call it per lane, and a call
+/// costs as much as the setup around it.
+#[inline(always)]
 pub(crate) fn intersect_sphere(center: Vec3, radius: f32, ray: &Ray, t_max: f32) -> Option<f32> {
     let d = ray.dir.as_dvec3();
     let f = ray.origin.as_dvec3() - center.as_dvec3();
