@@ -411,7 +411,22 @@ fn intersect_block(
             }
         }
     }
-    let mut edge = on_edge.bitmask();
+    let edge = on_edge.bitmask();
+    if edge != 0 {
+        found |= edge_lanes(b, ray, tri, best, any, edge);
+    }
+    found
+}
+
+/// The lanes `edge` (bit mask) of a triangle block whose f32 edge
+/// function is exactly zero: the scalar test with its f64 recomputation,
+/// offered to `best`; returns whether one was taken. Rare, so out of
+/// line and cold: inlined, its per-axis indexing made the traversal set
+/// up addresses for every ray.
+#[cold]
+#[inline(never)]
+fn edge_lanes(b: &Block, ray: &Ray, tri: &TriRay, best: &mut Best, any: bool, mut edge: u32) -> bool {
+    let mut found = false;
     while edge != 0 {
         let l = edge.trailing_zeros() as usize;
         edge &= edge - 1;
