@@ -27,7 +27,7 @@ mod build;
 mod slab;
 mod wide;
 
-use glam::{BVec4A, Vec4};
+use glam::Vec4;
 
 use super::shape::{intersect_sphere, intersect_triangle, TriRay};
 use super::{Hit, Ray, Shape};
@@ -378,8 +378,11 @@ fn intersect_block(
     let v = ax * cy - ay * cx;
     let w = bx * ay - by * ax;
     let zero = Vec4::ZERO;
-    let used = used_lanes(b);
-    let on_edge = (u.cmpeq(zero) | v.cmpeq(zero) | w.cmpeq(zero)) & used;
+    // Unused lanes are not masked out: they repeat lane 0's triangle
+    // (`Block::new`), so they hit exactly where lane 0 does, and their id
+    // (`EMPTY`) loses every tie to lane 0's (offered first): they never
+    // change `best` nor `found`.
+    let on_edge = u.cmpeq(zero) | v.cmpeq(zero) | w.cmpeq(zero);
     let neg = u.cmplt(zero) | v.cmplt(zero) | w.cmplt(zero);
     let pos = u.cmpgt(zero) | v.cmpgt(zero) | w.cmpgt(zero);
     let det = u + v + w;
@@ -387,8 +390,7 @@ fn intersect_block(
     let inv_det = Vec4::ONE / det;
     let t = t_scaled * inv_det;
     let t_max = Vec4::splat(ray.t_max);
-    let ok = used
-        & !on_edge
+    let ok = !on_edge
         & !(neg & pos)
         & !det.cmpeq(zero)
         & t.cmpgt(zero)
@@ -439,17 +441,6 @@ fn edge_lanes(b: &Block, ray: &Ray, tri: &TriRay, best: &mut Best, any: bool, mu
         }
     }
     found
-}
-
-/// Lanes of a block that hold a primitive.
-#[inline(always)]
-fn used_lanes(b: &Block) -> BVec4A {
-    BVec4A::new(
-        b.ids[0] != EMPTY,
-        b.ids[1] != EMPTY,
-        b.ids[2] != EMPTY,
-        b.ids[3] != EMPTY,
-    )
 }
 
 /// The spheres of a sphere block, one lane at a time. Kept out of line

@@ -89,7 +89,8 @@ impl Block {
             ids: [EMPTY; 4],
         };
         for l in 0..4 {
-            // Unused lanes repeat lane 0 (finite values, masked out).
+            // Unused lanes repeat lane 0: finite values that hit where
+            // lane 0 does and lose its tie (`bvh::intersect_block`).
             let id = ids.get(l).copied();
             let (verts, tag) = match &shapes[id.unwrap_or(ids[0]) as usize] {
                 Shape::Triangle { p, .. } => (*p, 0),
