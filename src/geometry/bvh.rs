@@ -58,7 +58,15 @@ pub struct Bvh {
     binary_nodes: usize,
     /// Traverse with the AVX2 box test (the CPU has it, see [`Bvh::use_avx2`]).
     avx2: bool,
+    /// Prefetch the children pushed for later: only for trees larger
+    /// than [`PREFETCH_BYTES`] (a smaller one stays in the first-level
+    /// cache, where a prefetch only adds instructions).
+    prefetches: bool,
 }
+
+/// Nodes and leaf blocks of at most this many bytes are not prefetched
+/// (a typical first-level data cache).
+const PREFETCH_BYTES: usize = 32 << 10;
 
 impl Bvh {
     pub fn build(shapes: &[Shape]) -> Bvh {
@@ -77,7 +85,9 @@ impl Bvh {
             levels: wide.levels,
             binary_nodes: tree.nodes.len(),
             avx2: false,
+            prefetches: false,
         };
+        bvh.prefetches = bvh.wide_stats().2 > PREFETCH_BYTES;
         bvh.use_avx2(std::env::var_os("MISLAB_BVH_PORTABLE").is_none());
         bvh
     }
@@ -263,7 +273,9 @@ impl Bvh {
                         n += 1;
                     }
                     for &(t, c) in &order[..n - 1] {
-                        self.prefetch(c);
+                        if self.prefetches {
+                            self.prefetch(c);
+                        }
                         stack[sp] = (c, t);
                         sp += 1;
                     }
