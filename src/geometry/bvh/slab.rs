@@ -72,11 +72,16 @@ impl SlabRay {
     /// operations on the same operands, in the same order (`min`/`max`
     /// with the same operand order), hence the same bits.
     ///
+    /// Without a `target_feature` of its own and always inlined: the AVX
+    /// intrinsics inline into its caller, `Bvh::query_avx2` (AVX2 and
+    /// FMA). As a function enabling AVX it stayed a call, its result
+    /// passed through memory.
+    ///
     /// # Safety
-    /// The CPU must support AVX.
+    /// The CPU must support AVX, and the caller must enable it (only
+    /// `Bvh::query_avx2` calls it).
     #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx")]
-    #[inline]
+    #[inline(always)]
     pub(super) unsafe fn enter_avx(&self, n: &Node, t_max: f32) -> ([f32; WIDTH], u32) {
         use std::arch::x86_64::*;
         const { assert!(HALVES == 2) };
