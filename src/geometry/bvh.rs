@@ -256,6 +256,26 @@ impl Bvh {
                         cur = node.child[hits.trailing_zeros() as usize];
                         continue;
                     }
+                    // An any-hit query visits every child met within
+                    // `t_max` until a hit, whatever the order (`best.t`
+                    // stays `t_max`, and any hit ends it with the same
+                    // answer): no sort, push all but the highest lane.
+                    if ANY {
+                        let last = 31 - hits.leading_zeros();
+                        hits &= !(1 << last);
+                        while hits != 0 {
+                            let l = hits.trailing_zeros() as usize;
+                            hits &= hits - 1;
+                            let c = node.child[l];
+                            if self.prefetches {
+                                self.prefetch(c);
+                            }
+                            stack[sp] = (c, te[l]);
+                            sp += 1;
+                        }
+                        cur = node.child[last as usize];
+                        continue;
+                    }
                     // Two or more children: sort by entry distance (far
                     // first), push all but the nearest, visit it.
                     let mut order = [(0.0f32, 0u32); WIDTH];
