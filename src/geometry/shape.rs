@@ -196,8 +196,21 @@ pub(crate) fn intersect_sphere(center: Vec3, radius: f32, ray: &Ray, t_max: f32)
 /// normals exist (without them, or if their interpolation vanishes,
 /// `ns = ng`).
 fn triangle_point(p: &[Vec3; 3], n: &Option<[Vec3; 3]>, b: [f32; 3]) -> SurfacePoint {
+    triangle_point_with(p, n, winding_normal(p), b)
+}
+
+/// The unit winding normal `normalize((p1 − p0) × (p2 − p0))` of a
+/// triangle (`Vec3::Z` if it cannot be normalized).
+#[inline]
+fn winding_normal(p: &[Vec3; 3]) -> Vec3 {
+    (p[1] - p[0]).cross(p[2] - p[0]).normalize_or(Vec3::Z)
+}
+
+/// [`triangle_point`] with the winding normal `ng` (= `winding_normal(p)`)
+/// at hand.
+#[inline]
+fn triangle_point_with(p: &[Vec3; 3], n: &Option<[Vec3; 3]>, ng: Vec3, b: [f32; 3]) -> SurfacePoint {
     let pos = p[0] * b[0] + p[1] * b[1] + p[2] * b[2];
-    let ng = (p[1] - p[0]).cross(p[2] - p[0]).normalize_or(Vec3::Z);
     let ns = n.and_then(|n| (n[0] * b[0] + n[1] * b[1] + n[2] * b[2]).try_normalize());
     match ns {
         Some(ns) => {
@@ -267,6 +280,33 @@ impl Shape {
         match self {
             Shape::Triangle { p, n } => {
                 triangle_point(p, n, [1.0 - hit.b1 - hit.b2, hit.b1, hit.b2])
+            }
+            Shape::Sphere { center, radius } => {
+                sphere_point(*center, *radius, ray.at(hit.t) - *center)
+            }
+        }
+    }
+
+    /// The unit winding normal of a triangle, the `ng` of its surface
+    /// points before the flip to the shading side (`Vec3::Z` if it cannot
+    /// be normalized); zero for a sphere. A scene keeps it per primitive
+    /// for [`Shape::surface_point_with`].
+    pub fn winding_normal(&self) -> Vec3 {
+        match self {
+            Shape::Triangle { p, .. } => winding_normal(p),
+            Shape::Sphere { .. } => Vec3::ZERO,
+        }
+    }
+
+    /// [`Shape::surface_point`] with the shape's
+    /// [`Shape::winding_normal`] `winding` at hand (the same bits; unused
+    /// for a sphere): a triangle's hit then skips a cross product and a
+    /// normalization.
+    #[inline]
+    pub fn surface_point_with(&self, ray: &Ray, hit: &Hit, winding: Vec3) -> SurfacePoint {
+        match self {
+            Shape::Triangle { p, n } => {
+                triangle_point_with(p, n, winding, [1.0 - hit.b1 - hit.b2, hit.b1, hit.b2])
             }
             Shape::Sphere { center, radius } => {
                 sphere_point(*center, *radius, ray.at(hit.t) - *center)

@@ -198,6 +198,9 @@ pub struct Scene {
     /// Per primitive: the (u, v) of its three vertices; empty when no
     /// material is textured (nothing looks them up).
     pub uvs: Vec<[Vec2; 3]>,
+    /// Per primitive: its [`Shape::winding_normal`], computed once at
+    /// build (every closest hit needs it; `shapes` do not change after).
+    winding: Vec<Vec3>,
 }
 
 impl Scene {
@@ -214,7 +217,8 @@ impl Scene {
     /// Closest hit and its surface point.
     pub fn intersect(&self, ray: &Ray) -> Option<(Hit, SurfacePoint)> {
         let hit = self.bvh.intersect(&self.shapes, ray)?;
-        let sp = self.shapes[hit.prim as usize].surface_point(ray, &hit);
+        let i = hit.prim as usize;
+        let sp = self.shapes[i].surface_point_with(ray, &hit, self.winding[i]);
         Some((hit, sp))
     }
 
@@ -541,6 +545,7 @@ impl SceneBuilder {
         if self.degenerate > 0 {
             warnings.push(format!("skipped {} degenerate triangles", self.degenerate));
         }
+        let winding = self.shapes.iter().map(Shape::winding_normal).collect();
         Ok(Scene {
             name: self.name,
             shapes: self.shapes,
@@ -556,6 +561,7 @@ impl SceneBuilder {
             analytic: None,
             textures,
             uvs,
+            winding,
         })
     }
 }
