@@ -40,7 +40,10 @@ use wide::{leaf_blocks, Block, ChildRef, Node, WideTree, EMPTY, LEAF_BIT, SPHERE
 
 /// Traversal stack for trees of fewer than `STACK_SMALL / (WIDTH − 1)`
 /// wide levels (at most `WIDTH − 1` children are pushed per level);
-/// deeper trees use `STACK`.
+/// deeper trees use `STACK`, trees of one or two levels (a small scene's
+/// root and its leaves) `STACK_TINY`, which every query zeroes in four
+/// stores instead of sixteen.
+const STACK_TINY: usize = 16;
 const STACK_SMALL: usize = 64;
 const STACK: usize = (WIDTH - 1) * 100;
 
@@ -180,7 +183,9 @@ impl Bvh {
 
     #[inline(always)]
     fn query_with<const ANY: bool, const AVX: bool>(&self, ray: &Ray) -> Option<Hit> {
-        if (WIDTH - 1) * self.levels < STACK_SMALL {
+        if (WIDTH - 1) * self.levels < STACK_TINY {
+            self.traverse::<ANY, AVX, STACK_TINY>(ray)
+        } else if (WIDTH - 1) * self.levels < STACK_SMALL {
             self.traverse::<ANY, AVX, STACK_SMALL>(ray)
         } else {
             self.traverse::<ANY, AVX, STACK>(ray)
