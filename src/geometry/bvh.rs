@@ -165,6 +165,14 @@ impl Bvh {
             // SAFETY: `avx2` is only set when the CPU has AVX2 and FMA.
             return unsafe { self.query_avx2::<ANY>(ray) };
         }
+        self.query_portable::<ANY>(ray)
+    }
+
+    /// The portable traversal, out of line like [`Bvh::query_avx2`]:
+    /// inlined, its stack and spills made every caller's frame large
+    /// (`Scene::intersect`, `Scene::visible`) even when AVX2 is used.
+    #[inline(never)]
+    fn query_portable<const ANY: bool>(&self, ray: &Ray) -> Option<Hit> {
         self.query_with::<ANY, false>(ray)
     }
 
