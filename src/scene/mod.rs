@@ -222,7 +222,11 @@ impl Scene {
         Some((hit, sp))
     }
 
-    /// Is the segment between two surface points unoccluded?
+    /// Is the segment between two surface points unoccluded? Always
+    /// inlined (`#[inline]` was not taken): the connections call it with
+    /// four vectors that a call passes through memory, and its shadow ray
+    /// is a few dozen instructions.
+    #[inline(always)]
     pub fn visible(&self, a: Vec3, na: Vec3, b: Vec3, nb: Vec3) -> bool {
         !self.bvh.occluded(&self.shapes, &shadow_ray(a, na, b, nb))
     }
