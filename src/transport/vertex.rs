@@ -177,8 +177,10 @@ pub struct BackEdge {
 
 /// `pdf_towards(scene, v, arrival, prev)` for the previous vertex `prev`
 /// of `v`'s own subpath, from `v.back` (bit-identical), with the arrival
-/// direction in `v`'s shading frame. Only for Surface vertices.
-#[inline]
+/// direction in `v`'s shading frame. Only for Surface vertices. Always
+/// inlined (`#[inline]` was not taken): called for every connection and
+/// walk step, its call cost a fifth of its work.
+#[inline(always)]
 pub fn pdf_area_back(scene: &Scene, v: &Vertex, arrival_local: Vec3) -> f64 {
     let Kind::Surface { material } = v.kind else {
         unreachable!("only surface vertices have a back edge to weigh");
