@@ -62,7 +62,9 @@ pub(super) struct Contribution {
 /// `sc.mis` when `plan.needs_densities()`, else `c.rec`), the injected
 /// defects and the path audit (tests only), the oracle terms, the path
 /// class (`Plan::classes`). `lens` is the lens vertex of a light walk that
-/// crossed it (C_{i,−1}).
+/// crossed it (C_{i,−1}). Always inlined: a call passed the
+/// contribution and the optional lens vertex through memory.
+#[inline(always)]
 pub(super) fn emit(
     plan: &Plan,
     sc: &mut Scratch,
