@@ -27,7 +27,7 @@ mod build;
 mod slab;
 mod wide;
 
-use glam::{BVec4A, Vec4};
+use glam::Vec4;
 
 use super::shape::{intersect_sphere, intersect_triangle, TriRay};
 use super::{Hit, Ray, Shape};
@@ -40,7 +40,10 @@ use wide::{leaf_blocks, Block, ChildRef, Node, WideTree, EMPTY, LEAF_BIT, SPHERE
 
 /// Traversal stack for trees of fewer than `STACK_SMALL / (WIDTH − 1)`
 /// wide levels (at most `WIDTH − 1` children are pushed per level);
-/// deeper trees use `STACK`.
+/// deeper trees use `STACK`, trees of one or two levels (a small scene's
+/// root and its leaves) `STACK_TINY`, which every query zeroes in four
+/// stores instead of sixteen.
+const STACK_TINY: usize = 16;
 const STACK_SMALL: usize = 64;
 const STACK: usize = (WIDTH - 1) * 100;
 
@@ -58,7 +61,15 @@ pub struct Bvh {
     binary_nodes: usize,
     /// Traverse with the AVX2 box test (the CPU has it, see [`Bvh::use_avx2`]).
     avx2: bool,
+    /// Prefetch the children pushed for later: only for trees larger
+    /// than [`PREFETCH_BYTES`] (a smaller one stays in the first-level
+    /// cache, where a prefetch only adds instructions).
+    prefetches: bool,
 }
+
+/// Nodes and leaf blocks of at most this many bytes are not prefetched
+/// (a typical first-level data cache).
+const PREFETCH_BYTES: usize = 32 << 10;
 
 impl Bvh {
     pub fn build(shapes: &[Shape]) -> Bvh {
@@ -77,7 +88,9 @@ impl Bvh {
             levels: wide.levels,
             binary_nodes: tree.nodes.len(),
             avx2: false,
+            prefetches: false,
         };
+        bvh.prefetches = bvh.wide_stats().2 > PREFETCH_BYTES;
         bvh.use_avx2(std::env::var_os("MISLAB_BVH_PORTABLE").is_none());
         bvh
     }
@@ -152,6 +165,14 @@ impl Bvh {
             // SAFETY: `avx2` is only set when the CPU has AVX2 and FMA.
             return unsafe { self.query_avx2::<ANY>(ray) };
         }
+        self.query_portable::<ANY>(ray)
+    }
+
+    /// The portable traversal, out of line like [`Bvh::query_avx2`]:
+    /// inlined, its stack and spills made every caller's frame large
+    /// (`Scene::intersect`, `Scene::visible`) even when AVX2 is used.
+    #[inline(never)]
+    fn query_portable<const ANY: bool>(&self, ray: &Ray) -> Option<Hit> {
         self.query_with::<ANY, false>(ray)
     }
 
@@ -170,7 +191,9 @@ impl Bvh {
 
     #[inline(always)]
     fn query_with<const ANY: bool, const AVX: bool>(&self, ray: &Ray) -> Option<Hit> {
-        if (WIDTH - 1) * self.levels < STACK_SMALL {
+        if (WIDTH - 1) * self.levels < STACK_TINY {
+            self.traverse::<ANY, AVX, STACK_TINY>(ray)
+        } else if (WIDTH - 1) * self.levels < STACK_SMALL {
             self.traverse::<ANY, AVX, STACK_SMALL>(ray)
         } else {
             self.traverse::<ANY, AVX, STACK>(ray)
@@ -246,6 +269,26 @@ impl Bvh {
                         cur = node.child[hits.trailing_zeros() as usize];
                         continue;
                     }
+                    // An any-hit query visits every child met within
+                    // `t_max` until a hit, whatever the order (`best.t`
+                    // stays `t_max`, and any hit ends it with the same
+                    // answer): no sort, push all but the highest lane.
+                    if ANY {
+                        let last = 31 - hits.leading_zeros();
+                        hits &= !(1 << last);
+                        while hits != 0 {
+                            let l = hits.trailing_zeros() as usize;
+                            hits &= hits - 1;
+                            let c = node.child[l];
+                            if self.prefetches {
+                                self.prefetch(c);
+                            }
+                            stack[sp] = (c, te[l]);
+                            sp += 1;
+                        }
+                        cur = node.child[last as usize];
+                        continue;
+                    }
                     // Two or more children: sort by entry distance (far
                     // first), push all but the nearest, visit it.
                     let mut order = [(0.0f32, 0u32); WIDTH];
@@ -263,7 +306,9 @@ impl Bvh {
                         n += 1;
                     }
                     for &(t, c) in &order[..n - 1] {
-                        self.prefetch(c);
+                        if self.prefetches {
+                            self.prefetch(c);
+                        }
                         stack[sp] = (c, t);
                         sp += 1;
                     }
@@ -378,8 +423,11 @@ fn intersect_block(
     let v = ax * cy - ay * cx;
     let w = bx * ay - by * ax;
     let zero = Vec4::ZERO;
-    let used = used_lanes(b);
-    let on_edge = (u.cmpeq(zero) | v.cmpeq(zero) | w.cmpeq(zero)) & used;
+    // Unused lanes are not masked out: they repeat lane 0's triangle
+    // (`Block::new`), so they hit exactly where lane 0 does, and their id
+    // (`EMPTY`) loses every tie to lane 0's (offered first): they never
+    // change `best` nor `found`.
+    let on_edge = u.cmpeq(zero) | v.cmpeq(zero) | w.cmpeq(zero);
     let neg = u.cmplt(zero) | v.cmplt(zero) | w.cmplt(zero);
     let pos = u.cmpgt(zero) | v.cmpgt(zero) | w.cmpgt(zero);
     let det = u + v + w;
@@ -387,8 +435,7 @@ fn intersect_block(
     let inv_det = Vec4::ONE / det;
     let t = t_scaled * inv_det;
     let t_max = Vec4::splat(ray.t_max);
-    let ok = used
-        & !on_edge
+    let ok = !on_edge
         & !(neg & pos)
         & !det.cmpeq(zero)
         & t.cmpgt(zero)
@@ -411,7 +458,22 @@ fn intersect_block(
             }
         }
     }
-    let mut edge = on_edge.bitmask();
+    let edge = on_edge.bitmask();
+    if edge != 0 {
+        found |= edge_lanes(b, ray, tri, best, any, edge);
+    }
+    found
+}
+
+/// The lanes `edge` (bit mask) of a triangle block whose f32 edge
+/// function is exactly zero: the scalar test with its f64 recomputation,
+/// offered to `best`; returns whether one was taken. Rare, so out of
+/// line and cold: inlined, its per-axis indexing made the traversal set
+/// up addresses for every ray.
+#[cold]
+#[inline(never)]
+fn edge_lanes(b: &Block, ray: &Ray, tri: &TriRay, best: &mut Best, any: bool, mut edge: u32) -> bool {
+    let mut found = false;
     while edge != 0 {
         let l = edge.trailing_zeros() as usize;
         edge &= edge - 1;
@@ -426,28 +488,22 @@ fn intersect_block(
     found
 }
 
-/// Lanes of a block that hold a primitive.
-#[inline(always)]
-fn used_lanes(b: &Block) -> BVec4A {
-    BVec4A::new(
-        b.ids[0] != EMPTY,
-        b.ids[1] != EMPTY,
-        b.ids[2] != EMPTY,
-        b.ids[3] != EMPTY,
-    )
-}
-
-/// The spheres of a sphere block, one lane at a time.
+/// The spheres of a sphere block, one lane at a time. Kept out of line
+/// (the traversal loop stays small), with the f64 sphere test inlined
+/// into it. Used lanes are a prefix of the block (`Block::new`), so the
+/// loop stops at the first unused one and loads only the lanes it tests
+/// (a scene's few spheres often share a block with three empty lanes).
 #[inline(never)]
 fn sphere_block(b: &Block, ray: &Ray, best: &mut Best, any: bool) -> bool {
     let mut found = false;
     for l in 0..4 {
-        if b.ids[l] == EMPTY {
-            continue;
+        let id = b.ids[l];
+        if id == EMPTY {
+            break;
         }
         let c = crate::math::Vec3::new(b.v[0][0][l], b.v[0][1][l], b.v[0][2][l]);
         if let Some(t) = intersect_sphere(c, b.v[1][0][l], ray, ray.t_max) {
-            found |= best.offer(t, b.ids[l], 0.0, 0.0);
+            found |= best.offer(t, id, 0.0, 0.0);
             if any && found {
                 return true;
             }
