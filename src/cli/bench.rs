@@ -34,6 +34,9 @@ use serde::{Deserialize, Serialize};
 
 use super::render::{parse_resolution, Resolution};
 
+mod ratios;
+use ratios::{ratio_lines, summary_lines};
+
 /// SmallVCM's bidirectional path tracer on a 2-core machine of this kind
 /// (the "published" figures the ratios are also given against):
 /// paths/s on one and on two threads, peak RSS in MB (scene 1, 512×512,
@@ -82,6 +85,12 @@ pub struct BenchArgs {
     /// smaller, a large value always pass-major.
     #[arg(long, value_name = "MB")]
     pub pyramid_memory: Option<u64>,
+    /// Measure every configuration this many times, round after round
+    /// (each round runs all of them back to back), and give each ratio as
+    /// the median of its per-round values, with every round's value: on a
+    /// machine whose speed drifts, one run's ratio can be off by 10 %.
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..))]
+    pub rounds: u32,
     /// `rays`: the BVH alone on rays from a file (`cli::rays`).
     #[command(subcommand)]
     pub mode: Option<super::rays::BenchMode>,
@@ -121,9 +130,14 @@ pub struct BenchJson {
     pub cores: usize,
     /// 1, 5 and 15 minute load averages when the benchmark started.
     pub load_average: [f64; 3],
+    /// `--rounds`: how many times every configuration was measured.
+    pub rounds: u32,
     pub measurements: Vec<MeasurementJson>,
-    /// The ratio lines of the text output (scaling, pyramid, SmallVCM).
+    /// The ratio lines of the text output (scaling, pyramid, SmallVCM):
+    /// with several rounds, the medians over the rounds.
     pub ratios: Vec<String>,
+    /// The ratio lines of each round.
+    pub round_ratios: Vec<Vec<String>>,
 }
 
 impl BenchArgs {
@@ -150,6 +164,9 @@ pub struct Measurement {
     pub cpu_s: f64,
     pub rss_mb: f64,
     pub mean: [f64; 3],
+    /// The round (1-based) of `--rounds` it was measured in.
+    #[serde(default)]
+    pub round: u32,
 }
 
 impl Measurement {
@@ -240,6 +257,7 @@ fn run_one(args: &BenchArgs) -> Result<Measurement> {
         cpu_s,
         rss_mb: peak_rss_mb(),
         mean: out.image.mean(),
+        round: 0,
     })
 }
 
@@ -312,6 +330,7 @@ fn smallvcm_one(
         cpu_s,
         rss_mb,
         mean: [0.0; 3],
+        round: 0,
     })
 }
 
@@ -346,15 +365,6 @@ fn spawn_one(args: &BenchArgs, entry: &str, threads: usize) -> Result<Measuremen
     serde_json::from_str(line).with_context(|| format!("unreadable child output '{line}'"))
 }
 
-/// Ratio a/b, or NaN when b is zero.
-fn ratio(a: f64, b: f64) -> f64 {
-    if b > 0.0 {
-        a / b
-    } else {
-        f64::NAN
-    }
-}
-
 fn row(m: &Measurement) -> String {
     format!(
         "{:<18} {:>3} {:>11.0} {:>9.3} {:>8.1} {:>8.3} {:>7.2} {:>11.0}   {:.5} {:.5} {:.5}",
@@ -370,72 +380,6 @@ fn row(m: &Measurement) -> String {
         m.mean[1],
         m.mean[2]
     )
-}
-
-/// The ratios (n threads / 1 thread, pyramid / plain, against SmallVCM),
-/// from measurements of the same run.
-fn ratio_lines(ms: &[Measurement], threads: &[usize]) -> Vec<String> {
-    let find = |e: &str, t: usize| ms.iter().find(|m| m.estimator == e && m.threads == t);
-    let mut l = Vec::new();
-    let t1 = threads.iter().copied().min().unwrap_or(1);
-    let tn = threads.iter().copied().max().unwrap_or(1);
-    if tn > t1 {
-        for m in ms.iter().filter(|m| m.threads == t1) {
-            if let Some(n) = find(&m.estimator, tn) {
-                l.push(format!(
-                    "scaling  {:<18} {tn} threads / {t1} thread: {:.3}x paths/s ({:.3}x the CPU time)",
-                    m.estimator,
-                    ratio(n.paths_per_s(), m.paths_per_s()),
-                    ratio(n.cpu_s, m.cpu_s)
-                ));
-            }
-        }
-    }
-    for m in ms.iter() {
-        let (name, pyr) = split_pyramid(&m.estimator);
-        if !pyr {
-            continue;
-        }
-        if let Some(plain) = find(name, m.threads) {
-            l.push(format!(
-                "pyramid  {:<18} {} threads: {:.3}x the wall time of {name} ({:.3}x the CPU time)",
-                m.estimator,
-                m.threads,
-                ratio(m.wall_s, plain.wall_s),
-                ratio(m.cpu_s, plain.cpu_s)
-            ));
-        }
-    }
-    for s in ms.iter().filter(|m| m.estimator.starts_with(SMALLVCM_ROW)) {
-        if let Some(b) = find("balance", s.threads) {
-            l.push(format!(
-                "side by side  balance {} thread(s): {:.3}x {}'s paths/s ({:.3}x per CPU second); peak RSS {:.1} MB vs {:.1} MB",
-                s.threads,
-                ratio(b.paths_per_s(), s.paths_per_s()),
-                s.estimator,
-                ratio(b.paths_per_cpu_s(), s.paths_per_cpu_s()),
-                b.rss_mb,
-                s.rss_mb
-            ));
-        }
-    }
-    if let Some(b) = find("balance", 1) {
-        l.push(format!(
-            "published balance 1 thread: {:.2}x SmallVCM's {:.0}k paths/s (target 1.5x); peak RSS {:.1} MB vs {:.0} MB",
-            b.paths_per_s() / SMALLVCM_PATHS_1T,
-            SMALLVCM_PATHS_1T * 1e-3,
-            b.rss_mb,
-            SMALLVCM_RSS_MB
-        ));
-    }
-    if let Some(b) = find("balance", 2) {
-        l.push(format!(
-            "published balance 2 threads: {:.2}x SmallVCM's {:.0}k paths/s",
-            b.paths_per_s() / SMALLVCM_PATHS_2T,
-            SMALLVCM_PATHS_2T * 1e-3
-        ));
-    }
-    l
 }
 
 pub fn run(args: &BenchArgs) -> Result<()> {
@@ -487,28 +431,58 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         "{:<18} {:>3} {:>11} {:>9} {:>8} {:>8} {:>7} {:>11}   mean R G B",
         "estimator", "thr", "paths/s", "Mrays/s", "RSS MB", "wall s", "CPU s", "paths/CPU-s"
     ));
-    let mut ms = Vec::new();
-    // Thread counts side by side for each estimator, so that a change of
-    // machine load affects both members of a ratio alike.
-    for e in &args.estimators {
-        for &t in &threads {
-            let m = spawn_one(args, e.trim(), t)?;
-            say(row(&m));
-            ms.push(m);
-        }
-    }
     let n_svcm = args.smallvcm.len();
     for (k, bin) in args.smallvcm.iter().enumerate() {
         if n_svcm > 1 {
-            println!("{:<18} = {}", smallvcm_row(k, n_svcm), bin.display());
-        }
-        for &t in &threads {
-            let m = smallvcm_one(bin, smallvcm_row(k, n_svcm), args.spp, t, all)?;
-            say(row(&m));
-            ms.push(m);
+            say(format!(
+                "{:<18} = {}",
+                smallvcm_row(k, n_svcm),
+                bin.display()
+            ));
         }
     }
-    let ratios = ratio_lines(&ms, &threads);
+    let mut rounds = Vec::new();
+    for round in 1..=args.rounds {
+        if args.rounds > 1 {
+            say(format!(
+                "round {round} of {}, load average {:.2}",
+                args.rounds,
+                load_average()[0]
+            ));
+        }
+        let mut ms = Vec::new();
+        // Thread counts side by side for each estimator, so that a change
+        // of machine load affects both members of a ratio alike.
+        for e in &args.estimators {
+            for &t in &threads {
+                ms.push(spawn_one(args, e.trim(), t)?);
+                say(row(ms.last().unwrap()));
+            }
+        }
+        for (k, bin) in args.smallvcm.iter().enumerate() {
+            for &t in &threads {
+                ms.push(smallvcm_one(
+                    bin,
+                    smallvcm_row(k, n_svcm),
+                    args.spp,
+                    t,
+                    all,
+                )?);
+                say(row(ms.last().unwrap()));
+            }
+        }
+        for m in &mut ms {
+            m.round = round;
+        }
+        rounds.push(ms);
+    }
+    let round_ratios: Vec<Vec<String>> =
+        rounds.iter().map(|ms| ratio_lines(ms, &threads)).collect();
+    let ratios = if rounds.len() == 1 {
+        round_ratios[0].clone()
+    } else {
+        summary_lines(&rounds, &threads)
+    };
     if !args.json {
         for line in &ratios {
             println!("{line}");
@@ -524,8 +498,10 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         seed: args.seed,
         cores: all,
         load_average: load,
-        measurements: ms
+        rounds: args.rounds,
+        measurements: rounds
             .into_iter()
+            .flatten()
             .map(|m| MeasurementJson {
                 paths_per_s: m.paths_per_s(),
                 rays_per_s: m.rays_per_s(),
@@ -534,6 +510,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
             })
             .collect(),
         ratios,
+        round_ratios,
     })
 }
 
@@ -547,37 +524,5 @@ mod tests {
         assert_eq!(split_pyramid(" family:j=0 "), ("family:j=0", false));
         assert!(peak_rss_mb() > 0.0);
         assert!(cpu_seconds() >= 0.0);
-    }
-
-    #[test]
-    fn ratios_pair_thread_counts_and_pyramid() {
-        let m = |e: &str, t: usize, wall_s: f64| Measurement {
-            estimator: e.into(),
-            threads: t,
-            paths: 1000,
-            rays: 5000,
-            wall_s,
-            cpu_s: wall_s,
-            rss_mb: 10.0,
-            mean: [0.0; 3],
-        };
-        let ms = vec![
-            m("balance", 1, 2.0),
-            m("balance", 2, 1.0),
-            m("balance+pyramid", 1, 3.0),
-            m(&smallvcm_row(0, 2), 1, 3.0),
-            m(&smallvcm_row(1, 2), 1, 1.5),
-        ];
-        let l = ratio_lines(&ms, &[1, 2]).join("\n");
-        assert!(
-            l.contains("balance 1 thread(s): 1.500x SmallVCM bpt #1's"),
-            "{l}"
-        );
-        assert!(
-            l.contains("balance 1 thread(s): 0.750x SmallVCM bpt #2's"),
-            "{l}"
-        );
-        assert!(l.contains("2 threads / 1 thread: 2.000x"), "{l}");
-        assert!(l.contains("1.500x the wall time of balance"), "{l}");
     }
 }
