@@ -323,8 +323,8 @@ fn render_with(
         start,
         progress,
     };
-    let chosen = match force {
-        Some(l) => l,
+    let (chosen, loop_note) = match force {
+        Some(l) => (l, None),
         None => memory::choose(&job),
     };
     let (mut out, pilot_seconds) = match chosen {
@@ -337,6 +337,7 @@ fn render_with(
         scene.lights.has_delta(),
         settings.max_vertices,
     );
+    notes.extend(loop_note);
     if let Some(t) = tables.as_mut() {
         out.nonfinite += t.nonfinite;
         t.seconds += pilot_seconds;

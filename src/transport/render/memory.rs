@@ -126,19 +126,20 @@ fn tile_major_bytes(job: &Job, splats: [f64; 3]) -> f64 {
 }
 
 /// The loop of `job`: pass-major unless the pyramid's pass-major state
-/// exceeds the budget and tile-major is estimated smaller (said on
-/// stderr, with both estimates).
-pub(super) fn choose(job: &Job) -> Loop {
+/// exceeds the budget and tile-major is estimated smaller; when the
+/// budget was exceeded, a note that says so, with both estimates (for
+/// `RenderOutput::notes`, which the commands print unless quiet).
+pub(super) fn choose(job: &Job) -> (Loop, Option<String>) {
     let settings = job.settings;
     if !settings.pyramid || job.strategies.is_empty() {
-        return Loop::PassMajor;
+        return (Loop::PassMajor, None);
     }
     if let Some(forced) = forced_loop() {
-        return forced;
+        return (forced, None);
     }
     let budget = settings.pyramid_memory as f64;
     if pass_major_bytes(job, None) <= budget {
-        return Loop::PassMajor;
+        return (Loop::PassMajor, None);
     }
     let splats = splats_per_pass(job, SAMPLE_STEP);
     let (pm, tm) = (
@@ -151,7 +152,7 @@ pub(super) fn choose(job: &Job) -> Loop {
         Loop::PassMajor
     };
     let mb = |b: f64| b / (1u64 << 20) as f64;
-    eprintln!(
+    let note = format!(
         "pyramid: pass-major ~{:.0} MB of sums > budget {:.0} MB (--pyramid-memory); \
          tile-major ~{:.0} MB ({:.0} splats per pass): rendering {}",
         mb(pm),
@@ -163,7 +164,7 @@ pub(super) fn choose(job: &Job) -> Loop {
             Loop::PassMajor => "pass-major",
         }
     );
-    chosen
+    (chosen, Some(note))
 }
 
 #[cfg(test)]
@@ -211,16 +212,21 @@ mod tests {
         let tm_long = tile_major_bytes(&job(&scene, &est, &st_long), splats);
         assert!(tm_long > tm4 && tm_long > pm, "{tm_long} {tm4} {pm}");
         // a zero budget takes tile-major when it is smaller, else not
-        assert_eq!(choose(&job(&scene, &est, &st_long)), Loop::PassMajor);
+        assert_eq!(choose(&job(&scene, &est, &st_long)).0, Loop::PassMajor);
         st.pyramid_memory = 0;
         let small = if tm4 < pm {
             Loop::TileMajor
         } else {
             Loop::PassMajor
         };
-        assert_eq!(choose(&job(&scene, &est, &st)), small);
+        let (chosen, note) = choose(&job(&scene, &est, &st));
+        assert_eq!(chosen, small);
         assert_eq!(small, Loop::TileMajor, "{tm4} {pm}");
+        // the choice is a note of the output (printed unless quiet) ...
+        let note = note.expect("a note when the budget is exceeded");
+        assert!(note.ends_with("rendering tile-major"), "{note}");
         st.pyramid_memory = u64::MAX;
-        assert_eq!(choose(&job(&scene, &est, &st)), Loop::PassMajor);
+        // ... and within the budget there is nothing to say
+        assert_eq!(choose(&job(&scene, &est, &st)), (Loop::PassMajor, None));
     }
 }
