@@ -57,6 +57,9 @@ type Curve = Vec<(f64, f64, Option<(f64, f64)>, Option<(f64, f64)>)>;
 /// One log-log panel: y(point) against x(point) for every estimator,
 /// with the spread over runs as a band (and, on a time axis, horizontal
 /// whiskers), and a dashed line ∝ 1/x.
+/// One coordinate of a convergence point: value and optional error bar.
+type PointCoord = fn(&ConvergencePoint) -> (f64, Option<(f64, f64)>);
+
 #[allow(clippy::too_many_arguments)]
 fn loglog_panel<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
@@ -64,8 +67,8 @@ fn loglog_panel<DB: DrawingBackend>(
     caption: &str,
     xdesc: &str,
     ydesc: &str,
-    x: fn(&ConvergencePoint) -> (f64, Option<(f64, f64)>),
-    y: fn(&ConvergencePoint) -> (f64, Option<(f64, f64)>),
+    x: PointCoord,
+    y: PointCoord,
 ) -> Result<()> {
     let curve = |e: &crate::experiment::results::EstimatorSummary| -> Curve {
         e.convergence

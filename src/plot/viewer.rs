@@ -65,15 +65,19 @@ fn rgb(img: &Image) -> String {
     encode_half(img.data.iter().flat_map(|p| p.iter().copied()))
 }
 
+/// An image the viewer may show: two labels and how to load it (width
+/// and its encoded data).
+type Candidate<'a> = (
+    String,
+    String,
+    Box<dyn Fn() -> anyhow::Result<(u32, String)> + 'a>,
+);
+
 /// Collects the viewer's images from the store; `relmse_scale` is the
 /// scale of the relMSE chart (shared by all estimators).
 pub fn collect(res: &Results, stops: f32, relmse_scale: Scale) -> anyhow::Result<ViewerData> {
     let s = &res.summary;
-    let mut candidates: Vec<(
-        String,
-        String,
-        Box<dyn Fn() -> anyhow::Result<(u32, String)>>,
-    )> = Vec::new();
+    let mut candidates: Vec<Candidate<'_>> = Vec::new();
     candidates.push((
         "reference".into(),
         format!("reference ({} spp)", s.reference.spp),

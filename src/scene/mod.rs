@@ -443,7 +443,7 @@ impl SceneBuilder {
                 );
             }
         }
-        if indices.len() % 3 != 0 {
+        if !indices.len().is_multiple_of(3) {
             anyhow::bail!(
                 "triangle mesh has {} indices, not a multiple of 3",
                 indices.len()

@@ -274,7 +274,7 @@ pub fn weight_ratio(
     match rule {
         Combination::Uniform => Some(ratio_sum(t, d, lens_hittable, |_| 1.0)),
         Combination::Balance => Some(ratio_sum(t, d, lens_hittable, |r| r)),
-        Combination::Power(b) if b == 2.0 => Some(ratio_sum(t, d, lens_hittable, |r| r * r)),
+        Combination::Power(2.0) => Some(ratio_sum(t, d, lens_hittable, |r| r * r)),
         Combination::Power(b) => Some(ratio_sum(t, d, lens_hittable, |r| r.powf(b))),
         _ => None,
     }

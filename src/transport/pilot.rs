@@ -53,7 +53,7 @@ use crate::scene::Scene;
 pub const MIN_PATHS: f64 = 4.0;
 
 /// Stream tag of the pilot's seeds.
-const PILOT_STREAM: u64 = 0x7069_6c6f_74;
+const PILOT_STREAM: u64 = 0x70_696c_6f74;
 
 /// What a weight rule with a pilot returns for one contribution.
 pub enum Weighted {

@@ -66,13 +66,13 @@ fn random_scene(seed: u64, n_tri: usize, n_sph: usize) -> Vec<Shape> {
 /// Rays from outside (aimed into the scene) and from inside, with
 /// non-unit directions and a mix of infinite and finite `t_max`.
 fn random_ray(s: &mut Sampler, i: usize) -> Ray {
-    let origin = if i % 2 == 0 {
+    let origin = if i.is_multiple_of(2) {
         dir(s) * 15.0
     } else {
         in_cube(s, 6.0)
     };
     let target = in_cube(s, 5.0);
-    let d = if i % 2 == 0 {
+    let d = if i.is_multiple_of(2) {
         target - origin
     } else {
         dir(s) * (0.1 + 3.0 * s.next_f32())
@@ -333,10 +333,10 @@ fn no_self_intersection() {
     ];
     for (center, radius) in spheres {
         let sh = Shape::Sphere { center, radius };
-        for i in 0..5000 {
+        for i in 0..5000u32 {
             let sp = sh.sample_uniform(s.next_2d());
             let d = dir(&mut s);
-            let d = if i % 2 == 0 {
+            let d = if i.is_multiple_of(2) {
                 d * d.dot(sp.ng).signum()
             } else {
                 -d * d.dot(sp.ng).signum()

@@ -4,6 +4,7 @@
 //! - emission directions (cosine-weighted, one- and two-sided) against
 //!   `Lights::pdf_direction`;
 //! - lens points uniform on the aperture (A_pe).
+//!
 //! Family-wise α = 0.01, Šidák over the tests of this file; fixed seeds.
 //! Negative controls: light selection claimed uniform instead of
 //! power-proportional, and a uniform-hemisphere density claimed for the

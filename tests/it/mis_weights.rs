@@ -46,39 +46,40 @@ fn random_scene(seed: u64, lens_radius: f32, delta_lights: bool) -> Scene {
 fn random_scene_with(seed: u64, lens_radius: f32, delta_lights: bool, env: bool) -> Scene {
     let mut rng = Sampler::new(&[seed, 42]);
     let mut b = SceneBuilder::new("random");
-    let mut mats = Vec::new();
-    mats.push(b.material("diffuse", Box::new(Diffuse::new(Rgb::new(0.7, 0.5, 0.3)))));
-    mats.push(b.material("phong", Box::new(Phong::new(Rgb::splat(0.6), 20.0))));
-    mats.push(b.material("mirror", Box::new(Mirror::new(Rgb::splat(0.9)))));
-    mats.push(b.material("glass", Box::new(Dielectric::new(1.5))));
-    mats.push(b.material(
-        "conductor",
-        Box::new(Conductor::new(
-            Microfacet::new(MicrofacetKind::Ggx, 0.3),
-            Rgb::new(0.2, 0.9, 1.1),
-            Rgb::new(3.9, 2.4, 2.1),
-        )),
-    ));
-    mats.push(b.material("rough glass", Box::new(RoughDielectric::new(0.3, 1.5))));
-    mats.push(b.material(
-        "diffuse transmission",
-        Box::new(DiffuseTransmission::new(Rgb::splat(0.4), Rgb::splat(0.4))),
-    ));
-    mats.push(b.material(
-        "beckmann",
-        Box::new(Conductor::new(
-            Microfacet::new(MicrofacetKind::Beckmann, 0.2),
-            Rgb::new(0.2, 0.9, 1.1),
-            Rgb::new(3.9, 2.4, 2.1),
-        )),
-    ));
-    mats.push(b.material(
-        "sum",
-        Box::new(Sum::new(vec![
-            Box::new(Diffuse::new(Rgb::splat(0.2))),
-            Box::new(Phong::new(Rgb::splat(0.5), 60.0)),
-        ])),
-    ));
+    let mats = vec![
+        b.material("diffuse", Box::new(Diffuse::new(Rgb::new(0.7, 0.5, 0.3)))),
+        b.material("phong", Box::new(Phong::new(Rgb::splat(0.6), 20.0))),
+        b.material("mirror", Box::new(Mirror::new(Rgb::splat(0.9)))),
+        b.material("glass", Box::new(Dielectric::new(1.5))),
+        b.material(
+            "conductor",
+            Box::new(Conductor::new(
+                Microfacet::new(MicrofacetKind::Ggx, 0.3),
+                Rgb::new(0.2, 0.9, 1.1),
+                Rgb::new(3.9, 2.4, 2.1),
+            )),
+        ),
+        b.material("rough glass", Box::new(RoughDielectric::new(0.3, 1.5))),
+        b.material(
+            "diffuse transmission",
+            Box::new(DiffuseTransmission::new(Rgb::splat(0.4), Rgb::splat(0.4))),
+        ),
+        b.material(
+            "beckmann",
+            Box::new(Conductor::new(
+                Microfacet::new(MicrofacetKind::Beckmann, 0.2),
+                Rgb::new(0.2, 0.9, 1.1),
+                Rgb::new(3.9, 2.4, 2.1),
+            )),
+        ),
+        b.material(
+            "sum",
+            Box::new(Sum::new(vec![
+                Box::new(Diffuse::new(Rgb::splat(0.2))),
+                Box::new(Phong::new(Rgb::splat(0.5), 60.0)),
+            ])),
+        ),
+    ];
     let pick = |rng: &mut Sampler| mats[(rng.next_f32() * mats.len() as f32) as usize % mats.len()];
     let c = |x: f32, y: f32, z: f32| Vec3::new(x, y, z);
     let walls = [

@@ -30,7 +30,7 @@ const BLOCK_BITS: u32 = 28;
 /// Most blocks in one leaf (the 3 bits above `BLOCK_BITS`).
 const MAX_BLOCKS: usize = 8;
 // A leaf of triangles and spheres takes at most ⌈N/4⌉ + 1 blocks.
-const _: () = assert!(super::build::MAX_LEAF_LARGE.div_ceil(4) + 1 <= MAX_BLOCKS);
+const _: () = assert!(super::build::MAX_LEAF_LARGE.div_ceil(4) < MAX_BLOCKS);
 
 /// A child: an interior node index, or `LEAF_BIT | (blocks − 1) << 28 |
 /// first block`.
