@@ -218,6 +218,20 @@ impl Scene {
         Some((hit, sp))
     }
 
+    /// The hit of `ray` on shape `prim` alone, for a ray whose closest hit
+    /// is known to be `prim` (`transport::tape`): bit for bit what
+    /// [`Scene::intersect`] gives, as the BVH's closest hit is that shape's
+    /// own test (`geometry::bvh`). None if the shape is not hit.
+    #[inline]
+    pub fn intersect_known(&self, ray: &Ray, prim: u32) -> Option<(Hit, SurfacePoint)> {
+        let shape = &self.shapes[prim as usize];
+        let hit = Hit {
+            prim,
+            ..shape.intersect(ray)?
+        };
+        Some((hit, shape.surface_point(ray, &hit)))
+    }
+
     /// Is the segment between two surface points unoccluded?
     pub fn visible(&self, a: Vec3, na: Vec3, b: Vec3, nb: Vec3) -> bool {
         !self.bvh.occluded(&self.shapes, &shadow_ray(a, na, b, nb))

@@ -28,6 +28,7 @@ use super::mis::PathDensities;
 pub use super::plan::{Plan, Sink};
 use super::recursive::{self, step, Heuristic};
 use super::strategy::Strategy;
+use super::tape::HitTape;
 use super::vertex::{
     area_density, at_infinity, cos_at, pdf_area_back, pdf_area_own, pdf_dir_own, pdf_towards,
     BackEdge, Kind, Vertex,
@@ -45,6 +46,15 @@ pub struct Scratch {
     eye: Vec<Vertex>,
     lens_hits: Vec<LensHit>,
     mis: Densities,
+    /// The light walks' hit tape (off unless the tile-major pyramid sets it).
+    tape: HitTape,
+}
+
+impl Scratch {
+    /// The light walks' hit tape (`tape`).
+    pub fn tape(&mut self) -> &mut HitTape {
+        &mut self.tape
+    }
 }
 
 /// The per-vertex densities of the path of one contribution, z_0..z_{n−1},
@@ -160,7 +170,8 @@ pub fn sample_pixel_part(
                         .map(|h| (h, !scene.lights.is_delta(ls.light))),
                     escape: None,
                 };
-                let walk_rays = walk(scene, sampler, &mut sc.light, hits, dir, beta, &spec);
+                let tape = Some(&mut sc.tape);
+                let walk_rays = walk(scene, sampler, &mut sc.light, hits, tape, dir, beta, &spec);
                 if part != Part::Rest {
                     rays += walk_rays;
                 }
@@ -205,7 +216,16 @@ pub fn sample_pixel_part(
                 ratio_sums: plan.heuristic.map(|h| (h, plan.lens_hittable)),
                 escape: scene.lights.env_index(),
             };
-            rays += walk(scene, sampler, &mut sc.eye, None, dir, Rgb::ONE, &spec);
+            rays += walk(
+                scene,
+                sampler,
+                &mut sc.eye,
+                None,
+                None,
+                dir,
+                Rgb::ONE,
+                &spec,
+            );
         }
     }
 

@@ -22,6 +22,7 @@ pub mod plan;
 pub mod recursive;
 pub mod render;
 pub mod strategy;
+pub mod tape;
 pub mod vertex;
 mod walk;
 

@@ -9,6 +9,7 @@ use crate::rng::Sampler;
 use crate::scene::Scene;
 
 use super::recursive::{step, Heuristic};
+use super::tape::HitTape;
 use super::vertex::{
     at_infinity, continuation, forward_edge, pdf_area_back, pdf_dir_own, BackEdge, Kind, Vertex,
 };
@@ -42,12 +43,15 @@ pub(super) struct WalkSpec {
 /// from the sampled direction: the offset ray origins make the two differ
 /// slightly, and only a density that is a function of the path alone is
 /// the same whichever strategy produced the path (tests/it/mis_weights.rs).
-/// Returns the number of rays traced.
+/// `tape`: records or replays the closest hits (`tape`; the light walk of
+/// the tile-major pyramid). Returns the number of rays traced.
+#[allow(clippy::too_many_arguments)]
 pub(super) fn walk(
     scene: &Scene,
     sampler: &mut Sampler,
     path: &mut Vec<Vertex>,
     mut lens_hits: Option<&mut Vec<LensHit>>,
+    mut tape: Option<&mut HitTape>,
     mut dir: Vec3,
     mut beta: Rgb,
     spec: &WalkSpec,
@@ -68,7 +72,10 @@ pub(super) fn walk(
         };
         let ray = Ray::new(origin, dir);
         rays += 1;
-        let hit = scene.intersect(&ray);
+        let hit = match tape.as_deref_mut() {
+            Some(tape) => tape.intersect(scene, &ray),
+            None => scene.intersect(&ray),
+        };
         if let Some(hits) = lens_hits.as_deref_mut() {
             let t_max = hit.map_or(f32::INFINITY, |(h, _)| h.t);
             if let Some((_, q)) = scene.camera.intersect_lens(&Ray { t_max, ..ray }) {

@@ -7,15 +7,18 @@
 //! - pass-major: f64 sums for the whole frame, 24 bytes per RGB sum:
 //!   P·(1 + S·k + 4L (covariance) + K + L)·24, plus the f32 outputs the
 //!   pyramid's do not replace and one pass of splats;
-//! - tile-major: the larger of the kept splats (N × one pass's, 20 bytes
-//!   per pyramid splat, 40 per oracle term, 20 per class splat: counted
-//!   in the pass-0 light walks of every 8th tile) and the f32 outputs
+//! - tile-major: the larger of the kept splats and hit tapes (N × one
+//!   pass's, 20 bytes per pyramid splat, 40 per oracle term, 20 per class
+//!   splat, 4 per light-walk ray: counted in the pass-0 light walks of
+//!   every 8th tile) and the f32 outputs
 //!   P·(1 + S·k + L + K + L + snapshots)·12, plus T tiles in flight
 //!   (their f64 sums).
 //!
 //! Tile-major is taken only when pass-major exceeds
 //! `RenderSettings::pyramid_memory` and tile-major is estimated smaller:
-//! it costs a second light walk per sample. Both give the same bits.
+//! it costs a second light walk per sample (whose rays only test the
+//! primitive the first recorded, `transport::tape`). Both give the same
+//! bits.
 
 use super::covariance::CovLayout;
 use super::pyramid::PyramidFilm;
@@ -101,7 +104,7 @@ fn per_pixel(job: &Job) -> PerPixel {
 /// Estimated peak bytes of state of (pass-major, tile-major); the second
 /// needs the splat counts (light walks), so it is only estimated when
 /// pass-major exceeds the budget.
-fn pass_major_bytes(job: &Job, splats: Option<[f64; 3]>) -> f64 {
+fn pass_major_bytes(job: &Job, splats: Option<[f64; 4]>) -> f64 {
     let cam = &job.scene.camera;
     let p = cam.pixel_count() as f64;
     let pp = per_pixel(job);
@@ -109,18 +112,20 @@ fn pass_major_bytes(job: &Job, splats: Option<[f64; 3]>) -> f64 {
     p * (pp.pass_major_sums + pp.outputs - pp.pyramid_outputs) + one_pass
 }
 
-fn splat_bytes(s: [f64; 3]) -> f64 {
+/// Bytes of one pass of splats (pyramid, oracle, class: `s[0..3]`).
+fn splat_bytes(s: [f64; 4]) -> f64 {
     let oracle = std::mem::size_of::<super::tile::OracleSplat>();
     s[0] * std::mem::size_of::<PyrSplat>() as f64
         + s[1] * oracle as f64
         + s[2] * std::mem::size_of::<ClassSplat>() as f64
 }
 
-fn tile_major_bytes(job: &Job, splats: [f64; 3]) -> f64 {
+fn tile_major_bytes(job: &Job, splats: [f64; 4]) -> f64 {
     let cam = &job.scene.camera;
     let p = cam.pixel_count() as f64;
     let pp = per_pixel(job);
-    let kept = splat_bytes(splats) * (job.settings.spp as f64 + 1.0);
+    let tape = splats[3] * std::mem::size_of::<u32>() as f64;
+    let kept = (splat_bytes(splats) + tape) * (job.settings.spp as f64 + 1.0);
     let in_flight = rayon::current_num_threads() as f64 * (TILE_ROWS * cam.width) as f64;
     kept.max(p * pp.outputs) + in_flight * pp.tile_sums
 }
@@ -154,11 +159,12 @@ pub(super) fn choose(job: &Job) -> (Loop, Option<String>) {
     let mb = |b: f64| b / (1u64 << 20) as f64;
     let note = format!(
         "pyramid: pass-major ~{:.0} MB of sums > budget {:.0} MB (--pyramid-memory); \
-         tile-major ~{:.0} MB ({:.0} splats per pass): rendering {}",
+         tile-major ~{:.0} MB ({:.0} splats and {:.0} light-walk hits per pass): rendering {}",
         mb(pm),
         mb(budget),
         mb(tm),
         splats[0],
+        splats[3],
         match chosen {
             Loop::TileMajor => "tile-major",
             Loop::PassMajor => "pass-major",
@@ -203,6 +209,9 @@ mod tests {
         assert_eq!(pass_major_bytes(&j, None), expect);
         let splats = splats_per_pass(&j, 1);
         assert!(splats[0] > 0.0 && splats[1] == 0.0, "{splats:?}");
+        // the hit tape: about one entry per light-walk ray, at least one
+        // per pixel (every light walk traces its first ray)
+        assert!(splats[3] >= p, "{splats:?}");
         let tm4 = tile_major_bytes(&j, splats);
         let pm = pass_major_bytes(&j, Some(splats));
         drop(j);

@@ -14,15 +14,17 @@
 //!    the splatted strategies): the splats (pyramid, oracle, class) are
 //!    kept, by destination tile and pass, in source-tile order;
 //! 2. tile-major, every tile in parallel: for p = 0..spp, `Part::Rest` of
-//!    its samples (the light walk again, from the same random numbers),
-//!    then pass p's splats to it, with the own sums in their turn, then
-//!    the covariance's end of pass.
+//!    its samples (the light walk again, from the same random numbers,
+//!    its rays tested only against the primitive phase 1 recorded as their
+//!    closest hit: `transport::tape`), then pass p's splats to it, with the
+//!    own sums in their turn, then the covariance's end of pass.
 //!
 //! Every accumulator thus receives the same additions in the same order as
 //! in `pass_major`: the images are bit-identical to it at any thread count.
 //! The per-length film's splats are the pyramid splats of nonzero weighted
 //! value (their length is their slot's), so they are not kept twice. The
-//! cost is the second light walk per sample.
+//! cost is the second light walk per sample (without its BVH traversals)
+//! and 4 bytes per light-walk ray until the tile is done.
 
 use std::sync::Mutex;
 
@@ -35,6 +37,7 @@ use super::{add, scaled, written_zeros, ClassSplat, Job, Rendered, TILE_ROWS};
 use crate::image::Image;
 use crate::math::Rgb;
 use crate::transport::bdpt::Part;
+use crate::transport::tape::HitTape;
 
 /// The splats of every pass to one tile, pass after pass, each pass in
 /// source-tile order. One buffer per tile (not per pass), so that it is
@@ -93,17 +96,20 @@ impl Inbox {
 
 /// Splats per pass of the pass-0 light walks of every `step`-th tile
 /// (`Part::Splats`), scaled to the whole image: (pyramid, oracle, class)
-/// splats. `memory` estimates the kept splats from it.
-pub(super) fn splats_per_pass(job: &Job, step: usize) -> [f64; 3] {
+/// splats and the hit tape's entries (light-walk rays). `memory`
+/// estimates the kept splats and tapes from it.
+pub(super) fn splats_per_pass(job: &Job, step: usize) -> [f64; 4] {
     let plan = job.plan(None);
     let layout = PyramidFilm::layout(&plan, &job.strategies, plan.oracle);
     let cov = CovLayout::default();
     let ctx = context(job, &plan, &layout, &cov, false);
     let sampled: Vec<usize> = (0..ctx.ntiles).step_by(step.max(1)).collect();
-    let counts: Vec<[usize; 3]> = (sampled.par_iter())
+    let counts: Vec<[usize; 4]> = (sampled.par_iter())
         .with_max_len(1)
         .map_init(TileWork::default, |work, &t| {
+            work.scratch.tape().record();
             ctx.render_tile(0, t, work, &mut [], &mut [], Part::Splats);
+            let tape = work.scratch.tape().take().len();
             let a = &work.acc;
             fn n<T>(v: &[Vec<T>]) -> usize {
                 v.iter().map(Vec::len).sum()
@@ -112,13 +118,14 @@ pub(super) fn splats_per_pass(job: &Job, step: usize) -> [f64; 3] {
                 n(&a.pyramid_splats),
                 n(&a.oracle_splats),
                 n(&a.class_splats),
+                tape,
             ]
         })
         .collect();
     let scale = ctx.ntiles as f64 / sampled.len().max(1) as f64;
-    let mut out = [0.0; 3];
+    let mut out = [0.0; 4];
     for c in counts {
-        for k in 0..3 {
+        for k in 0..4 {
             out[k] += c[k] as f64 * scale;
         }
     }
@@ -170,9 +177,13 @@ pub(super) fn render(job: &Job) -> Rendered {
     PyrSplat::check_index(tile_pixels, layout.slots);
     let (mut nonfinite, mut rays) = (0u64, 0u64);
 
-    // Phase 1: the splats of every pass, by destination tile.
+    // Phase 1: the splats of every pass, by destination tile, and each
+    // tile's light-walk hits (`HitTape`), which phase 2 replays.
     let mut inbox: Vec<Inbox> = (0..ntiles).map(|_| Inbox::default()).collect();
     let mut works: Vec<TileWork> = (0..ntiles).map(|_| TileWork::default()).collect();
+    for work in &mut works {
+        work.scratch.tape().record();
+    }
     for pass in 0..spp {
         works
             .par_iter_mut()
@@ -191,6 +202,9 @@ pub(super) fn render(job: &Job) -> Rendered {
             rays += work.acc.rays;
         }
     }
+    let tapes: Vec<Vec<u32>> = (works.iter_mut())
+        .map(|w| w.scratch.tape().take())
+        .collect();
     drop(works);
     release_freed_heap();
 
@@ -241,13 +255,15 @@ pub(super) fn render(job: &Job) -> Rendered {
         snap_times: &snap_times,
     };
     let counts: Vec<(u64, u64)> = (inbox.into_par_iter())
+        .zip(tapes)
+        .map(|(inbox, tape)| (inbox, HitTape::replay(tape)))
         .zip(rows.par_iter_mut())
         .zip(image.data.par_chunks_mut(tile_pixels))
         .zip(extra)
         .enumerate()
         .with_max_len(1)
-        .map(|(t, (((inbox, out), img), mut extra))| {
-            let counts = tile.run(t, inbox, out, img, &mut extra);
+        .map(|(t, ((((inbox, tape), out), img), mut extra))| {
+            let counts = tile.run(t, inbox, tape, out, img, &mut extra);
             let mut r = reported.lock().unwrap();
             r.0 += 1;
             let k = (r.0 * spp as usize / ntiles) as u32;
@@ -304,7 +320,8 @@ struct TileSums {
 }
 
 impl TileJob<'_> {
-    /// All passes of tile `t`, its splats `inbox` (by pass); writes its
+    /// All passes of tile `t`, its splats `inbox` (by pass) and its
+    /// light walks' hits `tape` (phase 1's, replayed); writes its
     /// rows of the pyramid images `out`, of the image `img` and `extra`
     /// (the snapshots', classes', lengths', covariance's rows). Returns
     /// (NaN/Inf dropped, rays).
@@ -312,6 +329,7 @@ impl TileJob<'_> {
         &self,
         t: usize,
         inbox: Inbox,
+        tape: HitTape,
         out: &mut TileRows,
         img: &mut [[f32; 3]],
         extra: &mut [&mut [[f32; 3]]],
@@ -328,6 +346,7 @@ impl TileJob<'_> {
             lengths: vec![[0.0f64; 3]; pixels * l],
         };
         let mut work = TileWork::default();
+        *work.scratch.tape() = tape;
         let (mut nonfinite, mut rays) = (0u64, 0u64);
         let mut from = PassEnd::default();
         for (pass, &to) in (0..self.spp).zip(&inbox.passes) {
@@ -369,6 +388,11 @@ impl TileJob<'_> {
             }
         }
         drop(inbox);
+        assert!(
+            work.scratch.tape().finished(),
+            "tile {t}: the light walks did not replay their whole hit tape"
+        );
+        drop(work);
         let scale = 1.0 / self.spp.max(1) as f64;
         for (o, s) in img.iter_mut().zip(&sums.film) {
             *o = scaled(*s, scale);
