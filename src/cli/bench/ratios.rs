@@ -188,19 +188,25 @@ mod tests {
     use super::super::smallvcm_row;
     use super::*;
 
-    #[test]
-    fn ratios_pair_thread_counts_and_pyramid() {
-        let m = |e: &str, t: usize, wall_s: f64| Measurement {
+    /// A measurement of `paths` paths in `wall_s` seconds (as many CPU
+    /// seconds).
+    fn measured(e: &str, threads: usize, paths: u64, wall_s: f64) -> Measurement {
+        Measurement {
             estimator: e.into(),
-            threads: t,
-            paths: 1000,
+            threads,
+            paths,
             rays: 5000,
             wall_s,
             cpu_s: wall_s,
             rss_mb: 10.0,
             mean: [0.0; 3],
             round: 0,
-        };
+        }
+    }
+
+    #[test]
+    fn ratios_pair_thread_counts_and_pyramid() {
+        let m = |e: &str, t: usize, wall_s: f64| measured(e, t, 1000, wall_s);
         let ms = vec![
             m("balance", 1, 2.0),
             m("balance", 2, 1.0),
@@ -226,17 +232,7 @@ mod tests {
     /// published line takes the round of median balance speed.
     #[test]
     fn rounds_give_the_median_of_per_round_ratios() {
-        let m = |e: &str, t: usize, wall_s: f64| Measurement {
-            estimator: e.into(),
-            threads: t,
-            paths: 1_000_000,
-            rays: 5000,
-            wall_s,
-            cpu_s: wall_s,
-            rss_mb: 10.0,
-            mean: [0.0; 3],
-            round: 0,
-        };
+        let m = |e: &str, t: usize, wall_s: f64| measured(e, t, 1_000_000, wall_s);
         // SmallVCM / balance wall time: 1.5, 1.2 and 2.0 (a slow round
         // for SmallVCM alone); balance itself drifts 4 s, 5 s, 4.5 s.
         let rounds: Vec<Vec<Measurement>> = [(4.0, 6.0), (5.0, 6.0), (4.5, 9.0)]
