@@ -222,6 +222,21 @@ impl Scene {
         Some((hit, sp))
     }
 
+    /// The hit of `ray` on shape `prim` alone, for a ray whose closest hit
+    /// is known to be `prim` (`transport::tape`): bit for bit what
+    /// [`Scene::intersect`] gives, as the BVH's closest hit is that shape's
+    /// own test (`geometry::bvh`). None if the shape is not hit.
+    #[inline]
+    pub fn intersect_known(&self, ray: &Ray, prim: u32) -> Option<(Hit, SurfacePoint)> {
+        let i = prim as usize;
+        let shape = &self.shapes[i];
+        let hit = Hit {
+            prim,
+            ..shape.intersect(ray)?
+        };
+        Some((hit, shape.surface_point_with(ray, &hit, self.winding[i])))
+    }
+
     /// Is the segment between two surface points unoccluded? Always
     /// inlined (`#[inline]` was not taken): the connections call it with
     /// four vectors that a call passes through memory, and its shadow ray
@@ -451,7 +466,7 @@ impl SceneBuilder {
                 );
             }
         }
-        if indices.len() % 3 != 0 {
+        if !indices.len().is_multiple_of(3) {
             anyhow::bail!(
                 "triangle mesh has {} indices, not a multiple of 3",
                 indices.len()
