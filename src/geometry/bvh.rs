@@ -472,7 +472,14 @@ fn intersect_block(
 /// up addresses for every ray.
 #[cold]
 #[inline(never)]
-fn edge_lanes(b: &Block, ray: &Ray, tri: &TriRay, best: &mut Best, any: bool, mut edge: u32) -> bool {
+fn edge_lanes(
+    b: &Block,
+    ray: &Ray,
+    tri: &TriRay,
+    best: &mut Best,
+    any: bool,
+    mut edge: u32,
+) -> bool {
     let mut found = false;
     while edge != 0 {
         let l = edge.trailing_zeros() as usize;

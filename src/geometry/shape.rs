@@ -209,7 +209,12 @@ fn winding_normal(p: &[Vec3; 3]) -> Vec3 {
 /// [`triangle_point`] with the winding normal `ng` (= `winding_normal(p)`)
 /// at hand.
 #[inline]
-fn triangle_point_with(p: &[Vec3; 3], n: &Option<[Vec3; 3]>, ng: Vec3, b: [f32; 3]) -> SurfacePoint {
+fn triangle_point_with(
+    p: &[Vec3; 3],
+    n: &Option<[Vec3; 3]>,
+    ng: Vec3,
+    b: [f32; 3],
+) -> SurfacePoint {
     let pos = p[0] * b[0] + p[1] * b[1] + p[2] * b[2];
     let ns = n.and_then(|n| (n[0] * b[0] + n[1] * b[1] + n[2] * b[2]).try_normalize());
     match ns {
