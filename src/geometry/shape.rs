@@ -282,14 +282,7 @@ impl Shape {
     /// Triangles: position from the barycentrics (not from `t`); spheres:
     /// `ray.at(t)` projected back onto the sphere.
     pub fn surface_point(&self, ray: &Ray, hit: &Hit) -> SurfacePoint {
-        match self {
-            Shape::Triangle { p, n } => {
-                triangle_point(p, n, [1.0 - hit.b1 - hit.b2, hit.b1, hit.b2])
-            }
-            Shape::Sphere { center, radius } => {
-                sphere_point(*center, *radius, ray.at(hit.t) - *center)
-            }
-        }
+        self.surface_point_with(ray, hit, self.winding_normal())
     }
 
     /// The unit winding normal of a triangle, the `ng` of its surface

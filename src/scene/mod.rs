@@ -217,9 +217,15 @@ impl Scene {
     /// Closest hit and its surface point.
     pub fn intersect(&self, ray: &Ray) -> Option<(Hit, SurfacePoint)> {
         let hit = self.bvh.intersect(&self.shapes, ray)?;
+        Some((hit, self.surface_point(ray, &hit)))
+    }
+
+    /// The surface point of `hit` (a hit of `ray` on shape `hit.prim`),
+    /// with the shape's winding normal from the scene.
+    #[inline(always)]
+    fn surface_point(&self, ray: &Ray, hit: &Hit) -> SurfacePoint {
         let i = hit.prim as usize;
-        let sp = self.shapes[i].surface_point_with(ray, &hit, self.winding[i]);
-        Some((hit, sp))
+        self.shapes[i].surface_point_with(ray, hit, self.winding[i])
     }
 
     /// The hit of `ray` on shape `prim` alone, for a ray whose closest hit
@@ -228,13 +234,11 @@ impl Scene {
     /// own test (`geometry::bvh`). None if the shape is not hit.
     #[inline]
     pub fn intersect_known(&self, ray: &Ray, prim: u32) -> Option<(Hit, SurfacePoint)> {
-        let i = prim as usize;
-        let shape = &self.shapes[i];
         let hit = Hit {
             prim,
-            ..shape.intersect(ray)?
+            ..self.shapes[prim as usize].intersect(ray)?
         };
-        Some((hit, shape.surface_point_with(ray, &hit, self.winding[i])))
+        Some((hit, self.surface_point(ray, &hit)))
     }
 
     /// Is the segment between two surface points unoccluded? Always
