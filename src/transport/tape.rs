@@ -61,15 +61,6 @@ impl HitTape {
         std::mem::take(&mut self.ids)
     }
 
-    /// Rays on the tape.
-    pub fn len(&self) -> usize {
-        self.ids.len()
-    }
-
-    pub fn is_empty(&self) -> bool {
-        self.ids.is_empty()
-    }
-
     /// Whether a replay has read every recorded ray (true when not
     /// replaying).
     pub fn finished(&self) -> bool {
