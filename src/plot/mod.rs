@@ -33,12 +33,14 @@ mod check;
 mod classes;
 mod colour;
 mod decomposition;
+mod efficiency;
 mod estimators;
 mod optimum;
 mod pyramid;
 mod report;
 mod sheet;
 mod spread;
+mod variance_by_length;
 mod viewer;
 
 use std::path::{Path, PathBuf};
@@ -165,14 +167,14 @@ pub fn plot_all(results_dir: &Path) -> Result<Vec<PathBuf>> {
 
     let mut files = Vec::new();
     files.extend(charts::convergence(&res, &plots)?);
-    files.extend(charts::efficiency(&res, &plots)?);
+    files.extend(efficiency::efficiency(&res, &plots)?);
     let (sheets, relmse_scale) = estimators::images(&res, check.as_ref(), &plots)?;
     files.extend(sheets);
     files.extend(optimum::excess_map(&res, &plots)?);
     files.extend(optimum::by_length(&res, &plots)?);
     if res.summary.pyramid.is_some() {
         files.extend(pyramid::pyramid(&res, &plots)?);
-        files.extend(charts::variance_by_length(&res, &plots)?);
+        files.extend(variance_by_length::variance_by_length(&res, &plots)?);
         files.extend(decomposition::covariance_by_length(&res, &plots)?);
     }
     if let Some(c) = &check {
