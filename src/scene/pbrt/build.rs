@@ -22,6 +22,10 @@
 //!   is maxdepth + 2 (camera and light vertex included); default maxdepth
 //!   5 (7 vertices). `Sampler pixelsamples` → spp (default 16). Film
 //!   resolution default 1280 × 720.
+//!
+//! The directives of a shape, a light and a texture are in `shapes`,
+//! `lights` and `textures`; the end of loading (warnings, camera, BVH) in
+//! `finish`.
 
 use std::collections::{BTreeMap, HashMap};
 use std::path::Path;
@@ -34,9 +38,8 @@ use super::lexer::{tokenize, Loc};
 use super::materials::{describe, MatDesc};
 use super::parser::{parse, Directive};
 use super::resolve_scene_path;
-use crate::camera::Camera;
 use crate::math::{Rgb, Vec3};
-use crate::scene::{Emission, Scene, SceneBuilder, SceneDefaults};
+use crate::scene::{Emission, SceneBuilder, SceneDefaults};
 
 /// pbrt-v4's default `maxdepth`.
 pub const DEFAULT_MAXDEPTH: u32 = 5;
@@ -62,27 +65,27 @@ pub(super) struct MatEntry {
     pub(super) index: Option<u32>,
 }
 
-struct CameraSpec {
-    camera_from_world: DMat4,
-    fov: f32,
-    lens_radius: f32,
-    focus: f32,
-    loc: Loc,
+pub(super) struct CameraSpec {
+    pub(super) camera_from_world: DMat4,
+    pub(super) fov: f32,
+    pub(super) lens_radius: f32,
+    pub(super) focus: f32,
+    pub(super) loc: Loc,
 }
 
 pub struct Loader {
     pub(super) b: SceneBuilder,
     pub(super) state: GState,
-    stack: Vec<(GState, bool, Loc)>,
+    pub(super) stack: Vec<(GState, bool, Loc)>,
     coords: HashMap<String, DMat4>,
     pub(super) materials: Vec<MatEntry>,
     named: HashMap<String, usize>,
-    camera: Option<CameraSpec>,
-    resolution: (u32, u32),
-    defaults: SceneDefaults,
+    pub(super) camera: Option<CameraSpec>,
+    pub(super) resolution: (u32, u32),
+    pub(super) defaults: SceneDefaults,
     world: bool,
-    warnings: Vec<String>,
-    ignored: BTreeMap<String, (Loc, usize)>,
+    pub(super) warnings: Vec<String>,
+    pub(super) ignored: BTreeMap<String, (Loc, usize)>,
     depth: usize,
     pub(super) textures: HashMap<String, super::textures::TextureEntry>,
 }
@@ -525,61 +528,6 @@ impl Loader {
             other => bail!("{}: directive {other} is not supported", d.loc),
         }
         Ok(())
-    }
-
-    /// Finishes: the camera, warnings, the BVH.
-    pub fn finish(mut self) -> Result<Scene> {
-        if let Some((_, _, l)) = self.stack.last() {
-            let l = l.clone();
-            self.warn(&l, "AttributeBegin/TransformBegin never closed".into());
-        }
-        for (what, (loc, n)) in std::mem::take(&mut self.ignored) {
-            let more = if n > 1 {
-                format!(" ({n} times)")
-            } else {
-                String::new()
-            };
-            self.warnings
-                .push(format!("{}:{}: ignored {what}{more}", loc.file, loc.line));
-        }
-        for e in &self.materials {
-            if let (Err(msg), None) = (&e.desc, e.index) {
-                self.warnings.push(format!(
-                    "{}:{}: unused material \"{}\": {msg}",
-                    e.loc.file, e.loc.line, e.name
-                ));
-            }
-        }
-        let (w, h) = self.resolution;
-        let camera = match &self.camera {
-            None => {
-                self.warnings.push(
-                    "no Camera directive: pbrt's default perspective camera at the origin".into(),
-                );
-                Camera::from_frame(Vec3::ZERO, Vec3::X, Vec3::Y, Vec3::Z, 90.0, w, h, 0.0, 1e6)
-            }
-            Some(c) => {
-                let wfc = c.camera_from_world.inverse();
-                let pos = v3(wfc.transform_point3(DVec3::ZERO));
-                let axis = |v: DVec3| v3(wfc.transform_vector3(v).normalize_or_zero());
-                let (right, up, fwd) = (axis(DVec3::X), axis(DVec3::Y), axis(DVec3::Z));
-                if right.dot(up).abs() > 1e-3
-                    || up.dot(fwd).abs() > 1e-3
-                    || fwd.dot(right).abs() > 1e-3
-                    || fwd == Vec3::ZERO
-                {
-                    bail!(
-                        "{}: the camera transform has shear (axes not orthogonal)",
-                        c.loc
-                    );
-                }
-                Camera::from_frame(pos, right, up, fwd, c.fov, w, h, c.lens_radius, c.focus)
-            }
-        };
-        for w in std::mem::take(&mut self.warnings) {
-            self.b.warn(w);
-        }
-        self.b.build(camera, self.defaults)
     }
 }
 

@@ -30,6 +30,7 @@
 //! pbrt-v4 section has the table of every directive.
 
 pub mod build;
+mod finish;
 pub mod lexer;
 mod lights;
 pub mod materials;
