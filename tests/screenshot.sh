@@ -2,7 +2,7 @@
 # Screenshot of an experiment report in headless Chromium (not run by
 # `cargo test`). Usage:
 #   tests/screenshot.sh [results/X] [out.png]
-# Without a folder, writes the synthetic store of tests/it/plot.rs (with its
+# Without a folder, writes the synthetic store of tests/it/plot/ (with its
 # plots) under a temporary directory and shoots that. Installs Debian's
 # `chromium` with apt-get when it is missing and we are root.
 set -eu

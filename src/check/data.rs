@@ -358,7 +358,7 @@ impl CheckInput {
     /// the tail, the self-normalized t (the runs' own variance) is the
     /// better-calibrated statistic, also for the infinite-variance
     /// connections near the Cornell box's edges, where a t with the true
-    /// (huge) variance is far too conservative (tests/it/check.rs measures
+    /// (huge) variance is far too conservative (tests/it/check/ measures
     /// the calibration); where the runs missed a rare mode, the oracle
     /// shows a relative standard error that the guard refuses.
     pub fn apply_oracle(&mut self) {

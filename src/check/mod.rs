@@ -62,7 +62,7 @@
 //! into one block the covariance is second order for sparse splats. Sums
 //! of weighted strategy images use the Cauchy–Schwarz bound (Σ sd)². The
 //! false-positive rate of the whole machinery is measured in
-//! tests/it/check.rs.
+//! tests/it/check/.
 //!
 //! **CLT guard and variance oracle.** A comparison is made only where
 //! each side's relative standard error is at most `max_rel_se` (the

@@ -2,7 +2,7 @@
 //! one on the same runs, and the minimum detectable bias (MDB) with its
 //! "not tested" verdict.
 //!
-//! One Cornell store at the default size of tests/it/check.rs (64², 5
+//! One Cornell store at the default size of tests/it/check/ (64², 5
 //! vertices, 16 runs × 8 spp, balance with the pyramid, seed 11), checked
 //! at α = 0.01 with `CheckConfig::paired` on (per-run block means,
 //! `check::paired`) and off (Welch with the Cauchy–Schwarz bound). Then

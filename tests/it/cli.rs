@@ -276,7 +276,7 @@ fn compare_metrics_on_known_images() {
 
 /// A tiny experiment run through the binary: `show --json` is the
 /// summary; `check --json` is the report, exit code 0 when it passes and
-/// 1 when it fails (the failing side is in tests/it/check.rs's
+/// 1 when it fails (the failing side is in tests/it/check/'s
 /// `command_exit_status_and_check_json`, which injects a bias).
 #[test]
 fn show_and_check_json_of_a_tiny_experiment() {

@@ -228,7 +228,7 @@ fn key_mismatch_names_what_differs() {
 /// in-memory Cornell box (balance with the pyramid, and nee). The other
 /// tests are switched off in the current input (no reference, scene facts
 /// unknown: tests 1 and 2 skip) so that the family-wise rate measured is
-/// the golden test's. Asserted like tests/it/check.rs: the number of
+/// the golden test's. Asserted like tests/it/check/: the number of
 /// failing pairs at α = 0.01 and 0.1 at most the upper end of the central
 /// 99.9 % interval of Binomial(n, α) (the rule is conservative under
 /// positive dependence, so no lower end), and the green-channel p-values
