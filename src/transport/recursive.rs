@@ -31,7 +31,7 @@
 //!
 //! A strategy with p_m = 0 adds r_m = 0 to the sum either way, so unlike
 //! the product form no producibility test is needed. The result equals
-//! `mis::weight` up to rounding (tests/it/mis_weights.rs: within 1e-9).
+//! `mis::weight` up to rounding (tests/it/mis_weights/: within 1e-9).
 
 use super::mis::Combination;
 

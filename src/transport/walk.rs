@@ -42,7 +42,7 @@ pub(super) struct WalkSpec {
 /// All MIS densities are computed from vertex positions (`pdf_area`), never
 /// from the sampled direction: the offset ray origins make the two differ
 /// slightly, and only a density that is a function of the path alone is
-/// the same whichever strategy produced the path (tests/it/mis_weights.rs).
+/// the same whichever strategy produced the path (tests/it/mis_weights/).
 /// `tape`: records or replays the closest hits (`tape`; the light walk of
 /// the tile-major pyramid). Returns the number of rays traced.
 #[allow(clippy::too_many_arguments)]
