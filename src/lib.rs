@@ -61,7 +61,10 @@
 //!   [`check::suite`] the four tests, [`check::report`] the outcome,
 //!   [`check::golden`] the regression against a trusted build's runs.
 //! - [`plot`]: charts, image sheets and the HTML/Markdown report of a
-//!   results store (private `charts`, `check`, `colour`, `report`, `sheet`).
+//!   results store (private modules, one per chart or sheet: `charts` (the
+//!   convergence charts), `efficiency`, `variance_by_length`, `classes`,
+//!   `decomposition`, `estimators`, `optimum`, `check`, `pyramid`, `sheet`;
+//!   and `spread`, `colour`, `report`, `viewer`).
 //! - [`metrics`]: image difference metrics of a test image against a
 //!   reference (MSE, relMSE, MAE; [`metrics::flip`] LDR-FLIP), used by
 //!   `mislab compare`.
