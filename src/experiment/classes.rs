@@ -16,8 +16,9 @@ use super::checkpoint::Accum;
 use super::prepared::Prepared;
 use super::reference::{class_dir, Reference};
 use super::results::{nullable, slug};
-use super::store::{channel_means, mean_of, median, pixel_figures, write_exr};
+use super::store::{channel_means, mean_of, pixel_figures, write_exr};
 use crate::stats::accum::to_image;
+use crate::stats::median;
 
 /// |bias| / s.e. above which an estimator's class image counts as biased:
 /// it misses paths of the class (nee and lt-nee where a connection would

@@ -55,7 +55,7 @@ impl PilotRuns {
         if self.is_empty() {
             return None;
         }
-        let median_s = super::store::median(&self.seconds);
+        let median_s = crate::stats::median(&self.seconds);
         let all = (self.solved + self.fallbacks).max(1) as f64;
         Some(PilotSummary {
             spp: self.spp,

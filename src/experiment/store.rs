@@ -16,6 +16,7 @@ use super::results::{
 };
 use crate::image::{write_bytes_atomically, Image};
 use crate::stats::accum::{to_image, ErrorStats};
+use crate::stats::median;
 
 /// Writes an EXR, creating its folder.
 pub(crate) fn write_exr(path: &Path, img: &Image) -> Result<()> {
@@ -38,16 +39,6 @@ pub(crate) fn channel_means(v: &[f64]) -> [f64; 3] {
         }
     }
     m.map(|x| x / n)
-}
-
-pub(crate) fn median(v: &[f64]) -> f64 {
-    let mut s = v.to_vec();
-    s.sort_by(|a, b| a.total_cmp(b));
-    match s.len() {
-        0 => 0.0,
-        n if n % 2 == 1 => s[n / 2],
-        n => 0.5 * (s[n / 2 - 1] + s[n / 2]),
-    }
 }
 
 /// The per-pixel error figures of one image's runs against a reference:

@@ -3,6 +3,8 @@
 //! one round; with `--rounds`, the median over the rounds and every
 //! round's value; and the lines against SmallVCM's published figures.
 
+use mislab::stats::median;
+
 use super::{
     split_pyramid, Measurement, SMALLVCM_PATHS_1T, SMALLVCM_PATHS_2T, SMALLVCM_ROW, SMALLVCM_RSS_MB,
 };
@@ -123,19 +125,6 @@ pub(super) fn ratio_lines(ms: &[Measurement], threads: &[usize]) -> Vec<String> 
     l
 }
 
-/// Median of a non-empty list (the mean of the middle two for an even
-/// count); NaNs sort last.
-fn median(v: &[f64]) -> f64 {
-    let mut v = v.to_vec();
-    v.sort_by(|a, b| a.total_cmp(b));
-    let n = v.len();
-    if n % 2 == 1 {
-        v[n / 2]
-    } else {
-        0.5 * (v[n / 2 - 1] + v[n / 2])
-    }
-}
-
 /// The summary of several rounds: each ratio (matched by its text before
 /// the number) as the median over the rounds, followed by every round's
 /// value in order; then the published lines for the round-median balance
@@ -253,6 +242,5 @@ mod tests {
             l[1].contains(&format!("{:.2}x", 1e6 / 4.5 / SMALLVCM_PATHS_1T)),
             "{l:?}"
         );
-        assert_eq!(median(&[3.0, 1.0, 2.0, 10.0]), 2.5);
     }
 }
